@@ -1,0 +1,370 @@
+/* VD-SIFLC depth controller (SPEC.md section 2), and the SIFLC baseline as mode 1.
+
+   One sample per communication step: model_do_step(t, h) reads z_ref and z at t and sets u
+   for [t, t + h]. The Grunwald-Letnikov derivative keeps a ring buffer of the error history
+   (the last N = memory / h samples, or every sample up to the stop time for memory = 0) and
+   precomputed weights for each of the orders; both are allocated in model_initialize, so a
+   step allocates nothing. */
+
+#include <math.h>
+#include <string.h>
+
+#include "model.h"
+
+#define N_ORDERS 3
+#define MAX_HISTORY 10000000u /* samples: 4 arrays of 80 MB at most */
+#define SIGMOID_SLOPE 27.6    /* end sets: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1 */
+
+/* Sizes that follow from the parameters and the experiment. */
+typedef struct {
+    size_t n_mem;    /* the sum runs over j = 0..n_mem */
+    size_t ring_len; /* error samples kept: enough for the sum and for e(t - tau) */
+    size_t n_tau;    /* tau in samples */
+} Plan;
+
+/* What changes from sample to sample besides the error history. */
+typedef struct {
+    double z_now, z_before; /* current and previous reference */
+    uint64_t have_event;    /* a t_c exists (a reference step or a large disturbance) */
+    uint64_t n_c;           /* sample index of t_c */
+    uint64_t r_above;       /* r > r_min at the last sample (for rising edges) */
+    double rc_lag;          /* lagged scale factor, when scale_tau > 0 */
+} Bookkeeping;
+
+struct ModelState {
+    Host host;
+    int prepared;
+    Plan plan;
+    double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem */
+    double h_pow[N_ORDERS];    /* h^-alpha_i */
+    double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
+    double *ring;              /* e(t_n) at ring[n % ring_len] */
+    uint64_t n;                /* samples taken */
+    Bookkeeping bk;
+};
+
+/* ---------------------------------------------------------------- pieces of SPEC 2 */
+
+/* 2.3: seven input sets, singleton outputs, weighted-average defuzzification. */
+static double fuzzy_output(double xi) {
+    double mu[7];
+    mu[0] = 1.0 / (1.0 + exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)));  /* LNL */
+    mu[6] = 1.0 / (1.0 + exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* LPL */
+    for (int i = 1; i <= 5; i++) {                                 /* LNM .. LPM */
+        double centre = (i - 3) / 3.0;
+        mu[i] = fmax(0.0, 1.0 - 3.0 * fabs(xi - centre));
+    }
+    double num = 0.0, den = 0.0;
+    for (int i = 0; i < 7; i++) {
+        num += mu[i] * (i - 3) / 3.0; /* singletons at -1, -2/3, ..., 1 */
+        den += mu[i];
+    }
+    return den > 0.0 ? num / den : 0.0;
+}
+
+static double softsign(double x) { return x / (1.0 + fabs(x)); }
+
+/* 2.5, literally: it jumps at x_p and at x_e. */
+static double scale_factor(const ModelVariables *v, double x) {
+    if (x > v->x_p) return 0.5 * (v->b - v->a1) * softsign(-v->k1 * x + v->m1) + 0.5 * (v->b + v->a1);
+    if (x > v->x_e) return 0.5 * (v->b - v->a2) * softsign(-v->k2 * x + v->m2) + 0.5 * (v->b + v->a2);
+    return v->b;
+}
+
+/* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, over the ring buffer in two runs. */
+static double gl_derivative(const ModelState *m, int idx) {
+    const double *w = m->weights[idx];
+    const double *e = m->ring;
+    const size_t L = m->plan.ring_len;
+    size_t jmax = m->n < m->plan.n_mem ? (size_t)m->n : m->plan.n_mem;
+    size_t p = (size_t)(m->n % L);
+    double sum = 0.0;
+    size_t first = jmax < p ? jmax : p;
+    for (size_t j = 0; j <= first; j++) sum += w[j] * e[p - j];
+    for (size_t j = first + 1; j <= jmax; j++) sum += w[j] * e[L + p - j];
+    return m->h_pow[idx] * sum;
+}
+
+/* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
+   the sample becomes history; without, the state stays as it was (the preview of the first
+   command that exitInitializationMode shows). */
+static void take_sample(ModelState *m, ModelVariables *v, int commit) {
+    Bookkeeping b = m->bk;
+    const uint64_t n = m->n;
+    const int siflc = v->mode == 1;
+    const Plan *p = &m->plan;
+    const double t = (double)n * v->h; /* relative to the start time */
+
+    /* 2.1 reference bookkeeping */
+    if (v->z_ref != b.z_now) {
+        if (commit)
+            m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
+                        "sample %llu (t - t0 = %g s): reference %g -> %g m",
+                        (unsigned long long)n, t, b.z_now, v->z_ref);
+        b.z_before = b.z_now;
+        b.z_now = v->z_ref;
+        b.have_event = 1;
+        b.n_c = n;
+    }
+    const double e = b.z_now - v->z;
+    m->ring[n % p->ring_len] = e;
+    const double dz = fabs(b.z_now - b.z_before);
+
+    double alpha, pwm = 0.0, frac, scale;
+    int idx = 0;
+    if (siflc) {
+        alpha = v->alpha_siflc;
+        scale = v->K_s;
+    } else {
+        /* 2.4: a rising edge of r > r_min more than tau after t_c is a large disturbance */
+        double e_tau = n >= p->n_tau ? m->ring[(n - p->n_tau) % p->ring_len] : 0.0;
+        double r = dz > 0.0 ? fabs(fabs(e) - fabs(e_tau)) / dz : 0.0;
+        uint64_t above = r > v->r_min;
+        if (above && !b.r_above && (!b.have_event || n - b.n_c > p->n_tau)) {
+            if (commit)
+                m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
+                            "sample %llu (t - t0 = %g s): r = %g rose above r_min: new t_c",
+                            (unsigned long long)n, t, r);
+            b.have_event = 1;
+            b.n_c = n;
+        }
+        b.r_above = above;
+        uint64_t k = n - b.n_c; /* samples since t_c (since the start if none) */
+        pwm = fmod((double)k * v->h, v->T_PWM) < v->D_PWM / 100.0 * v->T_PWM ? 1.0 : 0.0;
+        idx = (b.have_event && k <= p->n_tau) ? (pwm > 0.0 ? 0 : 1) : 2;
+        alpha = m->order[idx];
+
+        /* 2.5 */
+        double x = dz > 0.0 ? fabs(e) / dz : 0.0;
+        double rc = scale_factor(v, x);
+        if (v->scale_tau > 0.0) {
+            b.rc_lag += (1.0 - exp(-v->h / v->scale_tau)) * (rc - b.rc_lag);
+            rc = b.rc_lag;
+        }
+        scale = rc;
+    }
+    frac = gl_derivative(m, idx);
+    double d_fd = (frac + v->k * e) / sqrt(1.0 + v->k * v->k);
+    double y = fuzzy_output(d_fd / v->d_range);
+
+    v->e = e;
+    v->frac_derivative = frac;
+    v->d_fd = d_fd;
+    v->alpha = alpha;
+    v->pwm = pwm;
+    v->scale = scale;
+    v->y_flc = y;
+    v->u = scale * y;
+    if (commit) {
+        m->bk = b;
+        m->n = n + 1;
+    }
+}
+
+/* ---------------------------------------------------------------- set-up */
+
+static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const Experiment *x, Plan *p) {
+    const Host *H = &m->host;
+#define REJECT(...) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__); \
+                         return MODEL_ERROR; } while (0)
+    if (!(v->x_e < v->x_p)) REJECT("x_e = %g must be smaller than x_p = %g", v->x_e, v->x_p);
+    if (v->a1 > v->b) REJECT("a1 = %g must not exceed b = %g (a1 is the lower bound)", v->a1, v->b);
+    if (v->a2 > v->b) REJECT("a2 = %g must not exceed b = %g (a2 is the lower bound)", v->a2, v->b);
+    if (v->tau < v->h) REJECT("tau = %g must be at least one sample period h = %g", v->tau, v->h);
+    double n_mem;
+    if (v->memory == 0.0) {
+        if (!x->stop_time_defined)
+            REJECT("memory = 0 (full memory) needs a stop time: give one in fmi2SetupExperiment "
+                   "or set memory > 0");
+        n_mem = ceil((x->stop_time - x->start_time) / v->h - 1e-9);
+    } else {
+        if (v->memory < v->h) REJECT("memory = %g s is shorter than one sample period h = %g s", v->memory, v->h);
+        n_mem = floor(v->memory / v->h + 0.5);
+    }
+    p->n_tau = (size_t)floor(v->tau / v->h + 0.5);
+    if (n_mem > MAX_HISTORY || (double)p->n_tau > MAX_HISTORY)
+        REJECT("the history would hold %.0f samples, more than the %u this FMU allows: "
+               "shorten memory or tau, or enlarge h", fmax(n_mem, (double)p->n_tau), MAX_HISTORY);
+#undef REJECT
+    p->n_mem = (size_t)n_mem;
+    p->ring_len = (p->n_mem > p->n_tau ? p->n_mem : p->n_tau) + 1;
+    return MODEL_OK;
+}
+
+static void release_buffers(ModelState *m) {
+    for (int i = 0; i < N_ORDERS; i++) {
+        m->host.dealloc(m->host.ctx, m->weights[i]);
+        m->weights[i] = NULL;
+    }
+    m->host.dealloc(m->host.ctx, m->ring);
+    m->ring = NULL;
+    m->prepared = 0;
+}
+
+/* Allocate the buffers of plan p and fill the weights; on failure m is unchanged. */
+static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, const Plan *p) {
+    double order[N_ORDERS] = { v->alpha1, v->alpha2, v->alpha3 };
+    int n_orders = N_ORDERS;
+    if (v->mode == 1) {
+        order[0] = v->alpha_siflc;
+        n_orders = 1;
+    }
+    double *w[N_ORDERS] = { NULL, NULL, NULL };
+    double *ring = (double *)m->host.alloc(m->host.ctx, p->ring_len, sizeof(double));
+    int ok = ring != NULL;
+    for (int i = 0; ok && i < n_orders; i++) {
+        w[i] = (double *)m->host.alloc(m->host.ctx, p->n_mem + 1, sizeof(double));
+        ok = w[i] != NULL;
+    }
+    if (!ok) {
+        for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, w[i]);
+        m->host.dealloc(m->host.ctx, ring);
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
+                    "out of memory for a history of %zu samples", p->ring_len);
+        return MODEL_ERROR;
+    }
+    release_buffers(m);
+    for (int i = 0; i < n_orders; i++) {
+        w[i][0] = 1.0;
+        for (size_t j = 1; j <= p->n_mem; j++) w[i][j] = w[i][j - 1] * (1.0 - (order[i] + 1.0) / (double)j);
+        m->h_pow[i] = pow(v->h, -order[i]);
+    }
+    for (int i = 0; i < N_ORDERS; i++) {
+        m->weights[i] = w[i];
+        m->order[i] = order[i];
+    }
+    if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
+    m->ring = ring;
+    m->plan = *p;
+    m->prepared = 1;
+    return MODEL_OK;
+}
+
+static Bookkeeping initial_bookkeeping(const ModelVariables *v) {
+    Bookkeeping b;
+    memset(&b, 0, sizeof b);
+    b.z_now = b.z_before = v->z_initial;
+    b.rc_lag = v->b; /* at rest (x = 0) the selector gives b */
+    return b;
+}
+
+/* ---------------------------------------------------------------- model API */
+
+ModelState *model_new(const Host *host) {
+    ModelState *m = (ModelState *)host->alloc(host->ctx, 1, sizeof(ModelState));
+    if (m) m->host = *host;
+    return m;
+}
+
+void model_free(ModelState *m) {
+    if (!m) return;
+    release_buffers(m);
+    m->host.dealloc(m->host.ctx, m);
+}
+
+void model_reset(ModelState *m) {
+    release_buffers(m);
+    m->n = 0;
+    memset(&m->bk, 0, sizeof m->bk);
+}
+
+ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
+    Plan p;
+    if (plan_run(m, v, x, &p) != MODEL_OK || allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
+    m->n = 0;
+    m->bk = initial_bookkeeping(v);
+    take_sample(m, v, 0);
+    if (v->mode == 0 && v->h > v->T_PWM * v->D_PWM / 100.0) {
+        m->host.log(m->host.ctx, MODEL_WARNING, LOG_CATEGORY_logStatusWarning,
+                    "h = %g s is longer than the PWM high phase T_PWM * D_PWM / 100 = %g s: "
+                    "the order selector cannot resolve it", v->h, v->T_PWM * v->D_PWM / 100.0);
+        return MODEL_WARNING;
+    }
+    return MODEL_OK;
+}
+
+ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) {
+    (void)t; /* the wrapper has checked t against its clock; the model counts samples */
+    if (fabs(h - v->h) > 1e-9 * v->h) {
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
+                    "communicationStepSize = %.17g differs from the sample period h = %.17g: "
+                    "set the parameter 'h' to the master's step", h, v->h);
+        return MODEL_ERROR;
+    }
+    if (v->memory == 0.0 && m->n > m->plan.n_mem) {
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
+                    "full memory holds %zu samples and the run has used them all", m->plan.n_mem + 1);
+        return MODEL_ERROR;
+    }
+    take_sample(m, v, 1);
+    return MODEL_OK;
+}
+
+/* Blob share: u64 prepared; if prepared: u64 n_mem, ring_len, n_tau, n; Bookkeeping fields;
+   f64 ring[ring_len]. The weights are recomputed from the parameters on restore. */
+size_t model_state_size(const ModelState *m) {
+    BlobWriter w = { NULL, 0 };
+    model_state_write(m, &w);
+    return w.pos;
+}
+
+void model_state_write(const ModelState *m, BlobWriter *w) {
+    blob_put_u64(w, (uint64_t)m->prepared);
+    if (!m->prepared) return;
+    blob_put_u64(w, m->plan.n_mem);
+    blob_put_u64(w, m->plan.ring_len);
+    blob_put_u64(w, m->plan.n_tau);
+    blob_put_u64(w, m->n);
+    blob_put_f64(w, m->bk.z_now);
+    blob_put_f64(w, m->bk.z_before);
+    blob_put_u64(w, m->bk.have_event);
+    blob_put_u64(w, m->bk.n_c);
+    blob_put_u64(w, m->bk.r_above);
+    blob_put_f64(w, m->bk.rc_lag);
+    blob_put(w, m->ring, m->plan.ring_len * sizeof(double));
+}
+
+ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r, int apply) {
+    const Host *H = &m->host;
+#define BAD(what) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, \
+                              "controller state rejected: %s", what); return MODEL_ERROR; } while (0)
+    uint64_t prepared = blob_get_u64(r);
+    if (r->failed || prepared > 1) BAD("truncated, or a bad 'prepared' flag");
+    if (!prepared) {
+        if (apply) model_reset(m);
+        return MODEL_OK;
+    }
+    Plan p, expected;
+    p.n_mem = (size_t)blob_get_u64(r);
+    p.ring_len = (size_t)blob_get_u64(r);
+    p.n_tau = (size_t)blob_get_u64(r);
+    uint64_t n = blob_get_u64(r);
+    Bookkeeping b;
+    b.z_now = blob_get_f64(r);
+    b.z_before = blob_get_f64(r);
+    b.have_event = blob_get_u64(r);
+    b.n_c = blob_get_u64(r);
+    b.r_above = blob_get_u64(r);
+    b.rc_lag = blob_get_f64(r);
+    if (r->failed) BAD("truncated");
+    if (plan_run(m, v, x, &expected) != MODEL_OK) BAD("its parameters are inconsistent");
+    if (p.n_mem != expected.n_mem || p.ring_len != expected.ring_len || p.n_tau != expected.n_tau)
+        BAD("its history length does not follow from its parameters");
+    if (!isfinite(b.z_now) || !isfinite(b.z_before) || !isfinite(b.rc_lag) || b.have_event > 1 ||
+        b.r_above > 1 || b.n_c > n || (v->memory == 0.0 && n > p.n_mem + 1))
+        BAD("its bookkeeping is out of range");
+    const unsigned char *hist = blob_take(r, p.ring_len * sizeof(double));
+    if (!hist) BAD("its error history is truncated");
+    for (size_t i = 0; i < p.ring_len; i++) {
+        double e;
+        memcpy(&e, hist + i * sizeof(double), sizeof e);
+        if (!isfinite(e)) BAD("its error history holds a non-finite value");
+    }
+#undef BAD
+    if (!apply) return MODEL_OK;
+    if (allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
+    memcpy(m->ring, hist, p.ring_len * sizeof(double));
+    m->n = n;
+    m->bk = b;
+    return MODEL_OK;
+}

@@ -1,0 +1,753 @@
+/* FMI 2.0 co-simulation wrapper, shared by every model of the project.
+
+   It turns the model API (model.h) into the fmi2 functions, and it is where the FMI rules
+   live: the call sequence (each function has a mask of the states that allow it), argument
+   checks, start values, write permissions by causality and variability, NaN and range checks
+   from the generated variable table, logging through the importer's callback, and the
+   FMU-state blob (magic, format version, GUID, checksum). Any fmi2Error moves the instance to
+   the error state, as the standard says; from there fmi2Reset, fmi2SetFMUstate, the getters
+   and fmi2FreeInstance are allowed. No global mutable state: everything is in Instance. */
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "model.h"
+
+typedef enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP_COMPLETE = 1 << 2,
+    ST_STEP_FAILED = 1 << 3,
+    ST_STEP_CANCELED = 1 << 4,
+    ST_TERMINATED = 1 << 5,
+    ST_ERROR = 1 << 6,
+    ST_FATAL = 1 << 7
+} FmiState;
+
+/* The states in which each function may be called (FMI 2.0, section 4.2.4). */
+#define ALL_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | \
+                       ST_STEP_CANCELED | ST_TERMINATED | ST_ERROR)
+#define AFTER_INIT (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | \
+                    ST_TERMINATED | ST_ERROR)
+#define MASK_SetDebugLogging ALL_BUT_FATAL
+#define MASK_SetupExperiment ST_INSTANTIATED
+#define MASK_EnterInitializationMode ST_INSTANTIATED
+#define MASK_ExitInitializationMode ST_INIT
+#define MASK_Terminate (ST_STEP_COMPLETE | ST_STEP_FAILED)
+#define MASK_Reset ALL_BUT_FATAL
+#define MASK_Get AFTER_INIT
+#define MASK_Set (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+#define MASK_FMUstate ALL_BUT_FATAL
+#define MASK_GetDirectionalDerivative AFTER_INIT
+#define MASK_SetRealInputDerivatives (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+#define MASK_GetRealOutputDerivatives (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | \
+                                       ST_TERMINATED | ST_ERROR)
+#define MASK_DoStep ST_STEP_COMPLETE
+#define MASK_CancelStep 0 /* no asynchronous steps: never in progress */
+#define MASK_GetStatus (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | ST_TERMINATED)
+
+#define INSTANCE_MAGIC 0x56445349u  /* marks a live Instance; cleared when freed */
+#define BLOB_MAGIC 0x53464456u      /* "VDFS" */
+#define BLOB_VERSION 1u
+#define BLOB_GUID_LEN 40
+#define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
+#define MSG_LEN 1024
+
+typedef struct {
+    uint32_t magic;
+    fmi2CallbackFunctions cb;
+    char *name;
+    FmiState state;
+    int category_on[MODEL_N_LOG_CATEGORIES];
+    Experiment x;
+    double time;
+    int outputs_stale; /* an input or parameter changed in initialisation mode */
+    ModelVariables v;
+    ModelState *model;
+} Instance;
+
+static const char *state_name(FmiState s) {
+    switch (s) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INIT: return "initialization mode";
+    case ST_STEP_COMPLETE: return "step complete";
+    case ST_STEP_FAILED: return "step failed";
+    case ST_STEP_CANCELED: return "step canceled";
+    case ST_TERMINATED: return "terminated";
+    case ST_ERROR: return "error";
+    case ST_FATAL: return "fatal";
+    }
+    return "unknown";
+}
+
+/* ---------------------------------------------------------------- logging */
+
+/* Format the message here and hand the logger the finished text with every '%' doubled:
+   the logger's message is a printf format, and some importers format it, others print it. */
+static void emit(const fmi2CallbackFunctions *cb, const char *name, fmi2Status status, const char *category,
+                 const char *fmt, va_list ap) {
+    char msg[MSG_LEN], esc[2 * MSG_LEN];
+    if (!cb->logger) return;
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    size_t j = 0;
+    for (size_t i = 0; msg[i] && j + 2 < sizeof esc; i++) {
+        if (msg[i] == '%') esc[j++] = '%';
+        esc[j++] = msg[i];
+    }
+    esc[j] = '\0';
+    cb->logger(cb->componentEnvironment, name, status, category, esc);
+}
+
+static void emitf(const fmi2CallbackFunctions *cb, const char *name, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void emitf(const fmi2CallbackFunctions *cb, const char *name, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    emit(cb, name, fmi2Error, "logStatusError", fmt, ap);
+    va_end(ap);
+}
+
+static void vlog(Instance *s, fmi2Status status, int category, const char *fmt, va_list ap) {
+    /* Errors and warnings are always reported (an error status must come with its cause);
+       the other categories only when the importer switched them on. */
+    int always = category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning;
+    if (always || s->category_on[category])
+        emit(&s->cb, s->name, status, model_log_categories[category], fmt, ap);
+}
+
+static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog(s, status, category, fmt, ap);
+    va_end(ap);
+}
+
+/* The error exit of every function: log the cause, move to the error state. */
+static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) {
+    char what[MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
+    if (s->state != ST_FATAL) s->state = ST_ERROR;
+    return fmi2Error;
+}
+
+static void host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog((Instance *)ctx, (fmi2Status)status, category, fmt, ap);
+    va_end(ap);
+}
+
+static void *host_alloc(void *ctx, size_t n, size_t size) {
+    Instance *s = (Instance *)ctx;
+    return s->cb.allocateMemory(n, size);
+}
+
+static void host_dealloc(void *ctx, void *p) {
+    Instance *s = (Instance *)ctx;
+    if (p) s->cb.freeMemory(p);
+}
+
+/* ---------------------------------------------------------------- checks */
+
+/* Every function that takes an instance starts here: a live instance, a state that allows
+   the call. On failure the function returns the status this yields. */
+#define ENTER(fn, mask)                                                                 \
+    Instance *s = (Instance *)c;                                                        \
+    if (!s || s->magic != INSTANCE_MAGIC) return fmi2Error;                             \
+    if (s->category_on[LOG_CATEGORY_logCalls])                                          \
+        logf_(s, fmi2OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name(s->state)); \
+    if (!((mask) & s->state))                                                           \
+        return fail(s, fn, "not allowed in state '%s'", state_name(s->state))
+
+static void apply_start_values(ModelVariables *v) {
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        const VariableInfo *info = &model_variables[i];
+        unsigned char *field = (unsigned char *)v + info->offset;
+        if (info->type == VT_REAL) *(double *)field = info->start;
+        else *(int32_t *)field = (int32_t)info->start;
+    }
+}
+
+static int in_domain(const VariableInfo *info, double x) {
+    int above = info->min_open ? x > info->min : x >= info->min;
+    int below = info->max_open ? x < info->max : x <= info->max;
+    return above && below;
+}
+
+static const char *domain_text(const VariableInfo *info, char *buf, size_t n) {
+    snprintf(buf, n, "%c%g, %g%c", info->min_open || isinf(info->min) ? '(' : '[', info->min,
+             info->max, info->max_open || isinf(info->max) ? ')' : ']');
+    return buf;
+}
+
+static const char *type_name(VarType t) {
+    return t == VT_REAL ? "Real" : t == VT_INTEGER ? "Integer" : "Boolean";
+}
+
+/* The row of vr if it is a variable of type t, else log why not and return NULL. */
+static const VariableInfo *lookup(Instance *s, const char *fn, fmi2ValueReference vr, VarType t) {
+    if (vr >= MODEL_N_VARIABLES) {
+        fail(s, fn, "unknown value reference %u", (unsigned)vr);
+        return NULL;
+    }
+    const VariableInfo *info = &model_variables[vr];
+    if (info->type != t) {
+        fail(s, fn, "value reference %u is '%s', a %s, not a %s", (unsigned)vr, info->name,
+             type_name(info->type), type_name(t));
+        return NULL;
+    }
+    return info;
+}
+
+/* May the importer write this variable now, and is the value valid? */
+static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *info, double x) {
+    char dom[96];
+    if (info->causality == CAUS_OUTPUT || info->causality == CAUS_LOCAL || info->variability == VAR_CONSTANT)
+        return fail(s, fn, "'%s' is an %s and cannot be set", info->name,
+                    info->causality == CAUS_OUTPUT ? "output" : "internal variable");
+    if (info->causality == CAUS_PARAMETER && info->variability == VAR_FIXED &&
+        !(s->state & (ST_INSTANTIATED | ST_INIT)))
+        return fail(s, fn, "'%s' is a fixed parameter: it can be set only before the end of "
+                    "initialisation (state: %s); call fmi2Reset to change it", info->name, state_name(s->state));
+    if (!isfinite(x)) return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
+    if (!in_domain(info, x))
+        return fail(s, fn, "'%s' = %.17g is outside its domain %s", info->name, x,
+                    domain_text(info, dom, sizeof dom));
+    return fmi2OK;
+}
+
+static int time_matches(double a, double b) {
+    return fabs(a - b) <= 1e-9 * fmax(1.0, fabs(b));
+}
+
+/* ---------------------------------------------------------------- model glue */
+
+static fmi2Status model_status(Instance *s, const char *fn, ModelStatus st) {
+    if (st == MODEL_OK) return fmi2OK;
+    if (st == MODEL_WARNING) return fmi2Warning;
+    /* the model has logged the cause */
+    return fail(s, fn, "the model reported an error (see the message before this one)");
+}
+
+/* In initialisation mode the outputs follow the inputs and parameters as they are set. */
+static fmi2Status refresh_initial_outputs(Instance *s, const char *fn) {
+    if (s->state != ST_INIT || !s->outputs_stale) return fmi2OK;
+    fmi2Status st = model_status(s, fn, model_initialize(s->model, &s->v, &s->x));
+    if (st <= fmi2Warning) s->outputs_stale = 0;
+    return st;
+}
+
+/* ---------------------------------------------------------------- creation */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (!functions) return NULL;
+    const char *who = instanceName ? instanceName : "?";
+#define REFUSE(...) do { emitf(functions, who, __VA_ARGS__); return NULL; } while (0)
+    if (!functions->allocateMemory || !functions->freeMemory)
+        REFUSE("fmi2Instantiate: allocateMemory and freeMemory callbacks are required");
+    if (!instanceName || !instanceName[0]) REFUSE("fmi2Instantiate: instanceName is missing or empty");
+    if (fmuType != fmi2CoSimulation)
+        REFUSE("fmi2Instantiate: %s supports co-simulation only (fmuType = %d)", MODEL_IDENTIFIER_STRING,
+               (int)fmuType);
+    if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0)
+        REFUSE("fmi2Instantiate: GUID %s does not match this FMU's %s", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+
+    Instance *s = (Instance *)functions->allocateMemory(1, sizeof(Instance));
+    if (!s) REFUSE("fmi2Instantiate: out of memory");
+    size_t n = strlen(instanceName) + 1;
+    s->name = (char *)functions->allocateMemory(n, 1);
+    if (!s->name) {
+        functions->freeMemory(s);
+        REFUSE("fmi2Instantiate: out of memory");
+    }
+#undef REFUSE
+    memcpy(s->name, instanceName, n);
+    s->cb = *functions;
+    s->magic = INSTANCE_MAGIC;
+    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
+    s->state = ST_INSTANTIATED;
+    s->x.start_time = 0.0;
+    s->x.stop_time = INFINITY;
+    s->x.stop_time_defined = 0;
+    apply_start_values(&s->v);
+    Host host = { s, host_log, host_alloc, host_dealloc };
+    s->model = model_new(&host);
+    if (!s->model) {
+        logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
+        functions->freeMemory(s->name);
+        s->magic = 0;
+        functions->freeMemory(s);
+        return NULL;
+    }
+    return s;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Instance *s = (Instance *)c;
+    if (!s || s->magic != INSTANCE_MAGIC) return;
+    model_free(s->model);
+    s->magic = 0;
+    fmi2CallbackFreeMemory release = s->cb.freeMemory;
+    release(s->name);
+    release(s);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    ENTER("fmi2SetDebugLogging", MASK_SetDebugLogging);
+    if (nCategories > 0 && !categories) return fail(s, "fmi2SetDebugLogging", "categories is NULL");
+    for (size_t i = 0; i < nCategories; i++) {
+        int found = 0;
+        for (int k = 0; categories[i] && k < MODEL_N_LOG_CATEGORIES; k++)
+            found |= strcmp(categories[i], model_log_categories[k]) == 0;
+        if (!found)
+            return fail(s, "fmi2SetDebugLogging", "unknown log category '%s'",
+                        categories[i] ? categories[i] : "(null)");
+    }
+    for (int k = 0; k < MODEL_N_LOG_CATEGORIES; k++) {
+        int named = nCategories == 0;
+        for (size_t i = 0; i < nCategories; i++) named |= strcmp(categories[i], model_log_categories[k]) == 0;
+        if (named) s->category_on[k] = loggingOn ? 1 : 0;
+    }
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- initialisation */
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    ENTER("fmi2SetupExperiment", MASK_SetupExperiment);
+    (void)toleranceDefined;
+    (void)tolerance; /* fixed-step model: no tolerance to honour */
+    if (!isfinite(startTime)) return fail(s, "fmi2SetupExperiment", "startTime = %g is not finite", startTime);
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
+        return fail(s, "fmi2SetupExperiment", "stopTime = %g must be finite and >= startTime = %g",
+                    stopTime, startTime);
+    s->x.start_time = startTime;
+    s->x.stop_time_defined = stopTimeDefined ? 1 : 0;
+    s->x.stop_time = stopTimeDefined ? stopTime : INFINITY;
+    s->time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    ENTER("fmi2EnterInitializationMode", MASK_EnterInitializationMode);
+    s->state = ST_INIT;
+    s->time = s->x.start_time;
+    s->outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    ENTER("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
+    fmi2Status st = model_status(s, "fmi2ExitInitializationMode", model_initialize(s->model, &s->v, &s->x));
+    if (st > fmi2Warning) return st;
+    s->outputs_stale = 0;
+    s->state = ST_STEP_COMPLETE;
+    return st;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    ENTER("fmi2Terminate", MASK_Terminate);
+    s->state = ST_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    ENTER("fmi2Reset", MASK_Reset);
+    model_reset(s->model);
+    apply_start_values(&s->v);
+    s->x.start_time = 0.0;
+    s->x.stop_time = INFINITY;
+    s->x.stop_time_defined = 0;
+    s->time = 0.0;
+    s->outputs_stale = 0;
+    s->state = ST_INSTANTIATED;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- get and set */
+
+#define CHECK_ARRAYS(fn)                                                  \
+    if (nvr > 0 && !vr) return fail(s, fn, "vr is NULL with nvr = %zu", nvr); \
+    if (nvr > 0 && !value) return fail(s, fn, "value is NULL with nvr = %zu", nvr)
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    ENTER("fmi2GetReal", MASK_Get);
+    CHECK_ARRAYS("fmi2GetReal");
+    for (size_t i = 0; i < nvr; i++)
+        if (!lookup(s, "fmi2GetReal", vr[i], VT_REAL)) return fmi2Error;
+    fmi2Status st = refresh_initial_outputs(s, "fmi2GetReal");
+    if (st > fmi2Warning) return st;
+    for (size_t i = 0; i < nvr; i++)
+        value[i] = *(const double *)((const unsigned char *)&s->v + model_variables[vr[i]].offset);
+    return st;
+}
+
+static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2ValueReference vr[],
+                            size_t nvr, int value[]) {
+    for (size_t i = 0; i < nvr; i++)
+        if (!lookup(s, fn, vr[i], t)) return fmi2Error;
+    fmi2Status st = refresh_initial_outputs(s, fn);
+    if (st > fmi2Warning) return st;
+    for (size_t i = 0; i < nvr; i++)
+        value[i] = *(const int32_t *)((const unsigned char *)&s->v + model_variables[vr[i]].offset);
+    return st;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    ENTER("fmi2GetInteger", MASK_Get);
+    CHECK_ARRAYS("fmi2GetInteger");
+    return get_int32(s, "fmi2GetInteger", VT_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    ENTER("fmi2GetBoolean", MASK_Get);
+    CHECK_ARRAYS("fmi2GetBoolean");
+    return get_int32(s, "fmi2GetBoolean", VT_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    ENTER("fmi2GetString", MASK_Get);
+    CHECK_ARRAYS("fmi2GetString");
+    if (nvr > 0) return fail(s, "fmi2GetString", "unknown value reference %u: this FMU has no String variables",
+                             (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+/* Check every value first, then write them all: a refused call changes nothing. */
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    ENTER("fmi2SetReal", MASK_Set);
+    CHECK_ARRAYS("fmi2SetReal");
+    for (size_t i = 0; i < nvr; i++) {
+        const VariableInfo *info = lookup(s, "fmi2SetReal", vr[i], VT_REAL);
+        if (!info || check_write(s, "fmi2SetReal", info, value[i]) != fmi2OK) return fmi2Error;
+    }
+    for (size_t i = 0; i < nvr; i++)
+        *(double *)((unsigned char *)&s->v + model_variables[vr[i]].offset) = value[i];
+    if (nvr) s->outputs_stale = 1;
+    return fmi2OK;
+}
+
+static fmi2Status set_int32(Instance *s, const char *fn, VarType t, const fmi2ValueReference vr[],
+                            size_t nvr, const int value[]) {
+    for (size_t i = 0; i < nvr; i++) {
+        const VariableInfo *info = lookup(s, fn, vr[i], t);
+        double x = t == VT_BOOLEAN ? (value[i] != 0) : (double)value[i];
+        if (!info || check_write(s, fn, info, x) != fmi2OK) return fmi2Error;
+    }
+    for (size_t i = 0; i < nvr; i++)
+        *(int32_t *)((unsigned char *)&s->v + model_variables[vr[i]].offset) =
+            t == VT_BOOLEAN ? (value[i] != 0) : (int32_t)value[i];
+    if (nvr) s->outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    ENTER("fmi2SetInteger", MASK_Set);
+    CHECK_ARRAYS("fmi2SetInteger");
+    return set_int32(s, "fmi2SetInteger", VT_INTEGER, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    ENTER("fmi2SetBoolean", MASK_Set);
+    CHECK_ARRAYS("fmi2SetBoolean");
+    return set_int32(s, "fmi2SetBoolean", VT_BOOLEAN, vr, nvr, value);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    ENTER("fmi2SetString", MASK_Set);
+    CHECK_ARRAYS("fmi2SetString");
+    if (nvr > 0) return fail(s, "fmi2SetString", "unknown value reference %u: this FMU has no String variables",
+                             (unsigned)vr[0]);
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- FMU state
+   Blob: u32 magic | u32 format version | GUID (40 bytes, zero-padded) | u64 payload length |
+         u64 FNV-1a checksum of the payload | payload.
+   Payload: u64 FMI state | f64 time | f64 start | f64 stop | u64 stop defined |
+            u64 sizeof(ModelVariables) | ModelVariables | the model's share.
+   An FMUstate handle is a pointer to such a blob, allocated with the importer's callbacks. */
+
+static size_t payload_size(const Instance *s) {
+    return 6 * 8 + sizeof(ModelVariables) + model_state_size(s->model);
+}
+
+static void write_blob(const Instance *s, unsigned char *out, size_t payload_len) {
+    BlobWriter w = { out, 0 };
+    uint32_t magic = BLOB_MAGIC, version = BLOB_VERSION;
+    char guid[BLOB_GUID_LEN] = { 0 };
+    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
+    blob_put(&w, &magic, 4);
+    blob_put(&w, &version, 4);
+    blob_put(&w, guid, BLOB_GUID_LEN);
+    blob_put_u64(&w, payload_len);
+    blob_put_u64(&w, 0); /* checksum, filled in below */
+    blob_put_u64(&w, (uint64_t)s->state);
+    blob_put_f64(&w, s->time);
+    blob_put_f64(&w, s->x.start_time);
+    blob_put_f64(&w, s->x.stop_time);
+    blob_put_u64(&w, (uint64_t)s->x.stop_time_defined);
+    blob_put_u64(&w, sizeof(ModelVariables));
+    blob_put(&w, &s->v, sizeof(ModelVariables));
+    model_state_write(s->model, &w);
+    uint64_t sum = blob_checksum(out + BLOB_HEADER_LEN, payload_len);
+    memcpy(out + BLOB_HEADER_LEN - 8, &sum, 8);
+}
+
+static uint64_t blob_payload_len(const unsigned char *p) {
+    uint64_t n;
+    memcpy(&n, p + 4 + 4 + BLOB_GUID_LEN, 8);
+    return n;
+}
+
+static int is_blob(const unsigned char *p) {
+    uint32_t magic;
+    memcpy(&magic, p, 4);
+    return magic == BLOB_MAGIC;
+}
+
+/* Validate a blob of len bytes completely; with apply, then make it the instance's state.
+   Nothing is changed unless every check passes. */
+static fmi2Status read_blob(Instance *s, const char *fn, const unsigned char *p, size_t len, int apply) {
+    uint32_t magic, version;
+    uint64_t payload_len, sum;
+    if (len < BLOB_HEADER_LEN) return fail(s, fn, "FMU state of %zu bytes is too short", len);
+    memcpy(&magic, p, 4);
+    memcpy(&version, p + 4, 4);
+    if (magic != BLOB_MAGIC) return fail(s, fn, "not an FMU state of this project (bad magic number)");
+    if (version != BLOB_VERSION)
+        return fail(s, fn, "FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
+    char guid[BLOB_GUID_LEN] = { 0 };
+    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
+    if (memcmp(p + 8, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */
+        return fail(s, fn, "FMU state belongs to another FMU (GUID %.40s, expected %s)", (const char *)p + 8, MODEL_GUID);
+    payload_len = blob_payload_len(p);
+    if (payload_len != len - BLOB_HEADER_LEN)
+        return fail(s, fn, "FMU state is %zu bytes but its header says %llu", len,
+                    (unsigned long long)(payload_len + BLOB_HEADER_LEN));
+    memcpy(&sum, p + BLOB_HEADER_LEN - 8, 8);
+    if (sum != blob_checksum(p + BLOB_HEADER_LEN, payload_len))
+        return fail(s, fn, "FMU state is corrupt (checksum mismatch)");
+
+    BlobReader r = { p + BLOB_HEADER_LEN, payload_len, 0, 0 };
+    uint64_t state = blob_get_u64(&r);
+    double time = blob_get_f64(&r);
+    Experiment x;
+    x.start_time = blob_get_f64(&r);
+    x.stop_time = blob_get_f64(&r);
+    x.stop_time_defined = (int)blob_get_u64(&r);
+    uint64_t vsize = blob_get_u64(&r);
+    ModelVariables v;
+    blob_get(&r, &v, sizeof v);
+    if (r.failed || vsize != sizeof(ModelVariables))
+        return fail(s, fn, "FMU state is truncated or from a different build");
+    if (!(state & ALL_BUT_FATAL) || (state & (state - 1)) || !isfinite(time) || !isfinite(x.start_time))
+        return fail(s, fn, "FMU state holds an invalid instance state");
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        const VariableInfo *info = &model_variables[i];
+        const unsigned char *field = (const unsigned char *)&v + info->offset;
+        double val = info->type == VT_REAL ? *(const double *)field : (double)*(const int32_t *)field;
+        int ok = isfinite(val) && (info->causality == CAUS_OUTPUT || in_domain(info, val));
+        if (info->type == VT_BOOLEAN) ok = val == 0.0 || val == 1.0;
+        if (!ok) return fail(s, fn, "FMU state holds an invalid value %g for '%s'", val, info->name);
+    }
+    BlobReader check = r;
+    if (model_state_read(s->model, &v, &x, &check, 0) != MODEL_OK)
+        return fail(s, fn, "FMU state rejected by the model (see the message before this one)");
+    if (check.failed || check.pos != check.len)
+        return fail(s, fn, "FMU state has %zu bytes the model did not expect", check.len - check.pos);
+    if (!apply) return fmi2OK;
+    if (model_state_read(s->model, &v, &x, &r, 1) != MODEL_OK)
+        return fail(s, fn, "could not restore the model's state (out of memory?)");
+    s->v = v;
+    s->x = x;
+    s->time = time;
+    s->state = (FmiState)state;
+    s->outputs_stale = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ENTER("fmi2GetFMUstate", MASK_FMUstate);
+    if (!FMUstate) return fail(s, "fmi2GetFMUstate", "FMUstate is NULL");
+    if (*FMUstate && !is_blob((const unsigned char *)*FMUstate))
+        return fail(s, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
+    size_t payload_len = payload_size(s);
+    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(BLOB_HEADER_LEN + payload_len, 1);
+    if (!blob) return fail(s, "fmi2GetFMUstate", "out of memory for %zu bytes", BLOB_HEADER_LEN + payload_len);
+    write_blob(s, blob, payload_len);
+    if (*FMUstate) s->cb.freeMemory(*FMUstate); /* overwrite a previous state, as FMI asks */
+    *FMUstate = blob;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    ENTER("fmi2SetFMUstate", MASK_FMUstate);
+    const unsigned char *p = (const unsigned char *)FMUstate;
+    if (!p) return fail(s, "fmi2SetFMUstate", "FMUstate is NULL");
+    if (!is_blob(p)) return fail(s, "fmi2SetFMUstate", "not an FMU state of this project (bad magic number)");
+    return read_blob(s, "fmi2SetFMUstate", p, BLOB_HEADER_LEN + blob_payload_len(p), 1);
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ENTER("fmi2FreeFMUstate", MASK_FMUstate);
+    if (!FMUstate) return fail(s, "fmi2FreeFMUstate", "FMUstate is NULL");
+    if (!*FMUstate) return fmi2OK;
+    if (!is_blob((const unsigned char *)*FMUstate))
+        return fail(s, "fmi2FreeFMUstate", "not an FMU state of this project (bad magic number)");
+    memset(*FMUstate, 0, 4); /* a second free of the same handle is then refused, not a double free */
+    s->cb.freeMemory(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    ENTER("fmi2SerializedFMUstateSize", MASK_FMUstate);
+    if (!FMUstate || !size) return fail(s, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
+    if (!is_blob((const unsigned char *)FMUstate))
+        return fail(s, "fmi2SerializedFMUstateSize", "not an FMU state of this project (bad magic number)");
+    *size = BLOB_HEADER_LEN + blob_payload_len((const unsigned char *)FMUstate);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    ENTER("fmi2SerializeFMUstate", MASK_FMUstate);
+    if (!FMUstate || !serializedState) return fail(s, "fmi2SerializeFMUstate", "FMUstate or serializedState is NULL");
+    if (!is_blob((const unsigned char *)FMUstate))
+        return fail(s, "fmi2SerializeFMUstate", "not an FMU state of this project (bad magic number)");
+    size_t n = BLOB_HEADER_LEN + blob_payload_len((const unsigned char *)FMUstate);
+    if (size < n) return fail(s, "fmi2SerializeFMUstate", "buffer of %zu bytes, the state needs %zu", size, n);
+    memcpy(serializedState, FMUstate, n);
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    ENTER("fmi2DeSerializeFMUstate", MASK_FMUstate);
+    if (!serializedState || !FMUstate) return fail(s, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
+    if (*FMUstate && !is_blob((const unsigned char *)*FMUstate))
+        return fail(s, "fmi2DeSerializeFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
+    fmi2Status st = read_blob(s, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size, 0);
+    if (st != fmi2OK) return st;
+    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(size, 1);
+    if (!blob) return fail(s, "fmi2DeSerializeFMUstate", "out of memory for %zu bytes", size);
+    memcpy(blob, serializedState, size);
+    if (*FMUstate) s->cb.freeMemory(*FMUstate);
+    *FMUstate = blob;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- not provided */
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    ENTER("fmi2GetDirectionalDerivative", MASK_GetDirectionalDerivative);
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return fail(s, "fmi2GetDirectionalDerivative", "not provided (providesDirectionalDerivative = false)");
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    ENTER("fmi2SetRealInputDerivatives", MASK_SetRealInputDerivatives);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return fail(s, "fmi2SetRealInputDerivatives", "not supported (canInterpolateInputs = false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    ENTER("fmi2GetRealOutputDerivatives", MASK_GetRealOutputDerivatives);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return fail(s, "fmi2GetRealOutputDerivatives", "not supported (maxOutputDerivativeOrder = 0)");
+}
+
+/* ---------------------------------------------------------------- stepping */
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    ENTER("fmi2DoStep", MASK_DoStep);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    double t = currentCommunicationPoint, h = communicationStepSize;
+    if (!isfinite(t) || !time_matches(t, s->time))
+        return fail(s, "fmi2DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->time);
+    if (!(isfinite(h) && h > 0.0))
+        return fail(s, "fmi2DoStep", "communicationStepSize = %g must be > 0", h);
+    if (s->x.stop_time_defined && t + h > s->x.stop_time && !time_matches(t + h, s->x.stop_time))
+        return fail(s, "fmi2DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->x.stop_time);
+    fmi2Status st = model_status(s, "fmi2DoStep", model_do_step(s->model, &s->v, t, h));
+    if (st > fmi2Warning) return st;
+    s->time = t + h;
+    return st;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    ENTER("fmi2CancelStep", MASK_CancelStep);
+    return fmi2Error; /* unreachable: MASK_CancelStep allows no state */
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Status *value) {
+    ENTER("fmi2GetStatus", MASK_GetStatus);
+    (void)kind;
+    if (!value) return fail(s, "fmi2GetStatus", "value is NULL");
+    return fmi2Discard; /* only fmi2DoStepStatus is defined, and steps never pend */
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
+    ENTER("fmi2GetRealStatus", MASK_GetStatus);
+    if (!value) return fail(s, "fmi2GetRealStatus", "value is NULL");
+    if (kind != fmi2LastSuccessfulTime) return fmi2Discard;
+    *value = s->time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Integer *value) {
+    ENTER("fmi2GetIntegerStatus", MASK_GetStatus);
+    (void)kind;
+    if (!value) return fail(s, "fmi2GetIntegerStatus", "value is NULL");
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Boolean *value) {
+    ENTER("fmi2GetBooleanStatus", MASK_GetStatus);
+    if (!value) return fail(s, "fmi2GetBooleanStatus", "value is NULL");
+    if (kind != fmi2Terminated) return fmi2Discard;
+    *value = fmi2False; /* the model never asks to end the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2String *value) {
+    ENTER("fmi2GetStringStatus", MASK_GetStatus);
+    (void)kind;
+    if (!value) return fail(s, "fmi2GetStringStatus", "value is NULL");
+    return fmi2Discard;
+}

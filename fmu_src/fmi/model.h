@@ -1,0 +1,60 @@
+/* The model API: what every model implements and the FMI wrappers call.
+
+   A model is plain C over its own opaque ModelState and the generated ModelVariables
+   (parameters, inputs, outputs). It knows nothing of FMI versions: the wrappers turn this
+   API into fmi2 (and later fmi3) functions, apply start values, check every argument and the
+   call sequence, and own the FMU-state blob format. */
+#ifndef MODEL_H
+#define MODEL_H
+
+#include <stddef.h>
+#include "model_interface.h"
+#include "fmu_state.h"
+
+typedef enum { MODEL_OK = 0, MODEL_WARNING = 1, MODEL_ERROR = 3 } ModelStatus;
+
+/* What the wrapper lends the model: logging and memory from the importer's callbacks. */
+typedef struct {
+    void *ctx;
+    void (*log)(void *ctx, ModelStatus status, int category, const char *fmt, ...)
+#if defined(__GNUC__)
+        __attribute__((format(printf, 4, 5)))
+#endif
+        ;
+    void *(*alloc)(void *ctx, size_t n, size_t size); /* zeroed, like calloc; NULL on failure */
+    void (*dealloc)(void *ctx, void *p);
+} Host;
+
+/* What the importer said in setupExperiment. */
+typedef struct {
+    double start_time;
+    double stop_time;
+    int stop_time_defined;
+} Experiment;
+
+typedef struct ModelState ModelState;
+
+/* NULL when out of memory. The model keeps a copy of *host. */
+ModelState *model_new(const Host *host);
+void model_free(ModelState *m);
+
+/* Back to the state after model_new: buffers freed, history gone. */
+void model_reset(ModelState *m);
+
+/* Check the parameters together, allocate what the run needs and compute the outputs at the
+   start time from the current inputs. Called at exitInitializationMode and whenever outputs
+   are read in initialisation mode; it may be called more than once. */
+ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x);
+
+/* Sample the inputs at t and set the outputs for [t, t + h]. No heap allocation. */
+ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h);
+
+/* FMU state: the model's share of the blob. model_state_read checks everything against the
+   variables and experiment it will run with; with apply = 0 it only checks, with apply = 1 it
+   then restores. On MODEL_ERROR m is as it was. */
+size_t model_state_size(const ModelState *m);
+void model_state_write(const ModelState *m, BlobWriter *w);
+ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
+                             int apply);
+
+#endif /* MODEL_H */

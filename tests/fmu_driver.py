@@ -1,0 +1,90 @@
+"""Drive an FMI 2.0 co-simulation FMU sample by sample through fmpy's FMU2Slave, with a
+logger that keeps the FMU's messages. Test support only: the product's master is cosim."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy import calloc, free
+
+CONTROLLER_OUTPUTS = ("u", "e", "frac_derivative", "d_fd", "alpha", "pwm", "scale", "y_flc")
+
+
+@dataclass
+class Slave:
+    """An instantiated FMU with its value references by name and a message log."""
+
+    unzipdir: str
+    md: object
+    name: str = "instance"
+    messages: list[tuple[int, str, str]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu.instantiate(callbacks=self.callbacks)
+
+    def _log(self, env, instance, status, category, message) -> None:
+        self.messages.append((status, category.decode(), message.decode()))
+
+    def errors(self) -> list[str]:
+        return [m for status, _, m in self.messages if status >= 3]
+
+    def set(self, **values) -> None:
+        for name, value in values.items():
+            kind = self.types[name]
+            if kind == "Real":
+                self.fmu.setReal([self.vr[name]], [float(value)])
+            elif kind == "Integer":
+                self.fmu.setInteger([self.vr[name]], [int(value)])
+            else:
+                self.fmu.setBoolean([self.vr[name]], [bool(value)])
+
+    def get(self, *names):
+        return [self.fmu.getReal([self.vr[n]])[0] for n in names]
+
+    def free(self) -> None:
+        self.fmu.freeInstance()
+
+
+def run_controller(unzipdir, md, z_ref, z, h=0.01, start=0.0, stop=None, params=None,
+                   outputs=CONTROLLER_OUTPUTS):
+    """Sample n sees z_ref[n], z[n] at t_n = start + n h; returns {name: array}, entry n being
+    the outputs after fmi2DoStep(t_n, h), i.e. the command for [t_n, t_n + h]. Also returns
+    the outputs after exitInitializationMode under the key 'initial'."""
+    z_ref = np.broadcast_to(np.asarray(z_ref, float), np.shape(z))
+    z = np.asarray(z, float)
+    n = len(z)
+    stop = start + n * h if stop is None else stop
+    s = Slave(str(unzipdir), md)
+    try:
+        s.set(h=h, **(params or {}))
+        s.fmu.setupExperiment(startTime=start, stopTime=stop)
+        s.fmu.enterInitializationMode()
+        s.set(z_ref=z_ref[0], z=z[0])
+        s.fmu.exitInitializationMode()
+        vrs = [s.vr[o] for o in outputs]
+        result = {"initial": dict(zip(outputs, s.fmu.getReal(vrs)))}
+        rec = np.empty((n, len(outputs)))
+        in_vr = [s.vr["z_ref"], s.vr["z"]]
+        for i in range(n):
+            s.fmu.setReal(in_vr, [z_ref[i], z[i]])
+            s.fmu.doStep(currentCommunicationPoint=start + i * h, communicationStepSize=h)
+            rec[i] = s.fmu.getReal(vrs)
+        for j, name in enumerate(outputs):
+            result[name] = rec[:, j]
+        result["t"] = start + h * np.arange(n)
+        result["messages"] = list(s.messages)
+        return result
+    finally:
+        s.free()

@@ -1,0 +1,137 @@
+"""The builder: a valid FMU from the declaration, sources that rebuild, deterministic GUIDs,
+a C interface that agrees with the XML, and rebuilds only when an input changed."""
+
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.build import build_platform_binary
+from fmpy.validation import validate_fmu
+
+from fmu_driver import run_controller
+from vdsiflc import c_interface
+from vdsiflc.builder import build_fmu
+from vdsiflc.declarations import ALL, CONTROLLER
+from vdsiflc.fmu_declaration import Variable
+
+
+def test_fmpy_validator_finds_no_problem(fmus):
+    for path in fmus.values():
+        assert validate_fmu(str(path)) == []
+
+
+def test_fmu_layout(controller_fmu):
+    names = zipfile.ZipFile(controller_fmu).namelist()
+    assert "modelDescription.xml" in names
+    assert "binaries/linux64/vdsiflc_controller.so" in names
+    assert "documentation/index.html" in names
+    md = read_model_description(str(controller_fmu))
+    listed = md.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert set(listed) <= {n[len("sources/"):] for n in names if n.startswith("sources/")}
+    assert "sources/model_interface.h" in names and "sources/model.h" in names
+
+
+def test_simulate_fmu_runs_it(controller_fmu):
+    signal = np.array([(0.0, 20.0, 0.0), (1.0, 20.0, 5.0)], dtype=[("time", float), ("z_ref", float), ("z", float)])
+    result = simulate_fmu(str(controller_fmu), stop_time=1.0, output_interval=0.01, input=signal,
+                          output=["u", "e"])
+    assert len(result) == 101 and np.all(np.isfinite(result["u"]))
+    assert result["e"][0] == 20.0
+
+
+def test_sources_rebuild_with_fmpy_into_a_binary_that_gives_the_same_outputs(controller_fmu, controller_md,
+                                                                             controller_dir, tmp_path):
+    assert shutil.which("cmake"), "fmpy.build needs cmake (.ci/run installs it)"
+    rebuilt = tmp_path / "rebuilt"
+    extract(str(controller_fmu), str(rebuilt))
+    binary = rebuilt / "binaries" / "linux64" / "vdsiflc_controller.so"
+    binary.unlink()
+    (tmp_path / "cmake").mkdir()
+    build_platform_binary(str(rebuilt), build_dir=str(tmp_path / "cmake"))
+    assert binary.is_file()
+    z = 20 * (1 - np.exp(-0.1 * np.arange(500) * 0.01))
+    ours = run_controller(controller_dir, controller_md, 20.0, z)
+    theirs = run_controller(rebuilt, controller_md, 20.0, z)
+    for name in ("u", "frac_derivative", "alpha", "scale"):
+        np.testing.assert_allclose(theirs[name], ours[name], rtol=1e-12, atol=1e-12)
+
+
+def test_guid_is_a_hash_of_the_interface():
+    assert CONTROLLER.guid == replace(CONTROLLER).guid
+    assert re.fullmatch(r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}", CONTROLLER.guid)
+    other = replace(CONTROLLER, variables=CONTROLLER.variables[:-1])
+    assert other.guid != CONTROLLER.guid
+    assert replace(CONTROLLER, sources=CONTROLLER.sources[:1]).guid == CONTROLLER.guid  # not the C code
+
+
+def test_c_interface_agrees_with_the_model_description(controller_md):
+    header = c_interface.header(CONTROLLER)
+    source = c_interface.source(CONTROLLER)
+    vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
+    for v in controller_md.modelVariables:
+        assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
+        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, \w+\), ([^,]+), ([^,]+), ([^,]+),'
+                        % re.escape(v.name), source)
+        assert row, v.name
+        assert row.group(1) == f"VT_{v.type.upper()}"
+        assert row.group(2) == f"CAUS_{v.causality.upper()}"
+        if v.start is not None:
+            assert float(row.group(4)) == float(v.start)
+        if v.min is not None:
+            assert float(row.group(5)) == float(v.min)
+        if v.max is not None:
+            assert float(row.group(6)) == float(v.max)
+    assert controller_md.guid in header
+
+
+def test_model_structure_lists_every_output(controller_md):
+    outputs = [v for v in controller_md.modelVariables if v.causality == "output"]
+    assert [u.variable for u in controller_md.outputs] == outputs
+    assert [u.variable for u in controller_md.initialUnknowns] == outputs
+    assert all(u.dependencies == [] for u in controller_md.outputs)
+
+
+def test_builds_only_what_changed(tmp_path):
+    first = build_fmu(CONTROLLER, tmp_path)
+    stamp = first.stat().st_mtime_ns
+    assert build_fmu(CONTROLLER, tmp_path).stat().st_mtime_ns == stamp  # nothing changed: no build
+    changed = replace(CONTROLLER, description="another description")
+    build_fmu(changed, tmp_path)
+    assert first.stat().st_mtime_ns != stamp
+    assert read_model_description(str(first)).description == "another description"
+
+
+def test_builds_are_reproducible(tmp_path):
+    a = build_fmu(CONTROLLER, tmp_path / "a").read_bytes()
+    b = build_fmu(CONTROLLER, tmp_path / "b", force=True).read_bytes()
+    assert a == b
+
+
+@pytest.mark.parametrize("kwargs,words", [
+    (dict(name="2bad", type="Real", causality="input", variability="continuous", description="", start=0.0),
+     "not a structured FMI name"),
+    (dict(name="x", type="Real", causality="output", variability="discrete", description="", start=1.0),
+     "take no start"),
+    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=3.0,
+          min=0.0, max=2.0), "outside"),
+    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=0.0,
+          min=0.0, min_open=True), "outside"),
+    (dict(name="x", type="Integer", causality="input", variability="continuous", description="", start=0),
+     "cannot be continuous"),
+    (dict(name="x", type="Real", causality="input", variability="continuous", description=""), "needs a start"),
+])
+def test_declarations_reject_inconsistent_variables(kwargs, words):
+    with pytest.raises(ValueError, match=words):
+        Variable(**kwargs)
+
+
+def test_build_command_prints_the_fmu_paths(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "build", "--out", str(tmp_path)],
+                         capture_output=True, text=True, check=True).stdout.split()
+    assert sorted(out) == sorted(str(tmp_path / f"{ident}.fmu") for ident in ALL)

@@ -1,0 +1,166 @@
+"""Build FMI 2.0 co-simulation FMUs from a declaration and the C sources in fmu_src/.
+
+For each declaration the builder stages a flat sources/ folder (the model's and the shared
+wrapper's C files, plus model_interface.h/.c generated from the declaration), writes
+modelDescription.xml and documentation/index.html, compiles sources/ with the system C
+compiler against the FMI headers that fmpy ships, and zips the lot deterministically. What is
+compiled is exactly what is shipped in sources/, so fmpy.build.build_platform_binary rebuilds
+it. The .fmu's zip comment holds a hash of every input (sources, declaration, flags,
+compiler); a build whose hash matches is skipped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import html
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import fmpy
+
+from vdsiflc import c_interface
+from vdsiflc.declarations import ALL
+from vdsiflc.fmi2_description import model_description_xml
+from vdsiflc.fmu_declaration import ModelDeclaration
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+FMU_SRC = PROJECT_ROOT / "fmu_src"
+DEFAULT_OUT = PROJECT_ROOT / "build" / "fmu"
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
+          "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+_ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # fixed, so the same inputs give the same bytes
+_KEY_PREFIX = b"vdsiflc-build-key:"
+
+
+class BuildError(RuntimeError):
+    """The C compiler failed or the sources are incomplete; the message has the details."""
+
+
+def fmi_headers_dir() -> Path:
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def _compiler() -> str:
+    return os.environ.get("CC", "cc")
+
+
+def _compiler_identity(cc: str) -> str:
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise BuildError(f"no working C compiler '{cc}' ({exc}); install gcc or set CC") from exc
+    return out.splitlines()[0] if out else cc
+
+
+def _stage_sources(decl: ModelDeclaration, sources_dir: Path) -> list[str]:
+    """Copy the model's files flat into sources_dir; return the .c file names to compile."""
+    if not FMU_SRC.is_dir():
+        raise BuildError(f"{FMU_SRC} not found: the builder needs the project's source tree "
+                         "(install the project with 'pip install -e .')")
+    sources_dir.mkdir(parents=True)
+    c_files: list[str] = []
+    for rel in decl.sources + decl.headers:
+        src = FMU_SRC / rel
+        if not src.is_file():
+            raise BuildError(f"{decl.model_identifier}: source {src} is missing")
+        if (sources_dir / src.name).exists():
+            raise BuildError(f"{decl.model_identifier}: two sources are named {src.name}")
+        shutil.copyfile(src, sources_dir / src.name)
+        if src.suffix == ".c":
+            c_files.append(src.name)
+    (sources_dir / "model_interface.h").write_text(c_interface.header(decl))
+    (sources_dir / "model_interface.c").write_text(c_interface.source(decl))
+    return c_files + ["model_interface.c"]
+
+
+def _documentation(decl: ModelDeclaration) -> str:
+    rows = []
+    for vr, v in enumerate(decl.variables):
+        domain = "" if v.causality == "output" or v.type == "Boolean" else v.domain_text()
+        rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
+            v.name, vr, v.type, v.causality, "" if v.start is None else v.start, domain,
+            v.unit or "", v.description)) + "</tr>")
+    return f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{html.escape(decl.model_name)}</title></head>
+<body>
+<h1>{html.escape(decl.model_name)}</h1>
+<p>{html.escape(decl.description)}</p>
+<p>FMI 2.0 co-simulation, model identifier <code>{decl.model_identifier}</code>,
+GUID <code>{decl.guid}</code>. The C sources are in <code>sources/</code>.</p>
+<p>Errors and warnings are always passed to the logger; the categories
+{", ".join(name for name, _ in decl.log_categories)} can be switched with fmi2SetDebugLogging.
+Any fmi2Error moves the instance to the error state (fmi2Reset or fmi2SetFMUstate recover it).</p>
+<table border="1" cellspacing="0" cellpadding="3">
+<tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>start</th><th>domain</th><th>unit</th><th>description</th></tr>
+{chr(10).join(rows)}
+</table>
+</body></html>
+"""
+
+
+def _tree_digest(root: Path, extra: list[str]) -> str:
+    h = hashlib.sha256()
+    for item in extra:
+        h.update(item.encode() + b"\0")
+    for path in sorted(p for p in root.rglob("*") if p.is_file()):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _existing_key(fmu: Path) -> str | None:
+    try:
+        with zipfile.ZipFile(fmu) as zf:
+            comment = zf.comment
+    except (OSError, zipfile.BadZipFile):
+        return None
+    return comment[len(_KEY_PREFIX):].decode() if comment.startswith(_KEY_PREFIX) else None
+
+
+def _zip(root: Path, target: Path, key: str) -> None:
+    tmp = target.with_suffix(".fmu.partial")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for path in sorted(p for p in root.rglob("*") if p.is_file()):
+            info = zipfile.ZipInfo(path.relative_to(root).as_posix(), _ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zf.writestr(info, path.read_bytes())
+        zf.comment = _KEY_PREFIX + key.encode()
+    os.replace(tmp, target)  # a reader never sees a half-written FMU
+
+
+def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False) -> Path:
+    """Build decl into out_dir/<model_identifier>.fmu unless an up-to-date one is there."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{decl.model_identifier}.fmu"
+    cc = _compiler()
+    with tempfile.TemporaryDirectory(prefix=f"{decl.model_identifier}-") as tmp:
+        root = Path(tmp) / "fmu"
+        sources = root / "sources"
+        c_files = _stage_sources(decl, sources)
+        (root / "modelDescription.xml").write_bytes(model_description_xml(decl, c_files))
+        (root / "documentation").mkdir()
+        (root / "documentation" / "index.html").write_text(_documentation(decl))
+        key = _tree_digest(root, [*CFLAGS, _compiler_identity(cc), fmpy.__version__])
+        if not force and target.is_file() and _existing_key(target) == key:
+            return target
+        binary_dir = root / "binaries" / fmpy.platform
+        binary_dir.mkdir(parents=True)
+        binary = binary_dir / f"{decl.model_identifier}{fmpy.sharedLibraryExtension}"
+        cmd = [cc, *CFLAGS, f"-I{sources}", f"-I{fmi_headers_dir()}", "-o", str(binary),
+               *[str(sources / f) for f in c_files], "-lm"]
+        result = subprocess.run(cmd, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise BuildError(f"compiling {decl.model_identifier} failed:\n{' '.join(cmd)}\n{result.stderr}")
+        _zip(root, target, key)
+    return target
+
+
+def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False) -> dict[str, Path]:
+    """Build every declared FMU; returns {model_identifier: path}."""
+    return {ident: build_fmu(decl, out_dir, force) for ident, decl in ALL.items()}

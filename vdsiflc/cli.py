@@ -1,0 +1,42 @@
+"""The `vdsiflc` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from vdsiflc.builder import DEFAULT_OUT, BuildError, build_all
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    from fmpy.validation import validate_fmu
+
+    fmus = build_all(Path(args.out), force=args.force)
+    failed = False
+    for path in fmus.values():
+        problems = validate_fmu(str(path))
+        print(path)
+        for p in problems:
+            print(f"  invalid: {p}", file=sys.stderr)
+        failed |= bool(problems)
+    return 1 if failed else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("build", help="build the FMUs (only what changed), validate them, print their paths")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help=f"output folder (default: {DEFAULT_OUT})")
+    p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
+    p.set_defaults(func=_cmd_build)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except BuildError as exc:
+        print(f"vdsiflc: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""Declaring an FMU's interface once, in Python (the pythonfmu idea, for C models).
+
+A `ModelDeclaration` lists every variable with its type, causality, variability, start
+value, range, unit and description. Everything else is derived from it: the value
+references (the position in the list), the FMI 2.0 modelDescription.xml
+(`vdsiflc.fmi2_description`), the C interface the model includes (`vdsiflc.c_interface`)
+and the GUID, which is a hash of the interface so that the same declaration always gives
+the same GUID. Nothing here is specific to one FMI version: an FMI 3.0 description is
+another writer over the same declaration.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import uuid
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+VarType = Literal["Real", "Integer", "Boolean"]
+Causality = Literal["parameter", "input", "output", "local"]
+Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
+
+_TYPES = ("Real", "Integer", "Boolean")
+_CAUSALITIES = ("parameter", "input", "output", "local")
+_VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable. `min_open`/`max_open` make a bound exclusive: FMI's min/max are
+    inclusive, so the XML carries the bound and the C wrapper also refuses the bound itself."""
+
+    name: str
+    type: VarType
+    causality: Causality
+    variability: Variability
+    description: str
+    start: float | int | bool | None = None
+    min: float | None = None
+    max: float | None = None
+    min_open: bool = False
+    max_open: bool = False
+    unit: str | None = None
+
+    def __post_init__(self) -> None:
+        if not _NAME.match(self.name):
+            raise ValueError(f"variable name {self.name!r} is not a structured FMI name")
+        if self.type not in _TYPES:
+            raise ValueError(f"{self.name}: type {self.type!r} is not one of {_TYPES}")
+        if self.causality not in _CAUSALITIES:
+            raise ValueError(f"{self.name}: causality {self.causality!r} is not one of {_CAUSALITIES}")
+        if self.variability not in _VARIABILITIES:
+            raise ValueError(f"{self.name}: variability {self.variability!r} is not one of {_VARIABILITIES}")
+        if self.type != "Real" and self.variability == "continuous":
+            raise ValueError(f"{self.name}: a {self.type} cannot be continuous")
+        if self.causality in ("parameter", "input") and self.start is None:
+            raise ValueError(f"{self.name}: a {self.causality} needs a start value")
+        if self.causality == "output" and self.start is not None:
+            raise ValueError(f"{self.name}: outputs are calculated and take no start value")
+        if self.type == "Boolean" and (self.min is not None or self.max is not None):
+            raise ValueError(f"{self.name}: a Boolean has no range")
+        if self.start is not None and self.type != "Boolean":
+            start = float(self.start)
+            if not math.isfinite(start):
+                raise ValueError(f"{self.name}: start value {self.start!r} is not finite")
+            if not self.in_range(start):
+                raise ValueError(f"{self.name}: start value {self.start} is outside {self.domain_text()}")
+
+    @property
+    def c_name(self) -> str:
+        """The field name in the C struct: `A[1,2]` becomes `A_1_2`."""
+        return re.sub(r"[\[\],]+", "_", self.name).rstrip("_")
+
+    @property
+    def initial(self) -> str | None:
+        """FMI's `initial` attribute, derived: parameters exact, outputs and locals calculated,
+        inputs none (FMI 2.0 gives inputs no `initial`)."""
+        if self.causality == "parameter":
+            return "exact"
+        if self.causality in ("output", "local"):
+            return "calculated"
+        return None
+
+    def in_range(self, value: float) -> bool:
+        lo = -math.inf if self.min is None else self.min
+        hi = math.inf if self.max is None else self.max
+        above = value > lo if self.min_open else value >= lo
+        below = value < hi if self.max_open else value <= hi
+        return above and below
+
+    def domain_text(self) -> str:
+        lo = "-inf" if self.min is None else f"{self.min:g}"
+        hi = "inf" if self.max is None else f"{self.max:g}"
+        return f"{'(' if self.min_open or self.min is None else '['}{lo}, {hi}{')' if self.max_open or self.max is None else ']'}"
+
+
+@dataclass(frozen=True)
+class ModelDeclaration:
+    """The interface of one FMU and what the builder needs to compile it."""
+
+    model_identifier: str  # the C/shared-library name, also the .fmu file name
+    model_name: str
+    description: str
+    version: str
+    variables: tuple[Variable, ...]
+    sources: tuple[str, ...]  # C sources, paths relative to fmu_src/
+    headers: tuple[str, ...]  # headers the sources include, relative to fmu_src/
+    log_categories: tuple[tuple[str, str], ...]
+    can_handle_variable_step: bool
+    default_step: float
+    default_stop: float
+
+    def __post_init__(self) -> None:
+        names = [v.name for v in self.variables]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"{self.model_identifier}: duplicate variable names {dupes}")
+        c_names = [v.c_name for v in self.variables]
+        if len(set(c_names)) != len(c_names):
+            raise ValueError(f"{self.model_identifier}: two variables map to the same C name")
+        if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", self.model_identifier):
+            raise ValueError(f"model identifier {self.model_identifier!r} is not a C identifier")
+
+    def value_reference(self, name: str) -> int:
+        for vr, v in enumerate(self.variables):
+            if v.name == name:
+                return vr
+        raise KeyError(f"{self.model_identifier} has no variable {name!r}")
+
+    def variable(self, name: str) -> Variable:
+        return self.variables[self.value_reference(name)]
+
+    @property
+    def unit_names(self) -> tuple[str, ...]:
+        seen: list[str] = []
+        for v in self.variables:
+            if v.unit and v.unit not in seen:
+                seen.append(v.unit)
+        return tuple(seen)
+
+    def interface_digest(self) -> str:
+        """SHA-256 of everything a tool relies on: identity, variables and capabilities.
+        Sources are not part of it: a bug fix in C keeps the GUID, a changed interface does not."""
+        interface = {
+            "model_identifier": self.model_identifier,
+            "model_name": self.model_name,
+            "version": self.version,
+            "variables": [asdict(v) for v in self.variables],
+            "log_categories": self.log_categories,
+            "can_handle_variable_step": self.can_handle_variable_step,
+        }
+        text = json.dumps(interface, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    @property
+    def guid(self) -> str:
+        return "{" + str(uuid.UUID(hex=self.interface_digest()[:32])) + "}"
