@@ -7,6 +7,7 @@
    step allocates nothing. */
 
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include "model.h"
@@ -71,17 +72,31 @@ static double scale_factor(const ModelVariables *v, double x) {
     return v->b;
 }
 
-/* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, over the ring buffer in two runs. */
+/* sum_{j=0..n-1} w[j] e[-j]. Four partial sums let the additions pipeline (the compiler may
+   not reassociate them itself); their order is fixed, so every run is bit-identical. */
+static double dot_backwards(const double *w, const double *e, size_t n) {
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t j = 0;
+    for (; j + 4 <= n; j += 4) {
+        s0 += w[j] * e[-(ptrdiff_t)j];
+        s1 += w[j + 1] * e[-(ptrdiff_t)(j + 1)];
+        s2 += w[j + 2] * e[-(ptrdiff_t)(j + 2)];
+        s3 += w[j + 3] * e[-(ptrdiff_t)(j + 3)];
+    }
+    for (; j < n; j++) s0 += w[j] * e[-(ptrdiff_t)j];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, over the ring buffer in two runs:
+   ring[p] back to ring[0], then ring[L-1] backwards. */
 static double gl_derivative(const ModelState *m, int idx) {
     const double *w = m->weights[idx];
-    const double *e = m->ring;
     const size_t L = m->plan.ring_len;
-    size_t jmax = m->n < m->plan.n_mem ? (size_t)m->n : m->plan.n_mem;
-    size_t p = (size_t)(m->n % L);
-    double sum = 0.0;
-    size_t first = jmax < p ? jmax : p;
-    for (size_t j = 0; j <= first; j++) sum += w[j] * e[p - j];
-    for (size_t j = first + 1; j <= jmax; j++) sum += w[j] * e[L + p - j];
+    const size_t terms = (m->n < m->plan.n_mem ? (size_t)m->n : m->plan.n_mem) + 1;
+    const size_t p = (size_t)(m->n % L);
+    const size_t first = terms < p + 1 ? terms : p + 1;
+    double sum = dot_backwards(w, m->ring + p, first);
+    if (terms > first) sum += dot_backwards(w + first, m->ring + L - 1, terms - first);
     return m->h_pow[idx] * sum;
 }
 
