@@ -37,9 +37,6 @@ class Slave:
     def _log(self, env, instance, status, category, message) -> None:
         self.messages.append((status, category.decode(), message.decode()))
 
-    def errors(self) -> list[str]:
-        return [m for status, _, m in self.messages if status >= 3]
-
     def set(self, **values) -> None:
         for name, value in values.items():
             kind = self.types[name]

@@ -2,7 +2,6 @@
 scale-factor selector (2.5) against direct evaluations of SPEC's formulas and its numbers."""
 
 import numpy as np
-import pytest
 import skfuzzy as fuzz
 
 from fmu_driver import run_controller

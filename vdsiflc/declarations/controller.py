@@ -7,10 +7,10 @@ range (that is Table 4 and belongs to the tuner).
 
 from vdsiflc.fmu_declaration import ModelDeclaration, Variable
 
-INF = None  # no bound
+NO_BOUND = None
 
 
-def _param(name, start, description, unit=None, lo=0.0, hi=INF, lo_open=True, hi_open=False, type="Real"):
+def _param(name, start, description, unit=None, lo=0.0, hi=NO_BOUND, lo_open=True, hi_open=False, type="Real"):
     return Variable(name, type, "parameter", "fixed", description, start=start, min=lo, max=hi,
                     min_open=lo_open and lo is not None, max_open=hi_open and hi is not None, unit=unit)
 
