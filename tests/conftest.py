@@ -34,5 +34,17 @@ def controller_md(controller_dir):
     return read_model_description(str(controller_dir))
 
 
+@pytest.fixture(scope="session")
+def plant_dir(fmus, tmp_path_factory) -> Path:
+    target = tmp_path_factory.mktemp("plant")
+    extract(str(fmus["vdsiflc_plant"]), str(target))
+    return target
+
+
+@pytest.fixture(scope="session")
+def plant_md(plant_dir):
+    return read_model_description(str(plant_dir))
+
+
 def have(tool: str) -> bool:
     return shutil.which(tool) is not None

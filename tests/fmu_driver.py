@@ -85,3 +85,34 @@ def run_controller(unzipdir, md, z_ref, z, h=0.01, start=0.0, stop=None, params=
         return result
     finally:
         s.free()
+
+
+PLANT_OUTPUTS = ("w", "q", "theta", "theta_deg", "z", "d", "d_wave", "d_strong", "u_applied")
+
+
+def run_plant(unzipdir, md, u, h, strong=0.0, params=None, outputs=PLANT_OUTPUTS, start=0.0):
+    """Step the plant with u[n] (and strong[n]) held over [t_n, t_n + h]; entry n of each
+    returned array is the output at t_n (entry 0: after initialisation)."""
+    u = np.asarray(u, float)
+    strong = np.broadcast_to(np.asarray(strong, float), u.shape)
+    n = len(u)
+    s = Slave(str(unzipdir), md)
+    try:
+        s.set(**(params or {}))
+        s.fmu.setupExperiment(startTime=start)
+        s.fmu.enterInitializationMode()
+        s.set(u=u[0], strong=strong[0])
+        s.fmu.exitInitializationMode()
+        vrs = [s.vr[o] for o in outputs]
+        in_vr = [s.vr["u"], s.vr["strong"]]
+        rec = np.empty((n + 1, len(outputs)))
+        rec[0] = s.fmu.getReal(vrs)
+        for i in range(n):
+            s.fmu.setReal(in_vr, [u[i], strong[i]])
+            s.fmu.doStep(currentCommunicationPoint=start + i * h, communicationStepSize=h)
+            rec[i + 1] = s.fmu.getReal(vrs)
+        result = {name: rec[:, j] for j, name in enumerate(outputs)}
+        result["t"] = start + h * np.arange(n + 1)
+        return result
+    finally:
+        s.free()

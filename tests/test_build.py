@@ -70,24 +70,30 @@ def test_guid_is_a_hash_of_the_interface():
     assert replace(CONTROLLER, sources=CONTROLLER.sources[:1]).guid == CONTROLLER.guid  # not the C code
 
 
-def test_c_interface_agrees_with_the_model_description(controller_md):
-    header = c_interface.header(CONTROLLER)
-    source = c_interface.source(CONTROLLER)
+@pytest.mark.parametrize("ident", sorted(ALL))
+def test_c_interface_agrees_with_the_model_description(fmus, ident):
+    decl = ALL[ident]
+    md = read_model_description(str(fmus[ident]))
+    header = c_interface.header(decl)
+    source = c_interface.source(decl)
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
-    for v in controller_md.modelVariables:
+    for v in md.modelVariables:
         assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
-        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, \w+\), ([^,]+), ([^,]+), ([^,]+),'
+        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), ([^,]+), ([^,]+), ([^,]+),'
                         % re.escape(v.name), source)
         assert row, v.name
         assert row.group(1) == f"VT_{v.type.upper()}"
         assert row.group(2) == f"CAUS_{v.causality.upper()}"
-        if v.start is not None:
-            assert float(row.group(4)) == float(v.start)
+        c_float = lambda text: float(text.replace("INFINITY", "inf"))
+        if v.type == "Boolean":
+            assert c_float(row.group(4)) == (1.0 if v.start == "true" else 0.0)
+        elif v.start is not None:
+            assert c_float(row.group(4)) == float(v.start)
         if v.min is not None:
-            assert float(row.group(5)) == float(v.min)
+            assert c_float(row.group(5)) == float(v.min)
         if v.max is not None:
-            assert float(row.group(6)) == float(v.max)
-    assert controller_md.guid in header
+            assert c_float(row.group(6)) == float(v.max)
+    assert md.guid in header
 
 
 def test_model_structure_lists_every_output(controller_md):

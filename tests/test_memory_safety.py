@@ -15,7 +15,7 @@ from vdsiflc.builder import fmi_headers_dir
 HARNESS = Path(__file__).parent / "c" / "fmu_lifecycle.c"
 
 
-@pytest.fixture(scope="module", params=["vdsiflc_controller"])
+@pytest.fixture(scope="module", params=["vdsiflc_controller", "vdsiflc_plant"])
 def fmu_sources(request, fmus, tmp_path_factory):
     root = tmp_path_factory.mktemp(request.param)
     extract(str(fmus[request.param]), str(root))

@@ -25,7 +25,10 @@ def _number(value: float | int | bool, type_: str) -> str:
         return "true" if value else "false"
     if type_ == "Integer":
         return str(int(value))
-    return repr(float(value))
+    value = float(value)
+    if math.isinf(value):  # xs:double spells infinity INF
+        return "INF" if value > 0 else "-INF"
+    return repr(value)
 
 
 def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
@@ -42,9 +45,9 @@ def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
     type_attrs: dict[str, str] = {}
     if v.start is not None:
         type_attrs["start"] = _number(v.start, v.type)
-    if v.min is not None:
+    if v.min is not None and math.isfinite(v.min):
         type_attrs["min"] = _number(v.min, v.type)
-    if v.max is not None:
+    if v.max is not None and math.isfinite(v.max):
         type_attrs["max"] = _number(v.max, v.type)
     if v.unit:
         type_attrs["unit"] = v.unit

@@ -32,7 +32,9 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
 @dataclass(frozen=True)
 class Variable:
     """One scalar variable. `min_open`/`max_open` make a bound exclusive: FMI's min/max are
-    inclusive, so the XML carries the bound and the C wrapper also refuses the bound itself."""
+    inclusive, so the XML carries the bound and the C wrapper also refuses the bound itself.
+    No bound (None) means open at infinity: -inf and inf are refused. To admit inf (a limit
+    that can be switched off), give `max=math.inf` explicitly."""
 
     name: str
     type: VarType
@@ -65,8 +67,8 @@ class Variable:
             raise ValueError(f"{self.name}: a Boolean has no range")
         if self.start is not None and self.type != "Boolean":
             start = float(self.start)
-            if not math.isfinite(start):
-                raise ValueError(f"{self.name}: start value {self.start!r} is not finite")
+            if math.isnan(start):
+                raise ValueError(f"{self.name}: start value is NaN")
             if not self.in_range(start):
                 raise ValueError(f"{self.name}: start value {self.start} is outside {self.domain_text()}")
 
@@ -85,17 +87,24 @@ class Variable:
             return "calculated"
         return None
 
+    @property
+    def lower(self) -> tuple[float, bool]:
+        """(bound, open) with None as an open -inf."""
+        return (-math.inf, True) if self.min is None else (self.min, self.min_open)
+
+    @property
+    def upper(self) -> tuple[float, bool]:
+        return (math.inf, True) if self.max is None else (self.max, self.max_open)
+
     def in_range(self, value: float) -> bool:
-        lo = -math.inf if self.min is None else self.min
-        hi = math.inf if self.max is None else self.max
-        above = value > lo if self.min_open else value >= lo
-        below = value < hi if self.max_open else value <= hi
+        (lo, lo_open), (hi, hi_open) = self.lower, self.upper
+        above = value > lo if lo_open else value >= lo
+        below = value < hi if hi_open else value <= hi
         return above and below
 
     def domain_text(self) -> str:
-        lo = "-inf" if self.min is None else f"{self.min:g}"
-        hi = "inf" if self.max is None else f"{self.max:g}"
-        return f"{'(' if self.min_open or self.min is None else '['}{lo}, {hi}{')' if self.max_open or self.max is None else ']'}"
+        (lo, lo_open), (hi, hi_open) = self.lower, self.upper
+        return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
 
 
 @dataclass(frozen=True)

@@ -196,8 +196,7 @@ static int in_domain(const VariableInfo *info, double x) {
 }
 
 static const char *domain_text(const VariableInfo *info, char *buf, size_t n) {
-    snprintf(buf, n, "%c%g, %g%c", info->min_open || isinf(info->min) ? '(' : '[', info->min,
-             info->max, info->max_open || isinf(info->max) ? ')' : ']');
+    snprintf(buf, n, "%c%g, %g%c", info->min_open ? '(' : '[', info->min, info->max, info->max_open ? ')' : ']');
     return buf;
 }
 
@@ -230,7 +229,8 @@ static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *i
         !(s->state & (ST_INSTANTIATED | ST_INIT)))
         return fail(s, fn, "'%s' is a fixed parameter: it can be set only before the end of "
                     "initialisation (state: %s); call fmi2Reset to change it", info->name, state_name(s->state));
-    if (!isfinite(x)) return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
+    if (isnan(x) || (isinf(x) && !in_domain(info, x)))
+        return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
     if (!in_domain(info, x))
         return fail(s, fn, "'%s' = %.17g is outside its domain %s", info->name, x,
                     domain_text(info, dom, sizeof dom));
@@ -577,7 +577,7 @@ static fmi2Status read_blob(Instance *s, const char *fn, const unsigned char *p,
         const VariableInfo *info = &model_variables[i];
         const unsigned char *field = (const unsigned char *)&v + info->offset;
         double val = info->type == VT_REAL ? *(const double *)field : (double)*(const int32_t *)field;
-        int ok = isfinite(val) && (info->causality == CAUS_OUTPUT || in_domain(info, val));
+        int ok = info->causality == CAUS_OUTPUT ? isfinite(val) : in_domain(info, val);
         if (info->type == VT_BOOLEAN) ok = val == 0.0 || val == 1.0;
         if (!ok) return fail(s, fn, "FMU state holds an invalid value %g for '%s'", val, info->name);
     }

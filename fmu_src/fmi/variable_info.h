@@ -17,7 +17,8 @@ typedef struct {
     size_t offset;    /* of the field in ModelVariables */
     double start;     /* Integer and Boolean values are held as doubles here */
     double min, max;  /* -INFINITY / INFINITY when unbounded */
-    int min_open, max_open;  /* 1: the bound itself is outside the domain */
+    int min_open, max_open;  /* 1: the bound itself is outside the domain (always so for an
+                                absent bound, so that infinities are refused) */
 } VariableInfo;
 
 #endif /* VARIABLE_INFO_H */

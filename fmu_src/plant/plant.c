@@ -1,0 +1,309 @@
+/* DSRV depth plane with conventional and internal waves (SPEC.md section 1).
+
+   State X = [w, q, theta, z, wave x1, wave x2, strong x1, strong x2]. Each wave filter is
+   h(s) = K s / (s^2 + 2 zeta w0 s + w0^2) in the realisation x1' = x2,
+   x2' = -w0^2 x1 - 2 zeta w0 x2 + n, output K x2, with K = 2 zeta w0 sigma. The disturbance
+   d = K_w x2_wave + strong K_s x2_strong enters dz/dt (E = [0, 0, 0, 1]).
+
+   Integration is exact: over an internal step of length dt the held inputs V = [u, n_wave,
+   n_strong] and the state advance as X+ = Phi X + Gamma V, where [[Phi, Gamma], [0, I]] =
+   expm([[F, G], [0, 0]] dt). The exponential is computed by scaling and squaring with a
+   degree-18 Taylor core: the scaled matrix has 1-norm <= 1/2, so the truncation error is below
+   0.5^19 / 19! * e^0.5 ~ 3e-23 relative, far under rounding; what remains is rounding, about
+   (squarings + 18) unit roundoffs times the growth of the squarings, ~1e-15 here. F depends on
+   the gate `strong`, so transitions are cached per (gate, dt): a new pair costs one
+   exponential (no heap), the common case none.
+
+   Noise: per internal step of length dt each filter gets one N(0, noise_psd / dt) sample,
+   both from one Box-Muller pair of the instance's xoshiro256** generator (seeded by
+   splitmix64 from `seed`), drawn whether or not the internal wave is gated on, so the sea
+   does not depend on the mission timeline. */
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "model.h"
+
+#define NX 8
+#define NV 3
+#define NA (NX + NV)
+#define N_CACHE 4
+#define TAYLOR_DEGREE 18
+#define MAX_INTERNAL_STEPS 100000000.0
+
+typedef struct {
+    int used;
+    double gate, dt;
+    uint64_t last_use;
+    double phi[NX][NX];
+    double gamma[NX][NV];
+} Transition;
+
+struct ModelState {
+    Host host;
+    int initialised;
+    double x[NX];
+    uint64_t rng[4];
+    double gate;      /* strong, as used over the last step */
+    double u_applied; /* u after the limit, as used over the last step */
+    uint64_t clock;   /* for the cache's least-recently-used choice */
+    Transition cache[N_CACHE];
+};
+
+/* ---------------------------------------------------------------- random numbers */
+
+static uint64_t splitmix64(uint64_t *s) {
+    uint64_t z = (*s += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+
+static uint64_t xoshiro256ss(uint64_t s[4]) {
+    uint64_t result = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
+    s[2] ^= s[0];
+    s[3] ^= s[1];
+    s[1] ^= s[2];
+    s[0] ^= s[3];
+    s[2] ^= t;
+    s[3] = rotl(s[3], 45);
+    return result;
+}
+
+static void seed_rng(uint64_t s[4], uint64_t seed) {
+    for (int i = 0; i < 4; i++) s[i] = splitmix64(&seed);
+}
+
+/* Two independent standard normals (Box-Muller); u1 in (0, 1] keeps the log finite. */
+static void normal_pair(uint64_t s[4], double *a, double *b) {
+    const double two_pi = 6.283185307179586476925286766559;
+    double u1 = ((xoshiro256ss(s) >> 11) + 1) * 0x1.0p-53;
+    double u2 = (xoshiro256ss(s) >> 11) * 0x1.0p-53;
+    double r = sqrt(-2.0 * log(u1));
+    *a = r * cos(two_pi * u2);
+    *b = r * sin(two_pi * u2);
+}
+
+/* ---------------------------------------------------------------- exact discretisation */
+
+static void matmul(double a[NA][NA], double b[NA][NA], double out[NA][NA]) /* (C99 cannot pass 2-D arrays as const) */ {
+    for (int i = 0; i < NA; i++)
+        for (int j = 0; j < NA; j++) {
+            double sum = 0.0;
+            for (int k = 0; k < NA; k++) sum += a[i][k] * b[k][j];
+            out[i][j] = sum;
+        }
+}
+
+/* out = expm(m): scaling and squaring, Taylor core in Horner form. */
+static void expm(double m[NA][NA], double out[NA][NA]) {
+    double norm = 0.0;
+    for (int j = 0; j < NA; j++) {
+        double col = 0.0;
+        for (int i = 0; i < NA; i++) col += fabs(m[i][j]);
+        norm = fmax(norm, col);
+    }
+    int squarings = norm > 0.5 ? (int)ceil(log2(norm / 0.5)) : 0;
+    double scale = ldexp(1.0, -squarings);
+    double a[NA][NA], t[NA][NA], tmp[NA][NA];
+    for (int i = 0; i < NA; i++)
+        for (int j = 0; j < NA; j++) {
+            a[i][j] = m[i][j] * scale;
+            t[i][j] = i == j;
+        }
+    for (int k = TAYLOR_DEGREE; k >= 1; k--) { /* t = I + a t / k */
+        matmul(a, t, tmp);
+        for (int i = 0; i < NA; i++)
+            for (int j = 0; j < NA; j++) t[i][j] = (i == j) + tmp[i][j] / k;
+    }
+    for (int s = 0; s < squarings; s++) {
+        matmul(t, t, tmp);
+        memcpy(t, tmp, sizeof t);
+    }
+    memcpy(out, t, sizeof t);
+}
+
+static double wave_gain(const ModelVariables *v, double sigma) {
+    return v->waves ? 2.0 * v->zeta * v->w0 * sigma : 0.0;
+}
+
+/* [[F, G], [0, 0]] for the gate value `gate`. */
+static void augmented_matrix(const ModelVariables *v, double gate, double m[NA][NA]) {
+    memset(m, 0, sizeof(double) * NA * NA);
+    for (int i = 0; i < 4; i++) {
+        for (int j = 0; j < 4; j++) m[i][j] = v->A[i][j];
+        m[i][NX + 0] = v->B[i];
+    }
+    m[3][5] = wave_gain(v, v->sigma_w);
+    m[3][7] = gate * wave_gain(v, v->sigma_w_strong);
+    for (int f = 4; f <= 6; f += 2) { /* the two wave filters */
+        m[f][f + 1] = 1.0;
+        m[f + 1][f] = -v->w0 * v->w0;
+        m[f + 1][f + 1] = -2.0 * v->zeta * v->w0;
+    }
+    m[5][NX + 1] = 1.0;
+    m[7][NX + 2] = 1.0;
+}
+
+static const Transition *transition(ModelState *m, const ModelVariables *v, double gate, double dt) {
+    Transition *slot = &m->cache[0];
+    for (int i = 0; i < N_CACHE; i++) {
+        Transition *c = &m->cache[i];
+        if (c->used && c->gate == gate && c->dt == dt) {
+            c->last_use = ++m->clock;
+            return c;
+        }
+        if (!c->used || c->last_use < slot->last_use) slot = c;
+    }
+    double mat[NA][NA], e[NA][NA];
+    augmented_matrix(v, gate, mat);
+    for (int i = 0; i < NA; i++)
+        for (int j = 0; j < NA; j++) mat[i][j] *= dt;
+    expm(mat, e);
+    for (int i = 0; i < NX; i++) {
+        for (int j = 0; j < NX; j++) slot->phi[i][j] = e[i][j];
+        for (int j = 0; j < NV; j++) slot->gamma[i][j] = e[i][NX + j];
+    }
+    slot->used = 1;
+    slot->gate = gate;
+    slot->dt = dt;
+    slot->last_use = ++m->clock;
+    m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
+                "transition for dt = %.17g s, strong = %g computed", dt, gate);
+    return slot;
+}
+
+static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
+    const Transition *tr = transition(m, v, m->gate, dt);
+    double held[NV] = { m->u_applied, 0.0, 0.0 }, next[NX];
+    if (v->waves) {
+        double sd = sqrt(v->noise_psd / dt);
+        normal_pair(m->rng, &held[1], &held[2]);
+        held[1] *= sd;
+        held[2] *= sd;
+    }
+    for (int i = 0; i < NX; i++) {
+        double sum = 0.0;
+        for (int j = 0; j < NX; j++) sum += tr->phi[i][j] * m->x[j];
+        for (int j = 0; j < NV; j++) sum += tr->gamma[i][j] * held[j];
+        next[i] = sum;
+    }
+    memcpy(m->x, next, sizeof next);
+}
+
+static double limited(const ModelVariables *v) {
+    return fmax(-v->u_max, fmin(v->u_max, v->u));
+}
+
+static void set_outputs(const ModelState *m, ModelVariables *v) {
+    v->w = m->x[0];
+    v->q = m->x[1];
+    v->theta = m->x[2];
+    v->theta_deg = m->x[2] * (180.0 / 3.14159265358979323846);
+    v->z = m->x[3];
+    v->d_wave = wave_gain(v, v->sigma_w) * m->x[5];
+    v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[7];
+    v->d = v->d_wave + m->gate * v->d_strong;
+    v->u_applied = m->u_applied;
+}
+
+/* ---------------------------------------------------------------- model API */
+
+ModelState *model_new(const Host *host) {
+    ModelState *m = (ModelState *)host->alloc(host->ctx, 1, sizeof(ModelState));
+    if (m) m->host = *host;
+    return m;
+}
+
+void model_free(ModelState *m) {
+    if (m) m->host.dealloc(m->host.ctx, m);
+}
+
+void model_reset(ModelState *m) {
+    Host host = m->host;
+    memset(m, 0, sizeof *m);
+    m->host = host;
+}
+
+ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
+    (void)x;
+    model_reset(m); /* parameters may have changed: no cached transition survives */
+    for (int i = 0; i < 4; i++) m->x[i] = v->x0[i];
+    seed_rng(m->rng, (uint64_t)v->seed);
+    m->gate = v->strong;
+    m->u_applied = limited(v);
+    m->initialised = 1;
+    set_outputs(m, v);
+    return MODEL_OK;
+}
+
+ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) {
+    (void)t;
+    double ratio = h / v->h_int;
+    if (ratio > MAX_INTERNAL_STEPS) {
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
+                    "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
+        return MODEL_ERROR;
+    }
+    /* whole internal steps, then the remainder as one shorter step; a remainder below
+       1e-9 h_int is the round-off of h / h_int, not a step */
+    double whole = floor(ratio + 1e-9);
+    double rest = h - whole * v->h_int;
+    if (rest < 1e-9 * v->h_int) rest = 0.0;
+    m->gate = v->strong;
+    m->u_applied = limited(v);
+    for (double i = 0; i < whole; i++) internal_step(m, v, v->h_int);
+    if (rest > 0.0) internal_step(m, v, rest);
+    set_outputs(m, v);
+    return MODEL_OK;
+}
+
+/* Blob share: u64 initialised; f64 x[NX]; u64 rng[4]; f64 gate; f64 u_applied. The cache is
+   not part of the state: it is rebuilt on demand. */
+size_t model_state_size(const ModelState *m) {
+    BlobWriter w = { NULL, 0 };
+    model_state_write(m, &w);
+    return w.pos;
+}
+
+void model_state_write(const ModelState *m, BlobWriter *w) {
+    blob_put_u64(w, (uint64_t)m->initialised);
+    for (int i = 0; i < NX; i++) blob_put_f64(w, m->x[i]);
+    for (int i = 0; i < 4; i++) blob_put_u64(w, m->rng[i]);
+    blob_put_f64(w, m->gate);
+    blob_put_f64(w, m->u_applied);
+}
+
+ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
+                             int apply) {
+    (void)x;
+    uint64_t initialised = blob_get_u64(r);
+    double state[NX], gate, u_applied;
+    uint64_t rng[4];
+    for (int i = 0; i < NX; i++) state[i] = blob_get_f64(r);
+    for (int i = 0; i < 4; i++) rng[i] = blob_get_u64(r);
+    gate = blob_get_f64(r);
+    u_applied = blob_get_f64(r);
+    const char *why = NULL;
+    if (r->failed) why = "truncated";
+    else if (initialised > 1) why = "a bad 'initialised' flag";
+    else if (initialised && !(rng[0] | rng[1] | rng[2] | rng[3])) why = "an all-zero generator state";
+    else if (!(gate >= 0.0 && gate <= 1.0) || !(fabs(u_applied) <= v->u_max)) why = "inputs out of range";
+    for (int i = 0; !why && i < NX; i++)
+        if (!isfinite(state[i])) why = "a non-finite state";
+    if (why) {
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, "plant state rejected: %s", why);
+        return MODEL_ERROR;
+    }
+    if (!apply) return MODEL_OK;
+    model_reset(m);
+    memcpy(m->x, state, sizeof state);
+    memcpy(m->rng, rng, sizeof rng);
+    m->gate = gate;
+    m->u_applied = u_applied;
+    m->initialised = (int)initialised;
+    return MODEL_OK;
+}

@@ -1,0 +1,90 @@
+"""The plant-and-wave FMU's interface: the DSRV depth-plane vehicle with wave and
+internal-wave disturbance (SPEC.md section 1).
+
+Every entry of A and B and the initial state is a parameter, so another vehicle is a
+parameter set. The internal-wave gate `strong` is an input: the mission timeline belongs to
+the scenario that drives the master, not to the FMU.
+"""
+
+import math
+
+from vdsiflc.fmu_declaration import ModelDeclaration, Variable
+
+A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
+          (3.2219, -3.1309, -44.6794, 0.0),
+          (0.0, 1.0, 0.0, 0.0),
+          (1.0, 0.0, -4.11, 0.0))
+B_DSRV = (0.4147, -3.6757, 0.0, 0.0)
+STATES = (("w", "heave velocity", "m/s"), ("q", "pitch rate", "rad/s"),
+          ("theta", "pitch angle", "rad"), ("z", "depth (positive down)", "m"))
+
+
+def _param(name, start, description, unit=None, lo=None, hi=None, lo_open=False, hi_open=False, type="Real"):
+    return Variable(name, type, "parameter", "fixed", description, start=start, min=lo, max=hi,
+                    min_open=lo_open, max_open=hi_open, unit=unit)
+
+
+def _output(name, description, unit=None):
+    return Variable(name, "Real", "output", "continuous", description, unit=unit)
+
+
+_MATRIX = tuple(
+    _param(f"A[{i + 1},{j + 1}]", A_DSRV[i][j], f"state matrix: d{STATES[i][0]}/dt per unit {STATES[j][0]}")
+    for i in range(4) for j in range(4))
+_INPUT = tuple(_param(f"B[{i + 1}]", B_DSRV[i], f"input matrix: d{STATES[i][0]}/dt per unit u") for i in range(4))
+_INITIAL = tuple(_param(f"x0[{i + 1}]", 0.0, f"initial {STATES[i][1]}", unit=STATES[i][2]) for i in range(4))
+
+VARIABLES = (
+    Variable("u", "Real", "input", "continuous", "stern-plane command (held over each communication step)",
+             start=0.0),
+    Variable("strong", "Real", "input", "continuous",
+             "internal-wave gate: 0 = off, 1 = on, values between scale the internal wave", start=0.0,
+             min=0.0, max=1.0),
+    _output("w", "heave velocity", "m/s"),
+    _output("q", "pitch rate", "rad/s"),
+    _output("theta", "pitch angle", "rad"),
+    _output("theta_deg", "pitch angle", "deg"),
+    _output("z", "depth (positive down)", "m"),
+    _output("d", "disturbance on dz/dt: d_wave + strong * d_strong", "m/s"),
+    _output("d_wave", "conventional-wave disturbance", "m/s"),
+    _output("d_strong", "internal-wave disturbance before the gate", "m/s"),
+    _output("u_applied", "command applied over the last step, after the limit u_max"),
+    *_MATRIX,
+    *_INPUT,
+    *_INITIAL,
+    _param("u_max", math.inf, "actuator limit: |u| is clipped to u_max (inf = no limit)", lo=0.0, lo_open=True,
+           hi=math.inf),
+    _param("h_int", 0.005, "internal step; a communication step that is not a multiple is split", unit="s",
+           lo=0.0, lo_open=True, hi=10.0),
+    _param("waves", True, "disturbance on (conventional and internal waves)", type="Boolean"),
+    _param("noise_psd", 0.01, "power spectral density S of the white noise driving both wave filters",
+           lo=0.0),
+    _param("zeta", 0.1, "relative damping of the wave filters", lo=0.0, lo_open=True),
+    _param("w0", 1.2, "peak frequency of the wave spectrum", unit="rad/s", lo=0.0, lo_open=True),
+    _param("sigma_w", 0.5, "conventional wave strength", lo=0.0),
+    _param("sigma_w_strong", 5.0, "internal-wave strength", lo=0.0),
+    _param("seed", 1, "seed of the instance's noise generator", type="Integer", lo=0, hi=2**31 - 1),
+)
+
+PLANT = ModelDeclaration(
+    model_identifier="vdsiflc_plant",
+    model_name="DSRV depth plane with waves",
+    description=(
+        "Depth-plane dynamics of the Deep Submergence Rescue Vehicle (Healey 1992) at 4.11 m/s, "
+        "dx/dt = A x + B u + E d, with conventional and internal waves from Fossen's linear wave "
+        "model driven by seeded white noise; integrated exactly (matrix exponential, zero-order hold)."
+    ),
+    version="0.1.0",
+    variables=VARIABLES,
+    sources=("fmi/fmi2_wrapper.c", "fmi/fmu_state.c", "plant/plant.c"),
+    headers=("fmi/model.h", "fmi/fmu_state.h", "fmi/variable_info.h"),
+    log_categories=(
+        ("logEvents", "transition matrices computed for a new internal step or gate value"),
+        ("logStatusWarning", "warnings"),
+        ("logStatusError", "errors, with the variable or argument at fault"),
+        ("logCalls", "every FMI call"),
+    ),
+    can_handle_variable_step=True,
+    default_step=0.01,
+    default_stop=120.0,
+)
