@@ -14,7 +14,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
-from fmu_driver import run_controller
+from fmu_driver import run_controller, run_plant
 from vdsiflc import c_interface
 from vdsiflc.builder import build_fmu
 from vdsiflc.declarations import ALL, CONTROLLER
@@ -45,21 +45,30 @@ def test_simulate_fmu_runs_it(controller_fmu):
     assert result["e"][0] == 20.0
 
 
-def test_sources_rebuild_with_fmpy_into_a_binary_that_gives_the_same_outputs(controller_fmu, controller_md,
-                                                                             controller_dir, tmp_path):
+def _signature_run(ident, unzipdir, md):
+    """A short run that exercises the model: the controller on a closing depth, the plant in a sea."""
+    if ident == "vdsiflc_controller":
+        z = 20 * (1 - np.exp(-0.1 * np.arange(500) * 0.01))
+        return run_controller(unzipdir, md, 20.0, z)
+    return run_plant(unzipdir, md, np.sin(0.01 * np.arange(500)), 0.01, strong=1.0)
+
+
+@pytest.mark.parametrize("ident", sorted(ALL))
+def test_sources_rebuild_with_fmpy_into_a_binary_that_gives_the_same_outputs(fmus, ident, tmp_path):
     assert shutil.which("cmake"), "fmpy.build needs cmake (.ci/run installs it)"
-    rebuilt = tmp_path / "rebuilt"
-    extract(str(controller_fmu), str(rebuilt))
-    binary = rebuilt / "binaries" / "linux64" / "vdsiflc_controller.so"
+    shipped, rebuilt = tmp_path / "shipped", tmp_path / "rebuilt"
+    extract(str(fmus[ident]), str(shipped))
+    extract(str(fmus[ident]), str(rebuilt))
+    binary = rebuilt / "binaries" / "linux64" / f"{ident}.so"
     binary.unlink()
     (tmp_path / "cmake").mkdir()
     build_platform_binary(str(rebuilt), build_dir=str(tmp_path / "cmake"))
     assert binary.is_file()
-    z = 20 * (1 - np.exp(-0.1 * np.arange(500) * 0.01))
-    ours = run_controller(controller_dir, controller_md, 20.0, z)
-    theirs = run_controller(rebuilt, controller_md, 20.0, z)
-    for name in ("u", "frac_derivative", "alpha", "scale"):
-        np.testing.assert_allclose(theirs[name], ours[name], rtol=1e-12, atol=1e-12)
+    md = read_model_description(str(shipped))
+    ours, theirs = _signature_run(ident, shipped, md), _signature_run(ident, rebuilt, md)
+    for name, values in ours.items():
+        if isinstance(values, np.ndarray):
+            np.testing.assert_allclose(theirs[name], values, rtol=1e-12, atol=1e-12, err_msg=name)
 
 
 def test_guid_is_a_hash_of_the_interface():
