@@ -1,0 +1,137 @@
+"""A co-simulation system: FMU components with start values, connections from outputs to
+inputs, and system inputs that the caller supplies as signals.
+
+Built in Python or read from an SSP system structure file (`cosim.ssp.read_ssd`), with the
+same meaning. `System.check()` compares the system with each FMU's model description and
+reports every unknown name, wrong causality and type mismatch before anything runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+from fmpy import read_model_description
+
+
+class SystemDescriptionError(ValueError):
+    """The system is inconsistent with its FMUs or its file; `problems` lists every finding."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("the system is not consistent with its FMUs:\n  " + "\n  ".join(problems))
+
+Port = tuple[str, str]  # (component name, variable name)
+
+
+def parse_port(text: str) -> Port:
+    """'controller.u' -> ('controller', 'u'); variable names may contain dots and brackets."""
+    comp, sep, var = text.partition(".")
+    if not sep or not comp or not var:
+        raise ValueError(f"{text!r} is not of the form component.variable")
+    return comp, var
+
+
+@dataclass
+class Component:
+    name: str
+    fmu: Path
+    start_values: dict[str, float | int | bool] = field(default_factory=dict)
+
+    @cached_property
+    def model_description(self):
+        if not Path(self.fmu).is_file():
+            raise SystemDescriptionError([f"component {self.name}: FMU {self.fmu} not found"])
+        return read_model_description(str(self.fmu))
+
+    @cached_property
+    def variables(self) -> dict:
+        return {v.name: v for v in self.model_description.modelVariables}
+
+
+@dataclass(frozen=True)
+class Connection:
+    source: Port
+    target: Port
+
+    def __str__(self) -> str:
+        return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
+
+
+@dataclass
+class System:
+    name: str = "system"
+    components: dict[str, Component] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
+    inputs: dict[str, list[Port]] = field(default_factory=dict)  # system input -> the ports it feeds
+    order: list[str] | None = None  # Gauss-Seidel order; None: derived (see cosim.master)
+
+    def add_component(self, name: str, fmu: str | Path, **start_values) -> Component:
+        if name in self.components:
+            raise ValueError(f"component {name!r} exists already")
+        self.components[name] = Component(name, Path(fmu), dict(start_values))
+        return self.components[name]
+
+    def connect(self, source: str, target: str) -> None:
+        self.connections.append(Connection(parse_port(source), parse_port(target)))
+
+    def add_input(self, name: str, *targets: str) -> None:
+        self.inputs.setdefault(name, []).extend(parse_port(t) for t in targets)
+
+    def _variable(self, port: Port, problems: list[str], what: str):
+        comp, var = port
+        if comp not in self.components:
+            problems.append(f"{what}: no component {comp!r}")
+            return None
+        try:
+            variables = self.components[comp].variables
+        except SystemDescriptionError as exc:
+            problems.extend(p for p in exc.problems if p not in problems)
+            return None
+        if var not in variables:
+            problems.append(f"{what}: {comp} has no variable {var!r}")
+            return None
+        return variables[var]
+
+    def check(self) -> None:
+        """Raise SystemDescriptionError listing every inconsistency; return quietly if none."""
+        problems: list[str] = []
+        for comp in self.components.values():
+            try:
+                comp.variables
+            except SystemDescriptionError as exc:
+                problems.extend(exc.problems)
+                continue
+            for name, value in comp.start_values.items():
+                v = self._variable((comp.name, name), problems, f"start value {comp.name}.{name}")
+                if v is not None and v.causality not in ("parameter", "input"):
+                    problems.append(f"start value {comp.name}.{name}: a {v.causality} cannot be given a start value")
+        fed: dict[Port, str] = {}
+        for c in self.connections:
+            src = self._variable(c.source, problems, f"connection {c}")
+            dst = self._variable(c.target, problems, f"connection {c}")
+            if src is not None and src.causality != "output":
+                problems.append(f"connection {c}: {'.'.join(c.source)} is a {src.causality}, not an output")
+            if dst is not None and dst.causality != "input":
+                problems.append(f"connection {c}: {'.'.join(c.target)} is a {dst.causality}, not an input")
+            if src is not None and dst is not None and src.type != dst.type:
+                problems.append(f"connection {c}: type mismatch, {src.type} -> {dst.type}")
+            if src is not None and src.type != "Real":
+                problems.append(f"connection {c}: only Real connections are supported")
+            if c.target in fed:
+                problems.append(f"connection {c}: {'.'.join(c.target)} is already fed by {fed[c.target]}")
+            fed[c.target] = ".".join(c.source)
+        for name, targets in self.inputs.items():
+            for port in targets:
+                v = self._variable(port, problems, f"system input {name}")
+                if v is not None and (v.causality != "input" or v.type != "Real"):
+                    problems.append(f"system input {name}: {'.'.join(port)} is not a Real input")
+                if port in fed:
+                    problems.append(f"system input {name}: {'.'.join(port)} is already fed by {fed[port]}")
+                fed[port] = f"system input {name}"
+        if self.order is not None:
+            if sorted(self.order) != sorted(self.components):
+                problems.append(f"order {self.order} does not list each component exactly once")
+        if problems:
+            raise SystemDescriptionError(problems)

@@ -1,0 +1,64 @@
+"""SPEC 3 metrics on synthetic signals with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vdsiflc.metrics import extremum, ise, itae, mission_metrics, settling_time
+from vdsiflc.scenario import Scenario, load_scenario
+
+DT = 0.001
+
+
+def test_settling_time_of_an_exponential_approach():
+    t = np.arange(0, 100, DT)
+    e = 20 * np.exp(-t / 5)
+    assert settling_time(t, e, 0.0, 100.0, 20.0) == pytest.approx(5 * math.log(50), abs=DT)
+
+
+def test_settling_time_is_the_last_entry_into_the_band():
+    t = np.arange(0, 60, DT)
+    e = np.where(t < 10, 5.0, 0.1)
+    e = np.where((t > 30) & (t < 31), 1.0, e)  # a late excursion beyond 2 % of 20 m = 0.4 m
+    assert settling_time(t, e, 0.0, 60.0, 20.0) == pytest.approx(31.0, abs=2 * DT)
+    assert settling_time(t, e, 0.0, 30.0, 20.0) == pytest.approx(10.0, abs=2 * DT)  # window ends before it
+    assert settling_time(t, np.full_like(t, 5.0), 0.0, 60.0, 20.0) == math.inf
+
+
+def test_itae_ise_extremum_closed_forms():
+    t = np.arange(0, 10 + DT / 2, DT)
+    assert itae(t, np.full_like(t, 3.0)) == pytest.approx(3.0 * 10**2 / 2, rel=1e-12)
+    assert itae(t, np.exp(-t)) == pytest.approx(1 - 11 * math.exp(-10), abs=1e-6)
+    assert itae(t, np.exp(-(t - 4)) * (t >= 4), t0=4.0) == pytest.approx(1 - 7 * math.exp(-6), abs=1e-5)
+    assert ise(t, np.sin(t), 0.0, math.pi) == pytest.approx(math.pi / 2, abs=1e-6)
+    x = np.where(np.abs(t - 3) < DT / 2, -3.0, np.where(np.abs(t - 6) < DT / 2, 2.0, 0.1))
+    assert extremum(t, x, 0, 10) == -3.0
+    assert extremum(t, x, 5, 10) == 2.0
+
+
+def test_mission_metrics_per_block_and_window():
+    sc = Scenario("s", "", 200.0, 1, (0.0, 100.0), (20.0, 40.0), ((60.0, 70.0),))
+    t = np.arange(0, 200 + DT / 2, DT)
+    z = np.where(t < 100, 20 * (1 - np.exp(-t / 4)), 20 + 20 * (1 - np.exp(-(t - 100) / 8)))
+    z = z + np.where((t > 60) & (t < 70), 3.0, 0.0)  # internal wave pushes the depth
+    q = np.where((t > 60) & (t < 70), 0.2, 0.0) + np.where(np.abs(t - 100.5) < 0.5, -0.7, 0.0)
+    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "z_ref", "plant.z", "plant.q", "plant.theta")])
+    r["time"], r["z_ref"], r["plant.z"], r["plant.q"] = t, np.where(t < 100, 20.0, 40.0), z, q
+    m = mission_metrics(r, sc)
+    # block 1: the step response ends where the internal wave begins (60 s)
+    assert m["blocks"][0]["settling_time"] == pytest.approx(4 * math.log(50), abs=2 * DT)
+    assert m["blocks"][1]["settling_time"] == pytest.approx(8 * math.log(50), abs=2 * DT)
+    assert m["blocks"][1]["q_extremum"] == -0.7
+    assert m["ise_q"][0]["ise"] == pytest.approx(0.04 * 10, rel=1e-3)
+    assert m["log_itae"] == pytest.approx(math.log(m["itae"]))
+
+
+def test_scenarios_load():
+    paper = load_scenario("paper_mission")
+    assert [b.z_ref for b in paper.blocks] == [20, 40, 20, 40] and paper.stop_time == 1440
+    assert [b.z_before for b in paper.blocks] == [0, 20, 40, 20]
+    assert paper.strong.sample(np.array([199.0, 200.0, 259.0, 260.0, 560.0])).tolist() == [0, 1, 1, 0, 1]
+    assert load_scenario("tuning").stop_time == 120
+    with pytest.raises(FileNotFoundError, match="known: paper_mission, tuning"):
+        load_scenario("nope")

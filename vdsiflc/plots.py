@@ -1,0 +1,55 @@
+"""Figures of depth-loop runs (matplotlib, written as PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "") -> Path:
+    """The layout of the paper's Figure 12 (depth and reference, heave velocity, pitch angle,
+    pitch rate), with the order and the scale factor in the lowest panels; one line per run."""
+    fig, axes = plt.subplots(6, 1, figsize=(11, 14), sharex=True)
+    first = next(iter(runs.values()))
+    axes[0].plot(first["time"], first["z_ref"], "k--", lw=1, label="reference")
+    for label, r in runs.items():
+        t = r["time"]
+        axes[0].plot(t, r["plant.z"], lw=1, label=label)
+        axes[1].plot(t, r["plant.w"], lw=0.8, label=label)
+        axes[2].plot(t, np.degrees(r["plant.theta"]), lw=0.8, label=label)
+        axes[3].plot(t, r["plant.q"], lw=0.8, label=label)
+        axes[4].plot(t, r["controller.alpha"], lw=0.8, label=label)
+        axes[5].plot(t, r["controller.scale"], lw=0.8, label=label)
+    for a, b in _windows(first):
+        for ax in axes:
+            ax.axvspan(a, b, color="tab:red", alpha=0.08, lw=0)
+    labels = ["depth z [m]", "heave w [m/s]", "pitch theta [deg]", "pitch rate q [rad/s]", "order alpha",
+              "scale factor"]
+    for ax, label in zip(axes, labels):
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].invert_yaxis()  # depth positive down
+    axes[0].legend(loc="lower right", fontsize=8)
+    axes[-1].set_xlabel("time [s] (shaded: internal waves)")
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _windows(r: np.ndarray) -> list[tuple[float, float]]:
+    if "strong" not in r.dtype.names:
+        return []
+    on = r["strong"] > 0
+    edges = np.flatnonzero(np.diff(on.astype(int)))
+    t = r["time"]
+    starts = [t[i + 1] for i in edges if not on[i]]
+    ends = [t[i + 1] for i in edges if on[i]]
+    return list(zip(starts, ends + [t[-1]] * (len(starts) - len(ends))))
