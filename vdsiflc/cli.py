@@ -31,6 +31,26 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from vdsiflc.tuning.command import tune
+
+    tune(args.config, args.pop, args.gens, args.seed, args.workers, args.dask, Path(args.out),
+         Path(args.resume) if args.resume else None)
+    return 0
+
+
+def _cmd_pick(args: argparse.Namespace) -> int:
+    from vdsiflc.tuning.pick import parse_pairs, pick, write_pick
+
+    row = pick(Path(args.run_dir), args.index, parse_pairs(args.weights, "weights") or None,
+               parse_pairs(",".join(args.max), "max"))
+    out = Path(args.out) if args.out else Path(args.run_dir) / "picked.ssv"
+    write_pick(Path(args.run_dir), row, out)
+    print(", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in row.items()))
+    print(out)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -48,6 +68,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(DEFAULT_OUT.parent / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
+    p.add_argument("--config", default="paper", help="tuning configuration: a name in models/tuning/ or a .toml file")
+    p.add_argument("--pop", type=int, default=100, help="population size (default 100)")
+    p.add_argument("--gens", type=int, default=100, help="generations (default 100)")
+    p.add_argument("--seed", type=int, default=1, help="random seed of NSGA-II (default 1)")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    group.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler address, or 'local' for a LocalCluster")
+    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "tune"), help="run folder")
+    p.add_argument("--resume", metavar="DIR", help="resume the run in DIR from its last checkpoint")
+    p.set_defaults(func=_cmd_tune)
+    p = sub.add_parser("pick", help="choose a solution from a tuning run's Pareto set; writes its .ssv")
+    p.add_argument("run_dir")
+    choice = p.add_mutually_exclusive_group(required=True)
+    choice.add_argument("--index", type=int, help="the solution's number (column # of pareto.csv)")
+    choice.add_argument("--weights", help="weights on the normalised objectives, e.g. ts=1,itae=1,q=2")
+    choice.add_argument("--max", action="append", default=[], help="upper bounds, e.g. q=0.8 (repeatable)")
+    p.add_argument("--out", help="where to write the .ssv (default RUN_DIR/picked.ssv)")
+    p.set_defaults(func=_cmd_pick)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

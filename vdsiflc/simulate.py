@@ -51,29 +51,44 @@ def _fmt(x: float, digits: int = 3) -> str:
     return "inf" if math.isinf(x) else f"{x:.{digits}f}"
 
 
-def report(metrics: dict, calm: dict, base: dict, base_calm: dict, paper: dict | None) -> str:
+def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None, paper: dict | None) -> str:
+    """The metrics as a table; the paper's numbers beside them for the paper mission, and the
+    SIFLC-B baseline's when it was run."""
     t6 = (paper or {}).get("table6", {})
     t7 = (paper or {}).get("table7", {})
-    lines = ["", "Per depth step (ours | paper Table 6; the paper's baseline is SIFLC-A, ours SIFLC-B: K_s = b)",
-             f"{'step':>4} {'t_s':>8} {'t_s calm':>8} {'paper':>8} | {'q_ext':>7} {'paper':>7} | "
-             f"{'theta_ext':>9} {'paper':>8} || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}"]
-    for i, (blk, cb, bb, bcb) in enumerate(zip(metrics["blocks"], calm["blocks"], base["blocks"], base_calm["blocks"])):
-        p = lambda key: t6.get(key, [math.nan] * 4)[i] if i < len(t6.get(key, [])) else math.nan
-        lines.append(f"{blk['block']:>4} {_fmt(blk['settling_time'], 2):>8} {_fmt(cb['settling_time'], 2):>8} "
-                     f"{_fmt(p('settling_time_vdsiflc'), 2):>8} | {blk['q_extremum']:7.3f} {p('q_extremum_vdsiflc'):7.3f} | "
-                     f"{blk['theta_extremum_deg']:9.2f} {p('theta_extremum_deg_vdsiflc'):8.2f} || "
-                     f"{_fmt(bb['settling_time'], 2):>9} {_fmt(bcb['settling_time'], 2):>7} "
+    pick = lambda table, key, i: table[key][i] if i < len(table.get(key, [])) else math.nan
+    head = f"{'step':>4} {'t_s':>8} {'t_s calm':>8}" + (f" {'paper':>8}" if paper else "") + \
+        f" | {'q_ext':>7}" + (f" {'paper':>7}" if paper else "") + f" | {'theta_ext':>9}" + \
+        (f" {'paper':>8}" if paper else "") + (f" || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}" if base else "")
+    lines = ["", "Per depth step" + (" (ours | paper Table 6, whose baseline is SIFLC-A; ours is SIFLC-B: K_s = b)"
+                                     if paper else ""), head]
+    for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"])):
+        line = f"{blk['block']:>4} {_fmt(blk['settling_time'], 2):>8} {_fmt(cb['settling_time'], 2):>8}"
+        line += f" {_fmt(pick(t6, 'settling_time_vdsiflc', i), 2):>8}" if paper else ""
+        line += f" | {blk['q_extremum']:7.3f}" + (f" {pick(t6, 'q_extremum_vdsiflc', i):7.3f}" if paper else "")
+        line += f" | {blk['theta_extremum_deg']:9.2f}" + (f" {pick(t6, 'theta_extremum_deg_vdsiflc', i):8.2f}"
+                                                          if paper else "")
+        if base:
+            bb, bcb = base["blocks"][i], base_calm["blocks"][i]
+            line += (f" || {_fmt(bb['settling_time'], 2):>9} {_fmt(bcb['settling_time'], 2):>7} "
                      f"{bb['q_extremum']:7.3f} {bb['theta_extremum_deg']:7.2f}")
-    lines.append(f"ITAE: e^{metrics['log_itae']:.4f} (paper VD-SIFLC e^{t6.get('log_itae_vdsiflc', math.nan)}); "
-                 f"SIFLC-B e^{base['log_itae']:.4f}")
+        lines.append(line)
+    itae_line = f"ITAE: e^{metrics['log_itae']:.4f} ({metrics['itae']:.6g})"
+    if paper:
+        itae_line += f"; paper VD-SIFLC e^{t6.get('log_itae_vdsiflc', math.nan)}"
+    if base:
+        itae_line += f"; SIFLC-B e^{base['log_itae']:.4f}"
+    lines.append(itae_line)
     if metrics["ise_q"]:
-        lines.append("ISE of q per internal-wave window (ours | paper Table 7): VD-SIFLC, SIFLC-B")
-        for i, (w, wb) in enumerate(zip(metrics["ise_q"], base["ise_q"])):
-            pv = t7.get("ise_q_vdsiflc", [])
-            pb = t7.get("ise_q_siflc_b", [])
-            lines.append(f"  [{w['window'][0]:6.0f}, {w['window'][1]:6.0f}] s: {w['ise']:.4f} {wb['ise']:.4f} | "
-                         f"{pv[i] if i < len(pv) else math.nan} {pb[i] if i < len(pb) else math.nan}")
-        lines.append("  (SPEC 1.2: the paper's ISE needs an internal wave ~10x stronger than its stated sigma_w = 5)")
+        lines.append("ISE of q per internal-wave window: VD-SIFLC" + (", SIFLC-B" if base else "") +
+                     (" | paper Table 7: VD-SIFLC, SIFLC-B" if paper else ""))
+        for i, w in enumerate(metrics["ise_q"]):
+            line = f"  [{w['window'][0]:6.0f}, {w['window'][1]:6.0f}] s: {w['ise']:.4f}"
+            line += f" {base['ise_q'][i]['ise']:.4f}" if base else ""
+            line += f" | {pick(t7, 'ise_q_vdsiflc', i)} {pick(t7, 'ise_q_siflc_b', i)}" if paper else ""
+            lines.append(line)
+        if paper:
+            lines.append("  (SPEC 1.2: the paper's ISE needs an internal wave ~10x stronger than its stated sigma_w = 5)")
     return "\n".join(lines)
 
 
@@ -101,9 +116,8 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
     progress.done()
     paper = tomllib.loads(Path(PAPER).read_text()) if sc.name == "paper_mission" else None
-    m = metrics["VD-SIFLC"]
-    b = metrics.get("SIFLC-B", m)
-    print(report(m, metrics["VD-SIFLC calm"], b, metrics.get("SIFLC-B calm", m), paper))
+    print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
+                 paper))
     for name in ("results.csv", "mission.png", "metrics.json"):
         print(out / name)
     return metrics

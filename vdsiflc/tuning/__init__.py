@@ -1,0 +1,1 @@
+"""NSGA-II tuning of the controller FMU's start parameters through the co-simulation master."""

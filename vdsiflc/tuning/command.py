@@ -1,0 +1,67 @@
+"""`vdsiflc tune`: set up or resume a run, pick the backend, run, write the outputs."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from vdsiflc.builder import DEFAULT_OUT, build_all
+from vdsiflc.tuning.backends import DaskBackend, PoolBackend, SerialBackend
+from vdsiflc.tuning.config import load_config
+from vdsiflc.tuning.nsga2 import load_checkpoint, new_run, run
+from vdsiflc.tuning.outputs import write_outputs
+
+
+def make_backend(config, workers: int | None, dask: str | None, fmu_dir: Path):
+    if dask:
+        return DaskBackend(config, dask, workers, fmu_dir)
+    if workers == 1:
+        return SerialBackend(config, fmu_dir)
+    return PoolBackend(config, workers, fmu_dir)
+
+
+def tune(config: str, pop: int, gens: int, seed: int, workers: int | None, dask: str | None, out: Path,
+         resume: Path | None = None) -> list[dict]:
+    fmu_dir = DEFAULT_OUT
+    build_all(fmu_dir)
+    if resume:
+        out = Path(resume)
+        state = load_checkpoint(out)
+        print(f"resuming {out}: {len(state.history)} of {state.generations} generations done", file=sys.stderr)
+    else:
+        if pop < 4 or gens < 1:
+            raise ValueError("--pop must be at least 4 and --gens at least 1")
+        out.mkdir(parents=True, exist_ok=True)
+        state = new_run(load_config(config), pop, gens, seed)
+    c = state.config
+    backend = make_backend(c, workers, dask, fmu_dir)
+    print(f"NSGA-II on {c.name}: {len(c.variables)} variables ({', '.join(c.names)}), population "
+          f"{state.pop_size}, {state.generations} generations, seed {state.seed}, "
+          f"{type(backend).__name__} with {backend.workers} worker(s)", file=sys.stderr)
+    try:
+        run(state, backend, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    finally:
+        backend.close()
+    rows = write_outputs(state, out)
+    print(summary(rows, c.names))
+    for name in ("pareto.csv", "pareto.png", "hypervolume.csv", "solutions/"):
+        print(out / name)
+    return rows
+
+
+PAPER_SPANS = {"k": (0.5, 4.8541), "b": (8.0, 14.5824), "a1": (3.0, 5.6459), "a2": (0.5, 1.9306),
+               "alpha3": (0.6937, 1.4123), "T_PWM": (0.1, 0.3), "D_PWM": (30.0, 37.9675),
+               "t_s": (25.5903, 99.6377), "log_ITAE": (14.1020, 15.3146), "q_max": (0.6575, 2.0584)}
+
+
+def summary(rows: list[dict], names: list[str]) -> str:
+    """The span of each column over the Pareto set, next to the paper's Table 5."""
+    lines = [f"Pareto set: {len(rows)} solutions", f"{'column':>10} {'min':>10} {'max':>10} | paper Table 5 span"]
+    for col in [*names, "t_s", "log_ITAE", "q_max", "theta_max_deg"]:
+        vals = [r[col] for r in rows if not math.isnan(r[col])]
+        paper = PAPER_SPANS.get(col)
+        ptxt = f"{paper[0]:g} .. {paper[1]:g}" if paper else "-"
+        if vals:
+            lines.append(f"{col:>10} {min(vals):10.4f} {max(vals):10.4f} | {ptxt}")
+    return "\n".join(lines)

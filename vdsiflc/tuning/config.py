@@ -1,0 +1,83 @@
+"""Tuning configuration (models/tuning/*.toml): decision variables and ranges, fixed start
+values, optional constraints, penalties and the hypervolume reference point."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vdsiflc.declarations import CONTROLLER
+from vdsiflc.scenario import MODELS
+
+TUNING = MODELS / "tuning"
+OBJECTIVES = ("settling_time", "itae", "q_max")  # all minimised (SPEC 4)
+METRICS = (*OBJECTIVES, "theta_max_deg")
+
+
+@dataclass(frozen=True)
+class TuningConfig:
+    name: str
+    scenario: str
+    step: float
+    variables: dict[str, tuple[float, float]]
+    fixed: dict = field(default_factory=dict)
+    constraints: dict[str, float] = field(default_factory=dict)
+    penalty: dict[str, float] = field(default_factory=dict)
+    hv_reference: tuple[float, float, float] = (120.0, 2.0e4, 3.0)
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name, (lo, hi) in self.variables.items():
+            try:
+                v = CONTROLLER.variable(name)
+            except KeyError:
+                problems.append(f"variable {name}: the controller FMU has no parameter {name!r}")
+                continue
+            if v.causality != "parameter" or v.type != "Real":
+                problems.append(f"variable {name}: only Real parameters can be tuned")
+            elif not (lo < hi and v.in_range(lo) and v.in_range(hi)):
+                problems.append(f"variable {name}: range [{lo}, {hi}] must be increasing and inside "
+                                f"the parameter's domain {v.domain_text()}")
+        for name in self.constraints:
+            if name not in METRICS:
+                problems.append(f"constraint {name}: not one of {', '.join(METRICS)}")
+        if problems:
+            raise ValueError("tuning configuration " + self.name + ":\n  " + "\n  ".join(problems))
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.variables)
+
+    @property
+    def bounds(self) -> tuple[list[float], list[float]]:
+        return [lo for lo, _ in self.variables.values()], [hi for _, hi in self.variables.values()]
+
+    def penalty_for(self, key: str) -> float:
+        return float(self.penalty.get(key, {"settling_time": 240.0, "itae": 1e7, "q_max": 10.0,
+                                            "constraint": 1e3, "max_depth_error": 100.0}[key]))
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "scenario": self.scenario, "step": self.step,
+                "variables": {k: list(v) for k, v in self.variables.items()}, "fixed": dict(self.fixed),
+                "constraints": dict(self.constraints), "penalty": dict(self.penalty),
+                "hv_reference": list(self.hv_reference)}
+
+
+def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = TUNING / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise FileNotFoundError(f"no tuning configuration {name_or_path!r}")
+    with open(path, "rb") as f:
+        data = tomllib.load(f)
+    ref = tuple(float(x) for x in data.get("hypervolume", {}).get("reference", (120.0, 2.0e4, 3.0)))
+    if len(ref) != 3 or not all(math.isfinite(x) and x > 0 for x in ref):
+        raise ValueError(f"{path}: hypervolume.reference must be three positive numbers")
+    return TuningConfig(
+        name=data.get("name", path.stem), scenario=data.get("scenario", "tuning"), step=float(data.get("step", 0.01)),
+        variables={k: (float(v[0]), float(v[1])) for k, v in data["variables"].items()},
+        fixed=dict(data.get("fixed", {})), constraints={k: float(v) for k, v in data.get("constraints", {}).items()},
+        penalty={k: float(v) for k, v in data.get("penalty", {}).items()}, hv_reference=ref)

@@ -1,0 +1,77 @@
+"""One candidate = one co-simulation run of the tuning scenario with the candidate's start
+values for the controller FMU. An evaluator is made once per worker: it keeps its FMU
+instances (cosim resets them between runs) and never reloads an FMU per candidate.
+
+A candidate whose run fails (an FMU error, a non-finite value) or diverges (|z_ref - z|
+beyond the configured bound) scores the configured penalty on every objective and a
+constraint violation, with the reason kept."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cosim.master import CosimError
+from vdsiflc.builder import DEFAULT_OUT
+from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.metrics import extremum, itae, settling_time
+from vdsiflc.scenario import load_scenario
+from vdsiflc.simulate import read_defaults
+from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
+
+RECORD = ["z_ref", "plant.z", "plant.q", "plant.theta"]
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    metrics: dict[str, float]      # settling_time, itae, q_max, theta_max_deg
+    objectives: tuple[float, ...]  # OBJECTIVES, penalised where needed
+    constraints: tuple[float, ...]  # <= 0 is feasible, one per configured constraint
+    reason: str | None = None      # why the candidate was penalised
+
+
+def candidate_metrics(result, scenario) -> dict[str, float]:
+    """SPEC 4 objectives of a single-step run: t_s (2 %), ITAE with t from the step, |q|_max;
+    and |theta|_max in degrees for constraints."""
+    block = scenario.blocks[0]
+    t, e = result["time"], result["z_ref"] - result["plant.z"]
+    a, b = block.t_start, block.t_end
+    return {"settling_time": settling_time(t, e, a, b, block.z_ref - block.z_before),
+            "itae": itae(t, e, t0=a),
+            "q_max": abs(extremum(t, result["plant.q"], a, b)),
+            "theta_max_deg": abs(extremum(t, np.degrees(result["plant.theta"]), a, b))}
+
+
+class CandidateEvaluator:
+    def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT):
+        self.config = config
+        self.scenario = load_scenario(config.scenario)
+        self.base = {**read_defaults(), **config.fixed}
+        self.loop = DepthLoop(step=config.step, record=RECORD, fmu_dir=fmu_dir)
+
+    def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:
+        c = self.config
+        return Evaluation(metrics or {k: math.nan for k in (*OBJECTIVES, "theta_max_deg")},
+                          tuple(c.penalty_for(k) for k in OBJECTIVES),
+                          tuple(c.penalty_for("constraint") for _ in c.constraints), reason)
+
+    def __call__(self, values: dict[str, float]) -> Evaluation:
+        try:
+            result = self.loop.run(self.scenario, {**self.base, **values})
+        except CosimError as exc:
+            return self.penalised(f"run failed: {str(exc).splitlines()[0]}")
+        error = result["z_ref"] - result["plant.z"]
+        bound = self.config.penalty_for("max_depth_error")
+        if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
+            return self.penalised(f"diverged: |z_ref - z| reached {np.max(np.abs(error)):.3g} m (bound {bound:g} m)")
+        m = candidate_metrics(result, self.scenario)
+        if math.isinf(m["settling_time"]):
+            return self.penalised("did not settle within the scenario", m)
+        g = tuple(m[k] - limit for k, limit in self.config.constraints.items())
+        return Evaluation(m, tuple(m[k] for k in OBJECTIVES), g)
+
+    def close(self) -> None:
+        self.loop.close()

@@ -1,0 +1,104 @@
+"""What a tuning run leaves in its folder: pareto.csv (the columns of the paper's Table 5),
+pareto.png (the front in 3-D and its pairwise projections), hypervolume.csv and .png,
+failures.csv, and solutions/solution_NN.ssv, one full controller parameter set per Pareto
+solution (what `vdsiflc simulate --params` takes)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from cosim.ssp import write_ssv  # noqa: E402
+from vdsiflc.simulate import read_defaults  # noqa: E402
+from vdsiflc.tuning.nsga2 import RunState, front  # noqa: E402
+
+METRIC_COLUMNS = ("t_s", "ITAE", "log_ITAE", "q_max", "theta_max_deg")
+
+
+def pareto_rows(state: RunState) -> list[dict]:
+    names = state.config.names
+    X, _ = front(state)
+    by_values = {tuple(r[n] for n in names): r for r in state.evaluated}
+    rows = []
+    for i, x in enumerate(X, start=1):
+        m = by_values[tuple(map(float, x))]
+        rows.append({"#": i, **{n: float(v) for n, v in zip(names, x)}, "t_s": m["settling_time"],
+                     "ITAE": m["itae"], "log_ITAE": math.log(m["itae"]), "q_max": m["q_max"],
+                     "theta_max_deg": m["theta_max_deg"]})
+    return rows
+
+
+def write_outputs(state: RunState, out: Path) -> list[dict]:
+    rows = pareto_rows(state)
+    columns = ["#", *state.config.names, *METRIC_COLUMNS]
+    _write_csv(out / "pareto.csv", columns, rows)
+    _write_csv(out / "hypervolume.csv", list(state.history[0]) if state.history else ["generation"], state.history)
+    _write_csv(out / "failures.csv", ["generation", "reason", *state.config.names], state.failures)
+    solutions = out / "solutions"
+    solutions.mkdir(exist_ok=True)
+    for old in solutions.glob("solution_*.ssv"):
+        old.unlink()
+    base = {**read_defaults(), **state.config.fixed}
+    for row in rows:
+        values = {**base, **{n: row[n] for n in state.config.names}}
+        write_ssv(solutions / f"solution_{row['#']:02d}.ssv", values, name=f"pareto_{row['#']:02d}",
+                  description=(f"{state.config.name} tuning, Pareto solution {row['#']}: t_s = {row['t_s']:.4g} s, "
+                               f"ITAE = e^{row['log_ITAE']:.4f}, |q|_max = {row['q_max']:.4g} rad/s"))
+    _front_figure(rows, out / "pareto.png")
+    _hypervolume_figure(state.history, out / "hypervolume.png")
+    return rows
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def read_pareto(run_dir: Path) -> list[dict]:
+    with open(Path(run_dir) / "pareto.csv", newline="") as f:
+        return [{k: (int(v) if k == "#" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def _front_figure(rows: list[dict], path: Path) -> None:
+    fig = plt.figure(figsize=(11, 9))
+    if rows:
+        ts, li, q = (np.array([r[k] for r in rows]) for k in ("t_s", "log_ITAE", "q_max"))
+        ax = fig.add_subplot(2, 2, 1, projection="3d")
+        ax.scatter(ts, li, q, c=q, cmap="viridis")
+        ax.set_xlabel("t_s [s]")
+        ax.set_ylabel("ln ITAE")
+        ax.set_zlabel("|q|_max [rad/s]")
+        for k, (x, y, xl, yl) in enumerate([(ts, li, "t_s [s]", "ln ITAE"), (ts, q, "t_s [s]", "|q|_max [rad/s]"),
+                                            (li, q, "ln ITAE", "|q|_max [rad/s]")], start=2):
+            a = fig.add_subplot(2, 2, k)
+            a.scatter(x, y, s=14)
+            for r, xi, yi in zip(rows, x, y):
+                a.annotate(str(r["#"]), (xi, yi), fontsize=6, alpha=0.6)
+            a.set_xlabel(xl)
+            a.set_ylabel(yl)
+            a.grid(alpha=0.3)
+    fig.suptitle(f"Pareto front: {len(rows)} solutions")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _hypervolume_figure(history: list[dict], path: Path) -> None:
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot([h["generation"] for h in history], [h["hypervolume"] for h in history], marker=".")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("hypervolume")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
