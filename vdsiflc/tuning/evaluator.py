@@ -62,7 +62,9 @@ class CandidateEvaluator:
         try:
             result = self.loop.run(self.scenario, {**self.base, **values})
         except CosimError as exc:
-            return self.penalised(f"run failed: {str(exc).splitlines()[0]}")
+            # the FMU's own first error message says why; the master's line says where
+            cause = next((line for line in exc.log if line.startswith("[Error]")), "")
+            return self.penalised(f"run failed: {str(exc).splitlines()[0]}" + (f": {cause}" if cause else ""))
         error = result["z_ref"] - result["plant.z"]
         bound = self.config.penalty_for("max_depth_error")
         if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
