@@ -1,0 +1,77 @@
+"""Benchmark: candidate evaluations per second, serially and with the local pool, in one
+run; optionally (--full) the wall time of a paper-sized NSGA-II run (population 100,
+100 generations: 10,000 evaluations of the 120 s tuning scenario).
+Usage: python tests/benchmarks/bench_tuning.py [--n 200] [--full] [--profile]"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from vdsiflc.builder import build_all
+from vdsiflc.tuning.backends import PoolBackend, SerialBackend
+from vdsiflc.tuning.config import load_config
+
+
+def candidates(config, n, seed=0):
+    rng = np.random.default_rng(seed)
+    lo, hi = map(np.array, config.bounds)
+    return [dict(zip(config.names, map(float, lo + rng.random(len(lo)) * (hi - lo)))) for _ in range(n)]
+
+
+def rate(backend, cands) -> float:
+    backend.evaluate(cands[:4])  # warm-up: workers build their evaluators
+    start = time.perf_counter()
+    backend.evaluate(cands)
+    return len(cands) / (time.perf_counter() - start)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--n", type=int, default=200, help="candidates per measurement")
+    parser.add_argument("--full", action="store_true", help="also time a paper-sized run (several minutes)")
+    parser.add_argument("--profile", action="store_true", help="profile serial evaluations")
+    args = parser.parse_args()
+    build_all()
+    config = load_config("paper")
+    cands = candidates(config, args.n)
+    serial = SerialBackend(config)
+    try:
+        serial_rate = rate(serial, cands)
+        if args.profile:
+            prof = cProfile.Profile()
+            prof.enable()
+            serial.evaluate(cands[:50])
+            prof.disable()
+            pstats.Stats(prof).sort_stats("cumtime").print_stats(12)
+    finally:
+        serial.close()
+    pool = PoolBackend(config, os.cpu_count())
+    try:
+        pool_rate = rate(pool, cands)
+    finally:
+        pool.close()
+    print(f"evaluations of the 120 s tuning scenario ({args.n} candidates):")
+    print(f"  serial:               {serial_rate:7.1f} evaluations/s ({1000 / serial_rate:.1f} ms each)")
+    print(f"  pool of {os.cpu_count()} processes:   {pool_rate:7.1f} evaluations/s")
+    print(f"  ratio pool / serial:  {pool_rate / serial_rate:.2f}")
+    print(f"  a 10,000-evaluation run would take about {10000 / pool_rate / 60:.1f} min on the pool")
+    if args.full:
+        out = tempfile.mkdtemp(prefix="vdsiflc-full-tune-")
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "vdsiflc.cli", "tune", "--pop", "100", "--gens", "100", "--seed", "1",
+                        "--out", out], check=True)
+        print(f"full run (population 100, 100 generations): {time.perf_counter() - start:.0f} s wall time; "
+              f"results in {out}")
+
+
+if __name__ == "__main__":
+    main()
