@@ -51,6 +51,14 @@ def _cmd_pick(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from vdsiflc.reproduce import reproduce
+
+    reproduce(Path(args.out), quick=args.quick, tune_dir=Path(args.tune_dir) if args.tune_dir else None,
+              progress=lambda line: print(line, file=sys.stderr, flush=True))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -87,6 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     choice.add_argument("--max", action="append", default=[], help="upper bounds, e.g. q=0.8 (repeatable)")
     p.add_argument("--out", help="where to write the .ssv (default RUN_DIR/picked.ssv)")
     p.set_defaults(func=_cmd_pick)
+    p = sub.add_parser("reproduce", help="the paper's figures and tables from the FMUs, next to the published numbers")
+    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "reproduce"), help="report folder")
+    p.add_argument("--quick", action="store_true", help="a reduced NSGA-II run (under two minutes in all)")
+    p.add_argument("--tune-dir", help="take Table 5 from this vdsiflc tune run instead of running NSGA-II")
+    p.set_defaults(func=_cmd_reproduce)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

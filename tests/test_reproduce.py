@@ -1,0 +1,88 @@
+"""`vdsiflc reproduce --quick`: every figure and table is there, and each number in the
+tables is what the metrics give for the run kept beside the report."""
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+from vdsiflc.metrics import mission_metrics
+from vdsiflc.scenario import load_scenario
+
+FIGURES = ("fig05_06_orders.png", "fig08_09_scales.png", "fig11_waves.png", "fig12_mission.png")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "reproduce", "--quick", "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, (out / "report.md").read_text(), json.loads((out / "tables.json").read_text())
+
+
+def table(md: str, heading: str) -> list[list[str]]:
+    """The rows of the first table after a heading."""
+    lines = md.split(f"## {heading}", 1)[1].splitlines()
+    start = next(i for i, l in enumerate(lines) if l.startswith("| "))
+    rows = []
+    for l in lines[start + 2:]:  # after the header and the separator
+        if not l.startswith("| "):
+            break
+        rows.append([c.strip() for c in re.split(r"(?<!\\)\|", l)[1:-1]])
+    return rows
+
+
+def test_every_figure_and_table_is_there(report):
+    out, md, _ = report
+    for fig in FIGURES:
+        assert (out / fig).stat().st_size > 20_000 and f"]({fig})" in md
+    for heading in ("Headline claims", "Figures 5 and 6", "Figures 8 and 9", "Figure 11", "Figure 12 and Table 6",
+                    "Table 7", "Table 5", "Where our numbers differ"):
+        assert f"## {heading}" in md
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == len(FIGURES)  # self-contained
+    assert (out / "tune" / "pareto.csv").is_file()
+
+
+def test_table_numbers_are_the_metrics_of_the_kept_runs(report):
+    out, md, data = report
+    mission = load_scenario("paper_mission")
+    recomputed = {name: mission_metrics(read_csv(str(out / "runs" / f"{name}.csv")), mission)
+                  for name in ("vdsiflc", "siflc_a", "siflc_b", "vdsiflc_strong50", "siflc_b_strong50",
+                               "vdsiflc_lag", "vdsiflc_lag_strong50")}
+    assert json.loads(json.dumps(recomputed, default=float)) == data["metrics"]
+    rows = table(md, "Figure 12 and Table 6")
+    vd, sa = recomputed["vdsiflc"], recomputed["siflc_a"]
+    for i in range(4):
+        assert rows[i][1] == f"{vd['blocks'][i]['settling_time']:.4f}"
+        assert rows[i][2] == f"{sa['blocks'][i]['settling_time']:.4f}"
+        assert rows[i][5] == f"{vd['blocks'][i]['q_extremum']:.4f}"
+        assert rows[i][6] == f"{sa['blocks'][i]['q_extremum']:.4f}"
+        assert rows[i][9] == f"{vd['blocks'][i]['theta_extremum_deg']:.4f}"
+    assert rows[4][1] == f"{vd['log_itae']:.4f}" and rows[4][3] == "14.5276"  # ours, then the paper's
+    # SIFLC-A was tuned to VD-SIFLC's ITAE
+    assert sa["itae"] == pytest.approx(vd["itae"], rel=1e-6)
+    rows7 = table(md, "Table 7")
+    for i, r in enumerate(rows7):
+        assert r[1] == f"{recomputed['vdsiflc']['ise_q'][i]['ise']:.4f}"
+        assert r[3] == f"{recomputed['siflc_b']['ise_q'][i]['ise']:.4f}"
+        assert r[4] == f"{recomputed['vdsiflc_strong50']['ise_q'][i]['ise']:.4f}"
+    rows5 = table(md, "Table 5")
+    ts = [r["t_s"] for r in data["pareto"]]
+    assert rows5[7][0] == "t_s" and rows5[7][1] == f"{min(ts):.4f}" and rows5[7][2] == f"{max(ts):.4f}"
+
+
+def test_claims_are_checked_statements(report):
+    _, md, data = report
+    rows = table(md, "Headline claims")
+    assert len(rows) == len(data["claims"]) >= 5
+    assert all(r[3] in ("yes", "no") for r in rows)
+    m = data["metrics"]
+    ratio = max(abs(v["q_extremum"]) / abs(a["q_extremum"]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"]))
+    assert rows[0][2].startswith(f"{ratio:.0%}"[:2])
+    assert np.isfinite(data["real_time_factor"]) and data["real_time_factor"] > 100
