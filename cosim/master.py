@@ -221,9 +221,9 @@ class Simulation:
             progress: Callable[[float], None] | None = None) -> np.ndarray:
         """Run from start_time to stop_time; returns a structured array with a 'time' column,
         one column per recorded system input (by its name) and one column 'component.variable'
-        per recorded variable. inputs: a Timeline (or a
-        constant) per system input (a missing one is an error). start_values: 'comp.var' ->
-        value, applied over the system's start values for this run only."""
+        per recorded variable. inputs: a Timeline or a constant per system input (a missing one
+        is an error). start_values: 'comp.var' -> value, applied over the system's start values
+        for this run only."""
         n_steps = int(round((stop_time - start_time) / self.step))
         if n_steps < 1 or abs(n_steps * self.step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
             raise ValueError(f"[{start_time}, {stop_time}] is not a whole number of steps of {self.step}")
@@ -309,6 +309,8 @@ class Simulation:
                     progress(i / n_steps)
         finally:
             del frame_ct  # release the export of frame's buffer
+        for inst in self._instances.values():  # the run is over (the next one resets)
+            self._call(inst, "fmi2Terminate", time_list[-1], inst.fmu.terminate)
         return self._result(frame[:n_rows], times[::every][:n_rows], inputs)
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
