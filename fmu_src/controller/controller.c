@@ -317,11 +317,6 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
 
 /* Blob share: u64 prepared; if prepared: u64 n_mem, ring_len, n_tau, n; Bookkeeping fields;
    f64 ring[ring_len]. The weights are recomputed from the parameters on restore. */
-size_t model_state_size(const ModelState *m) {
-    BlobWriter w = { NULL, 0 };
-    model_state_write(m, &w);
-    return w.pos;
-}
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->prepared);

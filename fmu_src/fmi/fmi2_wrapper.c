@@ -499,7 +499,9 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
    An FMUstate handle is a pointer to such a blob, allocated with the importer's callbacks. */
 
 static size_t payload_size(const Instance *s) {
-    return 6 * 8 + sizeof(ModelVariables) + model_state_size(s->model);
+    BlobWriter count = { NULL, 0 };
+    model_state_write(s->model, &count);
+    return 6 * 8 + sizeof(ModelVariables) + count.pos;
 }
 
 static void write_blob(const Instance *s, unsigned char *out, size_t payload_len) {

@@ -49,10 +49,10 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
 /* Sample the inputs at t and set the outputs for [t, t + h]. No heap allocation. */
 ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h);
 
-/* FMU state: the model's share of the blob. model_state_read checks everything against the
-   variables and experiment it will run with; with apply = 0 it only checks, with apply = 1 it
-   then restores. On MODEL_ERROR m is as it was. */
-size_t model_state_size(const ModelState *m);
+/* FMU state: the model's share of the blob, written through w (a writer without a buffer
+   only counts, which is how the wrapper sizes the blob). model_state_read checks everything
+   against the variables and experiment it will run with; with apply = 0 it only checks, with
+   apply = 1 it then restores. On MODEL_ERROR m is as it was. */
 void model_state_write(const ModelState *m, BlobWriter *w);
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
                              int apply);

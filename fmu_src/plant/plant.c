@@ -263,11 +263,6 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
 
 /* Blob share: u64 initialised; f64 x[NX]; u64 rng[4]; f64 gate; f64 u_applied. The cache is
    not part of the state: it is rebuilt on demand. */
-size_t model_state_size(const ModelState *m) {
-    BlobWriter w = { NULL, 0 };
-    model_state_write(m, &w);
-    return w.pos;
-}
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->initialised);
