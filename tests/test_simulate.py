@@ -44,3 +44,20 @@ def test_metrics_have_the_papers_magnitude(paper_run):
         assert abs(v["q_extremum"]) < 0.7 * abs(b["q_extremum"])  # VD-SIFLC's smaller pitch-rate peak
     assert 12.5 < vd["log_itae"] < 15.5  # paper e^14.53
     assert len(vd["ise_q"]) == 4 and all(0 < w["ise"] < 0.2 for w in vd["ise_q"])
+
+
+@pytest.mark.parametrize("args,words", [
+    (["--scenario", "nope"], "no scenario 'nope' (known: paper_mission, tuning)"),
+    (["--set", "nope=1"], "controller has no variable 'nope'"),
+    (["--set", "alpha3=2.5", "--scenario", "tuning"], "'alpha3' = 2.5 is outside its domain (0, 2)"),
+    (["--set", "k"], "expected name=value"),
+    (["--step", "0.02", "--scenario", "tuning"], None),  # a coarser step is allowed: controller.h follows it
+])
+def test_bad_input_is_reported_without_a_traceback(tmp_path, args, words):
+    proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--no-baseline", "--out", str(tmp_path),
+                           *args], capture_output=True, text=True, timeout=300)
+    if words is None:
+        assert proc.returncode == 0, proc.stderr
+        return
+    assert proc.returncode == 2 and words in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr

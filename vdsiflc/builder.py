@@ -91,6 +91,7 @@ def _documentation(decl: ModelDeclaration) -> str:
 <p>{html.escape(decl.description)}</p>
 <p>FMI 2.0 co-simulation, model identifier <code>{decl.model_identifier}</code>,
 GUID <code>{decl.guid}</code>. The C sources are in <code>sources/</code>.</p>
+{"".join(f"<p>{html.escape(par)}</p>" for par in decl.documentation)}
 <p>Errors and warnings are always passed to the logger; the categories
 {", ".join(name for name, _ in decl.log_categories)} can be switched with fmi2SetDebugLogging.
 Any fmi2Error moves the instance to the error state (fmi2Reset or fmi2SetFMUstate recover it).</p>

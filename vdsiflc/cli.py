@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (BuildError, FileNotFoundError, ValueError, CosimError) as exc:
+    except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError) as exc:
         print(f"vdsiflc: {exc}", file=sys.stderr)
         return 2
 

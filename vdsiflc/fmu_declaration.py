@@ -122,6 +122,7 @@ class ModelDeclaration:
     can_handle_variable_step: bool
     default_step: float
     default_stop: float
+    documentation: tuple[str, ...] = ()  # paragraphs for documentation/index.html (not part of the GUID)
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]

@@ -94,4 +94,16 @@ CONTROLLER = ModelDeclaration(
     can_handle_variable_step=False,
     default_step=0.01,
     default_stop=120.0,
+    documentation=(
+        "Timing: the controller is sampled. fmi2DoStep(t, h) reads z_ref and z at t and sets u for "
+        "[t, t + h]; after fmi2ExitInitializationMode u already holds the first command. A Gauss-Seidel "
+        "master that steps the controller before the plant has zero delay, a Jacobi master one step. "
+        "The parameter h must equal the communication step: the fractional derivative's weights and the "
+        "first command depend on it, and another step size is refused.",
+        "Memory: the Grunwald-Letnikov sum runs over the last memory / h samples (0: every sample up to "
+        "the stop time, which then must be set in fmi2SetupExperiment). Its truncation error is at most "
+        "M L^-alpha / |Gamma(1 - alpha)| for |e| <= M and a window of L seconds.",
+        "Defaults: Pareto solution 1 of Zhu et al. (2022), Table 5, with the fixed parameters of its "
+        "section 3.1.1; mode = 1 turns the order and scale-factor selectors off (SIFLC, gain K_s).",
+    ),
 )

@@ -87,4 +87,15 @@ PLANT = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
+    documentation=(
+        "Integration: exact for the linear dynamics. Over each internal step (h_int, and one shorter step "
+        "for the remainder of a communication step) the input u and the two noise samples are held and the "
+        "state advances by the matrix exponential of the augmented system (scaling and squaring, degree-18 "
+        "Taylor core: truncation below 1e-22 relative; the rest is rounding, ~1e-15).",
+        "Sea: two independent wave filters K s / (s^2 + 2 zeta w0 s + w0^2), K = 2 zeta w0 sigma, each driven "
+        "by one N(0, noise_psd / dt) sample per internal step from the instance's seeded xoshiro256** "
+        "generator. d = d_wave + strong * d_strong enters dz/dt. The samples are drawn whatever the gate, so "
+        "the same seed gives the same sea for any mission; the generator is part of the FMU state.",
+        "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
+    ),
 )
