@@ -3,8 +3,11 @@
 Parsed with lxml (what fmpy itself uses) and validated against the SSP 1.0 schemas that
 fmpy ships, so a file another SSP tool wrote (OMSimulator, the SSP examples) reads the same,
 and a file we write is one they accept. Supported: one System with Components of type
-application/x-fmu-sharedlibrary, system-level input connectors, Connections, component
-ParameterBindings (an external .ssv via `source`, or inline ParameterValues).
+application/x-fmu-sharedlibrary, system-level input connectors, Connections, and
+ParameterBindings (an external .ssv via `source`, or inline ParameterValues) on components
+and on the system (there, names are 'component.parameter', as OMSimulator writes them).
+Anything else that would change the meaning (transformations, nested systems, system outputs
+or parameters) is reported as unsupported rather than ignored.
 """
 
 from __future__ import annotations
@@ -104,6 +107,19 @@ def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool
     system = System(name=sys_el.get("name") or root.get("name") or path.stem)
     problems: list[str] = []
 
+    def bindings(element, where: str) -> dict[str, float | int | bool]:
+        """The parameter values bound to an element, by name (a binding's prefix removed)."""
+        values: dict[str, float | int | bool] = {}
+        for b in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            prefix = b.get("prefix", "")
+            bound: dict[str, float | int | bool] = {}
+            if b.get("source"):
+                bound.update(read_ssv(base / b.get("source"), validate))
+            for inline in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+                bound.update(_parameter_set(inline, where))
+            values.update({k[len(prefix):] if prefix and k.startswith(prefix) else k: v for k, v in bound.items()})
+        return values
+
     for c in sys_el.findall("ssd:Elements/ssd:Component", NS):
         name, source = c.get("name"), c.get("source")
         kind = c.get("type", "application/x-fmu-sharedlibrary")
@@ -111,18 +127,18 @@ def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool
             problems.append(f"component {name}: type {kind} is not an FMU")
             continue
         fmu = Path(fmu_dir) / Path(source).name if fmu_dir is not None else base / source
-        comp = Component(name, fmu)
-        for b in c.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            prefix = b.get("prefix", "")
-            values: dict[str, float | int | bool] = {}
-            if b.get("source"):
-                values.update(read_ssv(base / b.get("source"), validate))
-            for inline in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
-                values.update(_parameter_set(inline, f"{path}: component {name}"))
-            for key, value in values.items():
-                comp.start_values[key[len(prefix):] if prefix and key.startswith(prefix) else key] = value
-        system.components[name] = comp
+        system.components[name] = Component(name, fmu, bindings(c, f"{path}: component {name}"))
+    # System-level bindings (as OMSimulator writes them) name 'component.parameter'.
+    for key, value in bindings(sys_el, f"{path}: system {system.name}").items():
+        comp, sep, var = key.partition(".")
+        if sep and comp in system.components:
+            system.components[comp].start_values.setdefault(var, value)  # the component's own binding wins
+        else:
+            problems.append(f"system parameter binding {key}: names no component parameter "
+                            "(system-level parameters are not supported)")
 
+    if sys_el.findall("ssd:Elements/ssd:System", NS):
+        problems.append("nested systems are not supported")
     for conn in sys_el.findall("ssd:Connectors/ssd:Connector", NS):
         if conn.get("kind") == "input":
             system.inputs[conn.get("name")] = []

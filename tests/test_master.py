@@ -221,3 +221,77 @@ def test_instances_are_freed_after_an_error(fmus):
         with sim:
             sim.run(1.0, inputs={"z_ref": 20.0, "strong": 0.0})
     assert sim._instances == {}
+
+
+OMS_STYLE = """<?xml version="1.0"?>
+<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+  xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
+  xmlns:ssb="http://ssp-standard.org/SSP1/SystemStructureSignalDictionary" name="loop" version="1.0">
+  <ssd:System name="root">
+    <ssd:Connectors>
+      <ssd:Connector name="z_ref" kind="input"><ssc:Real /><ssd:ConnectorGeometry x="0" y="0.5" /></ssd:Connector>
+      <ssd:Connector name="strong" kind="input"><ssc:Real /></ssd:Connector>
+    </ssd:Connectors>
+    <ssd:ParameterBindings>
+      <ssd:ParameterBinding>
+        <ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="parameters">
+            <ssv:Parameters>
+              <ssv:Parameter name="controller.h"><ssv:Real value="0.01" /></ssv:Parameter>
+              <ssv:Parameter name="controller.k"><ssv:Real value="1.5124" /></ssv:Parameter>
+              <ssv:Parameter name="plant.seed"><ssv:Integer value="4" /></ssv:Parameter>
+              <ssv:Parameter name="plant.waves"><ssv:Boolean value="true" /></ssv:Parameter>
+            </ssv:Parameters>
+          </ssv:ParameterSet>
+        </ssd:ParameterValues>
+      </ssd:ParameterBinding>
+    </ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="controller" type="application/x-fmu-sharedlibrary" source="resources/0001_controller.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="z_ref" kind="input"><ssc:Real /><ssd:ConnectorGeometry x="0" y="0.3" /></ssd:Connector>
+          <ssd:Connector name="z" kind="input"><ssc:Real /></ssd:Connector>
+          <ssd:Connector name="u" kind="output"><ssc:Real /></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ElementGeometry x1="10" y1="10" x2="30" y2="30" />
+      </ssd:Component>
+      <ssd:Component name="plant" type="application/x-fmu-sharedlibrary" source="resources/0002_plant.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real /></ssd:Connector>
+          <ssd:Connector name="strong" kind="input"><ssc:Real /></ssd:Connector>
+          <ssd:Connector name="z" kind="output"><ssc:Real /></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="controller" startConnector="u" endElement="plant" endConnector="u" />
+      <ssd:Connection startElement="plant" startConnector="z" endElement="controller" endConnector="z" />
+      <ssd:Connection startConnector="z_ref" endElement="controller" endConnector="z_ref" />
+      <ssd:Connection startConnector="strong" endElement="plant" endConnector="strong" />
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="20.0" />
+</ssd:SystemStructureDescription>
+"""
+
+
+def test_an_omsimulator_style_file_with_system_level_bindings(fmus, tmp_path):
+    """OMSimulator exports bind parameters at the system level as 'component.parameter' and
+    number the FMUs in resources/: the same system as built in Python."""
+    import shutil
+
+    (tmp_path / "resources").mkdir()
+    shutil.copy(fmus["vdsiflc_controller"], tmp_path / "resources" / "0001_controller.fmu")
+    shutil.copy(fmus["vdsiflc_plant"], tmp_path / "resources" / "0002_plant.fmu")
+    (tmp_path / "SystemStructure.ssd").write_text(OMS_STYLE)
+    s = read_ssd(tmp_path / "SystemStructure.ssd")
+    assert s.components["plant"].start_values == {"seed": 4, "waves": True}
+    kw = dict(inputs={"z_ref": REF, "strong": GATE}, record=RECORD)
+    np.testing.assert_array_equal(simulate(s, 20.0, 0.01, **kw)["plant.z"],
+                                  simulate(depth_loop(fmus), 20.0, 0.01, **kw)["plant.z"])
+    bad = tmp_path / "bad.ssd"
+    bad.write_text(OMS_STYLE.replace('name="plant.seed"', 'name="ghost.seed"'))
+    with pytest.raises(SystemDescriptionError, match="ghost.seed: names no component parameter"):
+        read_ssd(bad)
