@@ -99,11 +99,11 @@ class System:
         problems: list[str] = []
         for comp in self.components.values():
             try:
-                comp.variables
+                _ = comp.variables  # reads the model description: is the FMU there?
             except SystemDescriptionError as exc:
                 problems.extend(exc.problems)
                 continue
-            for name, value in comp.start_values.items():
+            for name in comp.start_values:
                 v = self._variable((comp.name, name), problems, f"start value {comp.name}.{name}")
                 if v is not None and v.causality not in ("parameter", "input"):
                     problems.append(f"start value {comp.name}.{name}: a {v.causality} cannot be given a start value")

@@ -5,29 +5,19 @@ behaviour, and no allocation inside fmi2DoStep. Built from the sources/ inside e
 import os
 import shutil
 import subprocess
-from pathlib import Path
 
 import pytest
-from fmpy import extract
 
-from vdsiflc.builder import fmi_headers_dir
-
-HARNESS = Path(__file__).parent / "c" / "fmu_lifecycle.c"
+from c_harness import compile_with_fmu, fmu_sources as extract_sources
 
 
 @pytest.fixture(scope="module", params=["vdsiflc_controller", "vdsiflc_plant"])
 def fmu_sources(request, fmus, tmp_path_factory):
-    root = tmp_path_factory.mktemp(request.param)
-    extract(str(fmus[request.param]), str(root))
-    return root / "sources"
+    return extract_sources(fmus[request.param], tmp_path_factory.mktemp(request.param))
 
 
-def compile_harness(sources: Path, out: Path, flags: list[str]) -> Path:
-    cc = os.environ.get("CC", "cc")
-    cmd = [cc, "-std=c99", "-g", "-Wall", "-Wextra", "-Werror", *flags, f"-I{sources}", f"-I{fmi_headers_dir()}",
-           str(HARNESS), *map(str, sorted(sources.glob("*.c"))), "-lm", "-o", str(out)]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return out
+def compile_harness(sources, out, flags):
+    return compile_with_fmu("fmu_lifecycle.c", sources, out, flags)
 
 
 def run(cmd, env=None):

@@ -15,11 +15,11 @@ B = np.array(B_DSRV)
 CALM = {"waves": False}
 
 
-def lsim_zoh(u, h, x0=np.zeros(4)):
+def lsim_zoh(u, h, x0=None):
     """scipy's exact zero-order-hold response at the communication points."""
     t = h * np.arange(len(u) + 1)
     sys = signal.StateSpace(A, B[:, None], np.eye(4), np.zeros((4, 1)))
-    _, _, x = signal.lsim(sys, np.append(u, u[-1]), t, X0=x0, interp=False)
+    _, _, x = signal.lsim(sys, np.append(u, u[-1]), t, X0=np.zeros(4) if x0 is None else x0, interp=False)
     return x
 
 

@@ -22,8 +22,7 @@ PAPER = MODELS / "paper" / "tables.toml"
 
 def baseline_of(params: dict) -> dict:
     """SIFLC-B of the paper: the same fractional distance slope k, fixed order 1, K_s = b."""
-    b = params.get("b", read_defaults()["b"])
-    return {**params, "mode": 1, "K_s": b, "alpha_siflc": 1.0}
+    return {**params, "mode": 1, "K_s": params["b"], "alpha_siflc": 1.0}
 
 
 def read_defaults() -> dict:
@@ -104,7 +103,8 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
         for label, p in cases:
             progress = Progress(f"{label} on {sc.name} ({sc.stop_time:g} s, {n_steps} steps)")
             runs[label] = loop.run(sc, p, progress=progress)
-            elapsed = progress.done(f", {sc.stop_time / elapsed if (elapsed := time.perf_counter() - progress.t0) else 0:.0f} x real time")
+            elapsed = time.perf_counter() - progress.t0
+            progress.done(f", {sc.stop_time / elapsed:.0f} x real time")
             metrics[label] = mission_metrics(runs[label], sc)
             calm = loop.run(sc, p, plant={"waves": False})
             metrics[label + " calm"] = mission_metrics(calm, sc)
