@@ -14,6 +14,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import hashlib
 import logging
+import multiprocessing.util
 import os
 import tempfile
 from pathlib import Path
@@ -46,7 +47,11 @@ def _fault_injection() -> None:
 def _evaluator(config_dict: dict, fmu_dir: str) -> CandidateEvaluator:
     key = f"{sorted(config_dict.items())!r}:{fmu_dir}"
     if key not in _EVALUATORS:
-        _EVALUATORS[key] = CandidateEvaluator(_config(config_dict), Path(fmu_dir))
+        evaluator = CandidateEvaluator(_config(config_dict), Path(fmu_dir))
+        _EVALUATORS[key] = evaluator
+        # pool workers end through os._exit, which skips atexit: multiprocessing's own
+        # finalizers still run, so the instances are freed and the extracted FMUs removed
+        multiprocessing.util.Finalize(evaluator, evaluator.close, exitpriority=10)
     return _EVALUATORS[key]
 
 
