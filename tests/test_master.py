@@ -295,3 +295,14 @@ def test_an_omsimulator_style_file_with_system_level_bindings(fmus, tmp_path):
     bad.write_text(OMS_STYLE.replace('name="plant.seed"', 'name="ghost.seed"'))
     with pytest.raises(SystemDescriptionError, match="ghost.seed: names no component parameter"):
         read_ssd(bad)
+
+
+def test_results_round_trip_through_fmpys_csv_and_plot(fmus, tmp_path):
+    from cosim.results import load_csv, save_csv, save_plot
+
+    r = simulate(depth_loop(fmus), 5.0, 0.01, inputs={"z_ref": REF, "strong": GATE}, record=["z_ref", *RECORD])
+    back = load_csv(save_csv(r, tmp_path / "r.csv"))
+    assert back.dtype.names == r.dtype.names
+    for name in r.dtype.names:
+        np.testing.assert_array_equal(back[name], r[name])  # fmpy writes repr-exact floats
+    assert save_plot(r, tmp_path / "r.png", names=["plant.z", "controller.u"]).stat().st_size > 10_000
