@@ -34,8 +34,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_tune(args: argparse.Namespace) -> int:
     from vdsiflc.tuning.command import tune
 
-    tune(args.config, args.pop, args.gens, args.seed, args.workers, args.dask, Path(args.out),
-         Path(args.resume) if args.resume else None)
+    if args.resume:
+        fixed = [f"--{name}" for name in ("config", "pop", "gens", "seed") if getattr(args, name) is not None]
+        if fixed:
+            raise ValueError(f"{', '.join(fixed)}: a resumed run keeps the settings it was started with")
+    default = lambda value, fallback: fallback if value is None else value
+    tune(default(args.config, "paper"), default(args.pop, 100), default(args.gens, 100), default(args.seed, 1),
+         args.workers, args.dask, Path(args.out), Path(args.resume) if args.resume else None)
     return 0
 
 
@@ -77,10 +82,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
-    p.add_argument("--config", default="paper", help="tuning configuration: a name in models/tuning/ or a .toml file")
-    p.add_argument("--pop", type=int, default=100, help="population size (default 100)")
-    p.add_argument("--gens", type=int, default=100, help="generations (default 100)")
-    p.add_argument("--seed", type=int, default=1, help="random seed of NSGA-II (default 1)")
+    p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file (default: paper)")
+    p.add_argument("--pop", type=int, help="population size (default 100)")
+    p.add_argument("--gens", type=int, help="generations (default 100)")
+    p.add_argument("--seed", type=int, help="random seed of NSGA-II (default 1)")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
     group.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler address, or 'local' for a LocalCluster")

@@ -14,6 +14,8 @@ from vdsiflc.tuning.outputs import write_outputs
 
 
 def make_backend(config, workers: int | None, dask: str | None, fmu_dir: Path):
+    if workers is not None and workers < 1:
+        raise ValueError(f"--workers {workers}: at least one worker is needed")
     if dask:
         return DaskBackend(config, dask, workers, fmu_dir)
     if workers == 1:
