@@ -37,6 +37,13 @@ def test_fmu_layout(controller_fmu):
     assert "sources/model_interface.h" in names and "sources/model.h" in names
 
 
+def test_simulate_fmu_runs_the_plant(fmus):
+    signal = np.array([(0.0, 1.0, 0.0), (60.0, 1.0, 0.0)], dtype=[("time", float), ("u", float), ("strong", float)])
+    result = simulate_fmu(str(fmus["vdsiflc_plant"]), stop_time=60.0, output_interval=0.01, input=signal,
+                          start_values={"waves": False}, output=["z", "theta_deg"])
+    assert result["theta_deg"][-1] == pytest.approx(-2.109, abs=1e-3)  # SPEC 1's open-loop dive
+
+
 def test_simulate_fmu_runs_it(controller_fmu):
     signal = np.array([(0.0, 20.0, 0.0), (1.0, 20.0, 5.0)], dtype=[("time", float), ("z_ref", float), ("z", float)])
     result = simulate_fmu(str(controller_fmu), stop_time=1.0, output_interval=0.01, input=signal,
