@@ -73,10 +73,10 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_build)
     p = sub.add_parser("simulate", help="run a mission (default: the paper's) and compare with SIFLC-B")
     p.add_argument("--scenario", default="paper_mission", help="scenario name in models/scenarios/ or a .toml file")
-    p.add_argument("--params", action="append", default=[], metavar="FILE.ssv",
-                   help="controller parameter set(s) over Pareto solution 1 (repeatable, applied in order)")
-    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="one start value: a controller parameter, or plant.NAME (repeatable)")
+    p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
+                   help="controller parameter set(s) over Pareto solution 1, applied in order")
+    p.add_argument("--set", action="extend", nargs="+", default=[], metavar="NAME=VALUE",
+                   help="start values: a controller parameter, or plant.NAME")
     p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default 0.01)")
     p.add_argument("--out", default=str(DEFAULT_OUT.parent / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
