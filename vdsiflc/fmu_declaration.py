@@ -23,6 +23,17 @@ VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]
 Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
 
+# The shared FMI wrapper (fmu_src/fmi/) that every model is compiled with, and the log
+# categories it logs to; a model adds its own sources and describes its events.
+WRAPPER_SOURCES = ("fmi/fmi2_wrapper.c", "fmi/fmu_state.c")
+WRAPPER_HEADERS = ("fmi/model.h", "fmi/fmu_state.h", "fmi/variable_info.h")
+
+
+def log_categories(events: str) -> tuple[tuple[str, str], ...]:
+    return (("logEvents", events), ("logStatusWarning", "warnings"),
+            ("logStatusError", "errors, with the variable or argument at fault"), ("logCalls", "every FMI call"))
+
+
 _TYPES = ("Real", "Integer", "Boolean")
 _CAUSALITIES = ("parameter", "input", "output", "local")
 _VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")

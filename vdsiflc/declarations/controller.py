@@ -5,7 +5,7 @@ of the paper's Table 5. min/max give each parameter's valid domain, not the tune
 range (that is Table 4 and belongs to the tuner).
 """
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable
+from vdsiflc.fmu_declaration import WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration, Variable, log_categories
 
 NO_BOUND = None
 
@@ -83,14 +83,9 @@ CONTROLLER = ModelDeclaration(
     ),
     version="0.1.0",
     variables=VARIABLES,
-    sources=("fmi/fmi2_wrapper.c", "fmi/fmu_state.c", "controller/controller.c"),
-    headers=("fmi/model.h", "fmi/fmu_state.h", "fmi/variable_info.h"),
-    log_categories=(
-        ("logEvents", "reference changes and detected large disturbances (new t_c)"),
-        ("logStatusWarning", "warnings"),
-        ("logStatusError", "errors, with the variable or argument at fault"),
-        ("logCalls", "every FMI call"),
-    ),
+    sources=(*WRAPPER_SOURCES, "controller/controller.c"),
+    headers=WRAPPER_HEADERS,
+    log_categories=log_categories("reference changes and detected large disturbances (new t_c)"),
     can_handle_variable_step=False,
     default_step=0.01,
     default_stop=120.0,

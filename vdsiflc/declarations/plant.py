@@ -8,7 +8,7 @@ the scenario that drives the master, not to the FMU.
 
 import math
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable
+from vdsiflc.fmu_declaration import WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration, Variable, log_categories
 
 A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
           (3.2219, -3.1309, -44.6794, 0.0),
@@ -76,14 +76,9 @@ PLANT = ModelDeclaration(
     ),
     version="0.1.0",
     variables=VARIABLES,
-    sources=("fmi/fmi2_wrapper.c", "fmi/fmu_state.c", "plant/plant.c"),
-    headers=("fmi/model.h", "fmi/fmu_state.h", "fmi/variable_info.h"),
-    log_categories=(
-        ("logEvents", "transition matrices computed for a new internal step or gate value"),
-        ("logStatusWarning", "warnings"),
-        ("logStatusError", "errors, with the variable or argument at fault"),
-        ("logCalls", "every FMI call"),
-    ),
+    sources=(*WRAPPER_SOURCES, "plant/plant.c"),
+    headers=WRAPPER_HEADERS,
+    log_categories=log_categories("transition matrices computed for a new internal step or gate value"),
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
