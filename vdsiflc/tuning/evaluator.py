@@ -17,7 +17,7 @@ import numpy as np
 from cosim.master import CosimError
 from vdsiflc.builder import DEFAULT_OUT
 from vdsiflc.depth_loop import DepthLoop
-from vdsiflc.metrics import extremum, itae, settling_time
+from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
 from vdsiflc.simulate import read_defaults
 from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
@@ -34,15 +34,15 @@ class Evaluation:
 
 
 def candidate_metrics(result, scenario) -> dict[str, float]:
-    """SPEC 4 objectives of a single-step run: t_s (2 %), ITAE with t from the step, |q|_max;
-    and |theta|_max in degrees for constraints."""
-    block = scenario.blocks[0]
-    t, e = result["time"], result["z_ref"] - result["plant.z"]
-    a, b = block.t_start, block.t_end
-    return {"settling_time": settling_time(t, e, a, b, block.z_ref - block.z_before),
-            "itae": itae(t, e, t0=a),
-            "q_max": abs(extremum(t, result["plant.q"], a, b)),
-            "theta_max_deg": abs(extremum(t, np.degrees(result["plant.theta"]), a, b))}
+    """SPEC 4 objectives from the mission metrics of the scenario: t_s (2 %, the slowest step),
+    ITAE (from the start; for a single-step scenario, t is measured from the step), |q|_max; and
+    |theta|_max in degrees for constraints. A one-step scenario is the paper's set-up; a
+    mission (several steps) works the same way."""
+    m = mission_metrics(result, scenario)
+    return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
+            "itae": m["itae"],
+            "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),
+            "theta_max_deg": max(abs(b["theta_extremum_deg"]) for b in m["blocks"])}
 
 
 class CandidateEvaluator:
