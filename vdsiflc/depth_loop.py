@@ -44,6 +44,11 @@ def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict
     return values
 
 
+def default_parameters() -> dict:
+    """The controller's parameter set of record: Pareto solution 1 (models/parameters/)."""
+    return parameter_values([PARAMETERS / "pareto1_vdsiflc.ssv"])
+
+
 def qualified(values: dict) -> dict:
     """{'k': 1} -> {'controller.k': 1}; names with a component prefix stay as they are."""
     return {k if k.startswith(("controller.", "plant.")) else f"controller.{k}": v for k, v in values.items()}

@@ -20,12 +20,12 @@ import numpy as np  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 from cosim.results import save_csv  # noqa: E402
-from vdsiflc.depth_loop import RECORD, DepthLoop  # noqa: E402
+from vdsiflc.depth_loop import RECORD, DepthLoop, default_parameters  # noqa: E402
 from vdsiflc.metrics import mission_metrics  # noqa: E402
 from vdsiflc.plots import mission_figure  # noqa: E402
 from vdsiflc.report import Bullets, Document, Figure, Heading, Paragraph, Table  # noqa: E402
 from vdsiflc.scenario import load_scenario  # noqa: E402
-from vdsiflc.simulate import PAPER, baseline_of, read_defaults  # noqa: E402
+from vdsiflc.simulate import PAPER, baseline_of  # noqa: E402
 
 ORDERS = (0.5, 0.8, 1.0, 1.1, 1.3, 1.6)
 SCALES = (5.0, 10.0, 15.0, 20.0, 25.0)
@@ -101,7 +101,7 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     (out / "runs").mkdir(exist_ok=True)
     paper = tomllib.loads(PAPER.read_text())
     t6, t7 = paper["table6"], paper["table7"]
-    params = read_defaults()
+    params = default_parameters()
     mission = load_scenario("paper_mission")
     step_calm = replace(load_scenario("tuning"), plant={"waves": False})
     data: dict = {"quick": quick}

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from cosim.results import save_csv
 
-from vdsiflc.depth_loop import PARAMETERS, DepthLoop, parameter_values
+from vdsiflc.depth_loop import DepthLoop, default_parameters, parameter_values
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.plots import mission_figure
 from vdsiflc.scenario import MODELS, load_scenario
@@ -23,10 +23,6 @@ PAPER = MODELS / "paper" / "tables.toml"
 def baseline_of(params: dict) -> dict:
     """SIFLC-B of the paper: the same fractional distance slope k, fixed order 1, K_s = b."""
     return {**params, "mode": 1, "K_s": params["b"], "alpha_siflc": 1.0}
-
-
-def read_defaults() -> dict:
-    return parameter_values([PARAMETERS / "pareto1_vdsiflc.ssv"])
 
 
 class Progress:
@@ -94,7 +90,7 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
 def simulate(scenario: str, param_files: list[str], sets: list[str], step: float, out: Path,
              baseline: bool = True) -> dict:
     sc = load_scenario(scenario)
-    params = {**read_defaults(), **parameter_values(param_files, sets)}
+    params = {**default_parameters(), **parameter_values(param_files, sets)}
     out.mkdir(parents=True, exist_ok=True)
     n_steps = round(sc.stop_time / step)
     runs, metrics = {}, {}

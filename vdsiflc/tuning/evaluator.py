@@ -19,7 +19,7 @@ from vdsiflc.builder import DEFAULT_OUT
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
-from vdsiflc.simulate import read_defaults
+from vdsiflc.depth_loop import default_parameters
 from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
 
 RECORD = ["z_ref", "plant.z", "plant.q", "plant.theta"]
@@ -49,7 +49,7 @@ class CandidateEvaluator:
     def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT):
         self.config = config
         self.scenario = load_scenario(config.scenario)
-        self.base = {**read_defaults(), **config.fixed}
+        self.base = {**default_parameters(), **config.fixed}
         self.loop = DepthLoop(step=config.step, record=RECORD, fmu_dir=fmu_dir)
 
     def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:

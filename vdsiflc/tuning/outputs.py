@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from cosim.ssp import write_ssv  # noqa: E402
-from vdsiflc.simulate import read_defaults  # noqa: E402
+from vdsiflc.depth_loop import default_parameters  # noqa: E402
 from vdsiflc.tuning.nsga2 import RunState, front  # noqa: E402
 
 METRIC_COLUMNS = ("t_s", "ITAE", "log_ITAE", "q_max", "theta_max_deg")
@@ -45,7 +45,7 @@ def write_outputs(state: RunState, out: Path) -> list[dict]:
     solutions.mkdir(exist_ok=True)
     for old in solutions.glob("solution_*.ssv"):
         old.unlink()
-    base = {**read_defaults(), **state.config.fixed}
+    base = {**default_parameters(), **state.config.fixed}
     for row in rows:
         values = {**base, **{n: row[n] for n in state.config.names}}
         write_ssv(solutions / f"solution_{row['#']:02d}.ssv", values, name=f"pareto_{row['#']:02d}",
