@@ -86,3 +86,12 @@ def test_claims_are_checked_statements(report):
     ratio = max(abs(v["q_extremum"]) / abs(a["q_extremum"]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"]))
     assert rows[0][2].startswith(f"{ratio:.0%}"[:2])
     assert np.isfinite(data["real_time_factor"]) and data["real_time_factor"] > 100
+
+
+def test_paper_table5_is_kept_as_data():
+    from vdsiflc.paper import paper_tables, table5_spans
+
+    t5 = paper_tables()["table5"]
+    assert len(t5["rows"]) == 7 and all(len(r) == len(t5["columns"]) for r in t5["rows"])
+    spans = table5_spans()
+    assert spans["alpha3"] == (0.6937, 1.4123) and spans["t_s"] == (25.5903, 99.6377)  # TABLES.md, Table 5

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import math
 import time
-import tomllib
 from dataclasses import replace
 from pathlib import Path
 
@@ -25,7 +24,8 @@ from vdsiflc.metrics import mission_metrics  # noqa: E402
 from vdsiflc.plots import mission_figure  # noqa: E402
 from vdsiflc.report import Bullets, Document, Figure, Heading, Paragraph, Table  # noqa: E402
 from vdsiflc.scenario import load_scenario  # noqa: E402
-from vdsiflc.simulate import PAPER, baseline_of  # noqa: E402
+from vdsiflc.paper import paper_tables, table5_spans  # noqa: E402
+from vdsiflc.simulate import baseline_of  # noqa: E402
 
 ORDERS = (0.5, 0.8, 1.0, 1.1, 1.3, 1.6)
 SCALES = (5.0, 10.0, 15.0, 20.0, 25.0)
@@ -99,7 +99,7 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     (out / "runs").mkdir(exist_ok=True)
-    paper = tomllib.loads(PAPER.read_text())
+    paper = paper_tables()
     t6, t7 = paper["table6"], paper["table7"]
     params = default_parameters()
     mission = load_scenario("paper_mission")
@@ -243,12 +243,11 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
                   f"{STRONG_X10:g} (SPEC 1.2: only the latter matches the paper's magnitude)."))
 
     span = lambda key: (min(r[key] for r in pareto), max(r[key] for r in pareto))
-    from vdsiflc.tuning.command import PAPER_SPANS
-
+    spans = table5_spans()
     t5rows = []
     for key in ("k", "b", "a1", "a2", "alpha3", "T_PWM", "D_PWM", "t_s", "log_ITAE", "q_max"):
         lo, hi = span(key)
-        plo, phi = PAPER_SPANS[key]
+        plo, phi = spans[key]
         t5rows.append([key, f4(lo), f4(hi), f4(plo), f4(phi)])
     doc.add(Heading("Table 5: a Pareto set from vdsiflc tune"),
             Paragraph(f"{len(pareto)} solutions from {tune_dir} (objectives on the tuning scenario: a 20 m dive in "

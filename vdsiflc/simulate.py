@@ -7,18 +7,15 @@ import json
 import math
 import sys
 import time
-import tomllib
 from pathlib import Path
 
 from cosim.results import save_csv
 
 from vdsiflc.depth_loop import DepthLoop, default_parameters, parameter_values
 from vdsiflc.metrics import mission_metrics
+from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
-from vdsiflc.scenario import MODELS, load_scenario
-
-PAPER = MODELS / "paper" / "tables.toml"
-
+from vdsiflc.scenario import load_scenario
 
 def baseline_of(params: dict) -> dict:
     """SIFLC-B of the paper: the same fractional distance slope k, fixed order 1, K_s = b."""
@@ -111,7 +108,7 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
     mission_figure(runs, out / "mission.png", title=f"{sc.name}: {sc.description}")
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
     progress.done()
-    paper = tomllib.loads(Path(PAPER).read_text()) if sc.name == "paper_mission" else None
+    paper = paper_tables() if sc.name == "paper_mission" else None
     print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
                  paper))
     for name in ("results.csv", "mission.png", "metrics.json"):

@@ -44,10 +44,10 @@ def _fault_injection() -> None:
         os._exit(17)
 
 
-def _evaluator(config_dict: dict, fmu_dir: str) -> CandidateEvaluator:
-    key = f"{sorted(config_dict.items())!r}:{fmu_dir}"
+def _evaluator(config: TuningConfig, fmu_dir: str) -> CandidateEvaluator:
+    key = f"{config!r}:{fmu_dir}"
     if key not in _EVALUATORS:
-        evaluator = CandidateEvaluator(_config(config_dict), Path(fmu_dir))
+        evaluator = CandidateEvaluator(config, Path(fmu_dir))
         _EVALUATORS[key] = evaluator
         # pool workers end through os._exit, which skips atexit: multiprocessing's own
         # finalizers still run, so the instances are freed and the extracted FMUs removed
@@ -55,15 +55,9 @@ def _evaluator(config_dict: dict, fmu_dir: str) -> CandidateEvaluator:
     return _EVALUATORS[key]
 
 
-def _config(d: dict) -> TuningConfig:
-    return TuningConfig(name=d["name"], scenario=d["scenario"], step=d["step"],
-                        variables={k: tuple(v) for k, v in d["variables"].items()}, fixed=d["fixed"],
-                        constraints=d["constraints"], penalty=d["penalty"], hv_reference=tuple(d["hv_reference"]))
-
-
-def _evaluate_batch(config_dict: dict, fmu_dir: str, candidates: list[dict]) -> list[Evaluation]:
+def _evaluate_batch(config: TuningConfig, fmu_dir: str, candidates: list[dict]) -> list[Evaluation]:
     _fault_injection()
-    evaluator = _evaluator(config_dict, fmu_dir)
+    evaluator = _evaluator(config, fmu_dir)
     return [evaluator(c) for c in candidates]
 
 
@@ -91,7 +85,7 @@ class PoolBackend:
     """A local process pool of `workers` processes."""
 
     def __init__(self, config: TuningConfig, workers: int | None = None, fmu_dir: Path = DEFAULT_OUT):
-        self.config, self.fmu_dir = config.as_dict(), str(fmu_dir)
+        self.config, self.fmu_dir = config, str(fmu_dir)
         self.workers = workers or os.cpu_count() or 1
         self.pool = self._new_pool()
 
@@ -129,7 +123,7 @@ class PoolBackend:
         self.pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask_evaluate(config_dict: dict, fmus: dict[str, bytes], candidates: list[dict]) -> list[Evaluation]:
+def _dask_evaluate(config: TuningConfig, fmus: dict[str, bytes], candidates: list[dict]) -> list[Evaluation]:
     """On a Dask worker: the FMU files arrive as bytes; they are written once per content."""
     digest = hashlib.sha256(b"".join(fmus[k] for k in sorted(fmus))).hexdigest()[:16]
     fmu_dir = Path(tempfile.gettempdir()) / f"vdsiflc-fmus-{digest}"
@@ -141,7 +135,7 @@ def _dask_evaluate(config_dict: dict, fmus: dict[str, bytes], candidates: list[d
             os.replace(tmp, fmu_dir)
         except OSError:  # another worker on this host was first
             pass
-    return _evaluate_batch(config_dict, str(fmu_dir), candidates)
+    return _evaluate_batch(config, str(fmu_dir), candidates)
 
 
 class DaskBackend:
@@ -161,7 +155,7 @@ class DaskBackend:
         else:
             self.client = Client(address)
         self.workers = max(1, len(self.client.scheduler_info()["workers"]))
-        self.config = config.as_dict()
+        self.config = config
         # the FMUs travel with the tasks: workers need no access to this machine's files
         self.fmus = self.client.scatter({p.name: p.read_bytes() for p in sorted(Path(fmu_dir).glob("*.fmu"))},
                                         broadcast=True)

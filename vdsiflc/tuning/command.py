@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from vdsiflc.builder import DEFAULT_OUT, build_all
+from vdsiflc.paper import table5_spans
 from vdsiflc.tuning.backends import DaskBackend, PoolBackend, SerialBackend
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.nsga2 import load_checkpoint, new_run, run
@@ -52,17 +53,13 @@ def tune(config: str, pop: int, gens: int, seed: int, workers: int | None, dask:
     return rows
 
 
-PAPER_SPANS = {"k": (0.5, 4.8541), "b": (8.0, 14.5824), "a1": (3.0, 5.6459), "a2": (0.5, 1.9306),
-               "alpha3": (0.6937, 1.4123), "T_PWM": (0.1, 0.3), "D_PWM": (30.0, 37.9675),
-               "t_s": (25.5903, 99.6377), "log_ITAE": (14.1020, 15.3146), "q_max": (0.6575, 2.0584)}
-
-
 def summary(rows: list[dict], names: list[str]) -> str:
     """The span of each column over the Pareto set, next to the paper's Table 5."""
+    spans = table5_spans()
     lines = [f"Pareto set: {len(rows)} solutions", f"{'column':>10} {'min':>10} {'max':>10} | paper Table 5 span"]
     for col in [*names, "t_s", "log_ITAE", "q_max", "theta_max_deg"]:
         vals = [r[col] for r in rows if not math.isnan(r[col])]
-        paper = PAPER_SPANS.get(col)
+        paper = spans.get(col)
         ptxt = f"{paper[0]:g} .. {paper[1]:g}" if paper else "-"
         if vals:
             lines.append(f"{col:>10} {min(vals):10.4f} {max(vals):10.4f} | {ptxt}")

@@ -58,12 +58,6 @@ class TuningConfig:
         return float(self.penalty.get(key, {"settling_time": 240.0, "itae": 1e7, "q_max": 10.0,
                                             "constraint": 1e3, "max_depth_error": 100.0}[key]))
 
-    def as_dict(self) -> dict:
-        return {"name": self.name, "scenario": self.scenario, "step": self.step,
-                "variables": {k: list(v) for k, v in self.variables.items()}, "fixed": dict(self.fixed),
-                "constraints": dict(self.constraints), "penalty": dict(self.penalty),
-                "hv_reference": list(self.hv_reference)}
-
 
 def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
     path = Path(name_or_path)
