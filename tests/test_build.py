@@ -16,7 +16,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_driver import run_controller, run_plant
 from vdsiflc import c_interface
-from vdsiflc.builder import build_fmu
+from vdsiflc.builder import build_fmu, win64_compiler
 from vdsiflc.declarations import ALL, CONTROLLER
 from vdsiflc.fmu_declaration import Variable
 
@@ -95,7 +95,7 @@ def test_c_interface_agrees_with_the_model_description(fmus, ident):
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
     for v in md.modelVariables:
         assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
-        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), ([^,]+), ([^,]+), ([^,]+),'
+        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), ([^,]+), ([^,]+), ([^,}]+) \},'
                         % re.escape(v.name), source)
         assert row, v.name
         assert row.group(1) == f"VT_{v.type.upper()}"
@@ -142,8 +142,12 @@ def test_builds_are_reproducible(tmp_path):
      "take no start"),
     (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=3.0,
           min=0.0, max=2.0), "outside"),
-    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=0.0,
-          min=0.0, min_open=True), "outside"),
+    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=float("inf")),
+     "not finite"),
+    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=1.0,
+          max=float("inf")), "not finite"),
+    (dict(name="x", type="Real", causality="parameter", variability="fixed", description="", start=1.0,
+          min=2.0, max=0.0), "exceeds"),
     (dict(name="x", type="Integer", causality="input", variability="continuous", description="", start=0),
      "cannot be continuous"),
     (dict(name="x", type="Real", causality="input", variability="continuous", description=""), "needs a start"),
@@ -155,5 +159,6 @@ def test_declarations_reject_inconsistent_variables(kwargs, words):
 
 def test_build_command_prints_the_fmu_paths(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "build", "--out", str(tmp_path)],
-                         capture_output=True, text=True, check=True).stdout.split()
-    assert sorted(out) == sorted(str(tmp_path / f"{ident}.fmu") for ident in ALL)
+                         capture_output=True, text=True, check=True).stdout.splitlines()
+    platforms = "[linux64, win64]" if win64_compiler() else "[linux64]"
+    assert sorted(out) == sorted(f"{tmp_path / f'{ident}.fmu'}  {platforms}" for ident in ALL)

@@ -113,7 +113,7 @@ def test_unknown_references_types_and_causalities(slave):
     refused(slave, lambda: slave.fmu.setString([0], ["x"]), "no String variables")
     slave.fmu.reset()
     initialised(slave)
-    refused(slave, lambda: slave.fmu.setReal([slave.vr["b"]], [9.0]), "'b' is a fixed parameter", "fmi2Reset")
+    refused(slave, lambda: slave.fmu.setReal([slave.vr["alpha3"]], [0.9]), "'alpha3' is a fixed parameter", "fmi2Reset")
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
@@ -126,9 +126,10 @@ def test_non_finite_inputs_are_refused_and_change_nothing(slave, bad):
 
 
 @pytest.mark.parametrize("name,value,domain", [
-    ("alpha1", 2.0, "(0, 2)"), ("alpha3", 0.0, "(0, 2)"), ("alpha_siflc", -0.5, "(0, 2)"),
-    ("D_PWM", 100.0, "(0, 100)"), ("k", 0.0, "(0, inf)"), ("T_PWM", -1.0, "(0, inf)"),
-    ("memory", -1.0, "[0, inf)"), ("h", 0.0, "(0, 10]"), ("d_range", 0.0, "(0, inf)"),
+    ("alpha1", 2.000001, "[0, 2]"), ("alpha3", -1e-9, "[0, 2]"), ("alpha_siflc", -0.5, "[0, 2]"),
+    ("D_PWM", 100.5, "[0, 100]"), ("k", -1e-12, "[0, inf]"), ("T_PWM", 0.0, "[0.0001, inf]"),
+    ("memory", -1.0, "[0, inf]"), ("h", 0.0, "[0.0001, 1]"), ("h", 1.5, "[0.0001, 1]"),
+    ("d_range", 0.0, "[0.001, inf]"),
 ])
 def test_out_of_domain_parameters_are_refused(slave, name, value, domain):
     refused(slave, lambda: slave.set(**{name: value}), f"'{name}'", "outside its domain", domain)
@@ -166,9 +167,6 @@ def test_bad_steps(slave):
     slave.fmu.reset()
     initialised(slave, stop=1.0)
     refused(slave, lambda: slave.fmu.doStep(0.0, -0.01), "must be > 0")
-    slave.fmu.reset()
-    initialised(slave, stop=1.0)
-    refused(slave, lambda: slave.fmu.doStep(0.0, 0.02), "differs from the sample period h = 0.01")
     slave.fmu.reset()
     initialised(slave, stop=1.0)
     refused(slave, lambda: slave.fmu.doStep(math.nan, 0.01), "currentCommunicationPoint")

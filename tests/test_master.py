@@ -142,13 +142,21 @@ def test_derived_order_keeps_the_file_order_without_feedthrough(fmus):
 # ---------------------------------------------------------------- errors
 
 
+def too_fine_plant(fmus):
+    """A loop whose plant refuses its first step: 200 s in internal steps of 1 us is more than
+    the 1e8 internal steps a plant step may take."""
+    s = depth_loop(fmus)
+    s.components["plant"].start_values["h_int"] = 1e-6
+    return s
+
+
 def test_fmu_error_names_component_function_time_and_log(fmus):
     with pytest.raises(CosimError) as info:
-        simulate(depth_loop(fmus, h=0.02), 10.0, 0.01, inputs={"z_ref": 20.0, "strong": 0.0})
+        simulate(too_fine_plant(fmus), 400.0, 200.0, inputs={"z_ref": 20.0, "strong": 0.0})
     e = info.value
-    assert (e.component, e.function, e.time) == ("controller", "fmi2DoStep", 0.0)
-    assert any("differs from the sample period" in line for line in e.log)
-    assert "controller: fmi2DoStep returned Error at t = 0" in str(e)
+    assert (e.component, e.function, e.time) == ("plant", "fmi2DoStep", 0.0)
+    assert any("internal steps of h_int = 1e-06 s: too many" in line for line in e.log)
+    assert "plant: fmi2DoStep returned Error at t = 0" in str(e)
 
 
 def test_error_during_initialisation_is_reported(fmus):
@@ -164,7 +172,7 @@ def test_a_start_value_out_of_range_is_reported(fmus):
     with pytest.raises(CosimError) as info:
         simulate(depth_loop(fmus, alpha3=2.5), 10.0, 0.01, inputs={"z_ref": 20.0, "strong": 0.0})
     assert info.value.component == "controller" and "setting start values" in str(info.value)
-    assert any("'alpha3' = 2.5 is outside its domain (0, 2)" in line for line in info.value.log)
+    assert any("'alpha3' = 2.5 is outside its domain [0, 2]" in line for line in info.value.log)
 
 
 def test_non_finite_values_crossing_a_connection_stop_the_run(fmus):
@@ -216,10 +224,10 @@ def test_a_corrupt_system_file_is_reported_with_its_line(tmp_path):
 
 
 def test_instances_are_freed_after_an_error(fmus):
-    sim = Simulation(depth_loop(fmus, h=0.02), 0.01)
+    sim = Simulation(too_fine_plant(fmus), 200.0)
     with pytest.raises(CosimError):
         with sim:
-            sim.run(1.0, inputs={"z_ref": 20.0, "strong": 0.0})
+            sim.run(400.0, inputs={"z_ref": 20.0, "strong": 0.0})
     assert sim._instances == {}
 
 

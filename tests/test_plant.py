@@ -191,7 +191,8 @@ def test_saved_state_carries_the_generator(plant_dir, plant_md):
     ("strong", 1.5, "'strong' = 1.5 is outside its domain [0, 1]"),
     ("u", float("nan"), "'u' = nan is not a finite number"),
     ("u", float("inf"), "not a finite number"),
-    ("h_int", 0.0, "'h_int' = 0 is outside its domain (0, 10]"),
+    ("h_int", 0.0, "'h_int' = 0 is outside its domain [1e-06, 10]"),
+    ("u_max", float("inf"), "'u_max' = inf is not a finite number"),
     ("zeta", -0.1, "'zeta'"),
     ("seed", -1, "'seed' = -1 is outside"),
 ])
@@ -206,10 +207,13 @@ def test_plant_refuses_bad_values(plant_dir, plant_md, name, value, words):
 
 
 def test_unlimited_actuator_is_the_default_and_can_be_restored(plant_dir, plant_md):
+    """No limit is u_max = 1e60 (Modelica.Constants.inf), the default: finite, so that every
+    importer can read it, and larger than any command."""
+    assert plant_md.modelVariables[[v.name for v in plant_md.modelVariables].index("u_max")].start == "1e+60"
     s = Slave(str(plant_dir), plant_md)
     try:
         s.set(u_max=3.0)
-        s.set(u_max=float("inf"))  # inf is inside u_max's domain (0, inf]
+        s.set(u_max=1e60)
         s.fmu.setupExperiment(startTime=0.0)
         s.fmu.enterInitializationMode()
         s.set(u=1e6)

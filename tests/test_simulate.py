@@ -49,9 +49,9 @@ def test_metrics_have_the_papers_magnitude(paper_run):
 @pytest.mark.parametrize("args,words", [
     (["--scenario", "nope"], "no scenario 'nope' (known: paper_mission, tuning)"),
     (["--set", "nope=1"], "controller has no variable 'nope'"),
-    (["--set", "alpha3=2.5", "--scenario", "tuning"], "'alpha3' = 2.5 is outside its domain (0, 2)"),
+    (["--set", "alpha3=2.5", "--scenario", "tuning"], "'alpha3' = 2.5 is outside its domain [0, 2]"),
     (["--set", "k"], "expected name=value"),
-    (["--step", "0.02", "--scenario", "tuning"], None),  # a coarser step is allowed: controller.h follows it
+    (["--step", "0.02", "--scenario", "tuning"], None),  # any step: the controller samples every 0.01 s
 ])
 def test_bad_input_is_reported_without_a_traceback(tmp_path, args, words):
     proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--no-baseline", "--out", str(tmp_path),

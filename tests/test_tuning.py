@@ -144,8 +144,8 @@ def test_pick(small_run, tmp_path):
 
 def test_bad_configurations_are_refused(tmp_path):
     config = tmp_path / "c.toml"
-    config.write_text('name = "c"\n[variables]\nkk = [0, 1]\nalpha3 = [0.0, 2.0]\n[constraints]\nfoo = 1\n')
+    config.write_text('name = "c"\n[variables]\nkk = [0, 1]\nalpha3 = [0.0, 2.5]\n[constraints]\nfoo = 1\n')
     with pytest.raises(ValueError) as info:
         load_config(config)
     text = str(info.value)
-    assert "no parameter 'kk'" in text and "alpha3: range [0.0, 2.0]" in text and "constraint foo" in text
+    assert "no parameter 'kk'" in text and "alpha3: range [0.0, 2.5]" in text and "constraint foo" in text

@@ -5,8 +5,11 @@ wrapper's C files, plus model_interface.h/.c generated from the declaration), wr
 modelDescription.xml and documentation/index.html, compiles sources/ with the system C
 compiler against the FMI headers that fmpy ships, and zips the lot deterministically. What is
 compiled is exactly what is shipped in sources/, so fmpy.build.build_platform_binary rebuilds
-it. The .fmu's zip comment holds a hash of every input (sources, declaration, flags,
-compiler); a build whose hash matches is skipped.
+it. Where the mingw-w64 cross compiler is installed, the same sources are also compiled to
+binaries/win64/<id>.dll (statically linked, so the DLL needs nothing beside Windows' own
+DLLs); where it is not, the FMU is Linux-only and `vdsiflc build` says so. The .fmu's zip
+comment holds a hash of every input (sources, declaration, flags, compilers); a build whose
+hash matches is skipped.
 """
 
 from __future__ import annotations
@@ -30,8 +33,15 @@ from vdsiflc.fmu_declaration import ModelDeclaration
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = PROJECT_ROOT / "fmu_src"
 DEFAULT_OUT = PROJECT_ROOT / "build" / "fmu"
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden",
-          "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *WARNINGS)
+# Windows: only the functions marked FMI2_Export (__declspec(dllexport)) are exported;
+# mingw's C99 printf (its own %zu), the runtime linked in statically; no time stamp in the PE
+# header and a fixed image base (ld otherwise derives one from the output path), so that the
+# same sources give the same bytes.
+WIN64_CC = "x86_64-w64-mingw32-gcc"
+WIN64_CFLAGS = ("-std=c99", "-O2", "-shared", "-D__USE_MINGW_ANSI_STDIO=1", *WARNINGS,
+                "-static", "-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
 _ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # fixed, so the same inputs give the same bytes
 _KEY_PREFIX = b"vdsiflc-build-key:"
 
@@ -46,6 +56,12 @@ def fmi_headers_dir() -> Path:
 
 def _compiler() -> str:
     return os.environ.get("CC", "cc")
+
+
+def win64_compiler() -> str | None:
+    """The mingw-w64 cross compiler (VDSIFLC_WIN64_CC overrides; empty disables), or None."""
+    cc = os.environ.get("VDSIFLC_WIN64_CC", WIN64_CC)
+    return shutil.which(cc) if cc else None
 
 
 def _compiler_identity(cc: str) -> str:
@@ -134,6 +150,16 @@ def _zip(root: Path, target: Path, key: str) -> None:
     os.replace(tmp, target)  # a reader never sees a half-written FMU
 
 
+def _compile(decl: ModelDeclaration, cc: str, flags: tuple[str, ...], sources: Path, c_files: list[str],
+             binary: Path) -> None:
+    binary.parent.mkdir(parents=True)
+    cmd = [cc, *flags, f"-I{sources}", f"-I{fmi_headers_dir()}", "-o", str(binary),
+           *[str(sources / f) for f in c_files], "-lm"]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise BuildError(f"compiling {decl.model_identifier} failed:\n{' '.join(cmd)}\n{result.stderr}")
+
+
 def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False) -> Path:
     """Build decl into out_dir/<model_identifier>.fmu unless an up-to-date one is there."""
     out_dir = Path(out_dir)
@@ -147,19 +173,26 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         (root / "modelDescription.xml").write_bytes(model_description_xml(decl, c_files))
         (root / "documentation").mkdir()
         (root / "documentation" / "index.html").write_text(_documentation(decl))
-        key = _tree_digest(root, [*CFLAGS, _compiler_identity(cc), fmpy.__version__])
+        win_cc = win64_compiler()
+        compilers = [*CFLAGS, _compiler_identity(cc)]
+        if win_cc:
+            compilers += [*WIN64_CFLAGS, _compiler_identity(win_cc)]
+        key = _tree_digest(root, [*compilers, fmpy.__version__])
         if not force and target.is_file() and _existing_key(target) == key:
             return target
-        binary_dir = root / "binaries" / fmpy.platform
-        binary_dir.mkdir(parents=True)
-        binary = binary_dir / f"{decl.model_identifier}{fmpy.sharedLibraryExtension}"
-        cmd = [cc, *CFLAGS, f"-I{sources}", f"-I{fmi_headers_dir()}", "-o", str(binary),
-               *[str(sources / f) for f in c_files], "-lm"]
-        result = subprocess.run(cmd, capture_output=True, text=True)
-        if result.returncode != 0:
-            raise BuildError(f"compiling {decl.model_identifier} failed:\n{' '.join(cmd)}\n{result.stderr}")
+        _compile(decl, cc, CFLAGS, sources, c_files,
+                 root / "binaries" / fmpy.platform / f"{decl.model_identifier}{fmpy.sharedLibraryExtension}")
+        if win_cc:
+            _compile(decl, win_cc, WIN64_CFLAGS, sources, c_files,
+                     root / "binaries" / "win64" / f"{decl.model_identifier}.dll")
         _zip(root, target, key)
     return target
+
+
+def fmu_platforms(fmu: Path) -> list[str]:
+    """The platforms an .fmu has binaries for (linux64, win64, ...)."""
+    with zipfile.ZipFile(fmu) as zf:
+        return sorted({n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/") and n.count("/") >= 2})
 
 
 def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False) -> dict[str, Path]:

@@ -104,18 +104,18 @@ def _row(v: Variable) -> str:
         start = "1.0" if v.start else "0.0"
     else:
         start = _c_double(None if v.start is None else float(v.start), "0.0")
-    (lo, lo_open), (hi, hi_open) = v.lower, v.upper
+    lo, hi = v.lower, v.upper
     return ("    { " + ", ".join([
         _c_string(v.name), _ENUMS["type"][v.type], _ENUMS["causality"][v.causality],
         _ENUMS["variability"][v.variability], f"offsetof(ModelVariables, {_member(v)})",
-        start, _c_double(lo, ""), _c_double(hi, ""), "1" if lo_open else "0", "1" if hi_open else "0",
+        start, _c_double(lo, ""), _c_double(hi, ""),
     ]) + " },")
 
 
 def source(decl: ModelDeclaration) -> str:
     lines = [_banner(decl), "#include <math.h>", "#include <stddef.h>", '#include "model_interface.h"', "",
              "const VariableInfo model_variables[MODEL_N_VARIABLES] = {",
-             "    /* name, type, causality, variability, offset, start, min, max, min_open, max_open */"]
+             "    /* name, type, causality, variability, offset, start, min, max */"]
     lines += [_row(v) for v in decl.variables]
     lines += ["};", "", "const char *const model_log_categories[MODEL_N_LOG_CATEGORIES] = {"]
     lines += [f"    {_c_string(name)}," for name, _ in decl.log_categories]

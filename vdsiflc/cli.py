@@ -7,17 +7,20 @@ import sys
 from pathlib import Path
 
 from cosim.master import CosimError
-from vdsiflc.builder import DEFAULT_OUT, BuildError, build_all
+from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     fmus = build_all(Path(args.out), force=args.force)
+    if not win64_compiler():
+        print(f"note: no Windows binaries: the cross compiler {WIN64_CC} is not installed "
+              "(Debian: apt-get install gcc-mingw-w64-x86-64)", file=sys.stderr)
     failed = False
     for path in fmus.values():
         problems = validate_fmu(str(path))
-        print(path)
+        print(f"{path}  [{', '.join(fmu_platforms(path))}]")
         for p in problems:
             print(f"  invalid: {p}", file=sys.stderr)
         failed |= bool(problems)

@@ -1,8 +1,9 @@
 """The UUV depth loop (models/uuv_depth_loop.ssd) run through cosim on a scenario.
 
 `DepthLoop` keeps one `cosim.Simulation` (instances made once) and runs it with per-run start
-values: the controller's parameters, the scenario's plant values, and controller.h = the
-communication step, which the controller FMU requires.
+values: the controller's parameters and the scenario's plant values. The communication step
+is the master's choice; the controller keeps its own sample period `h` (default 0.01 s) and
+takes every sample due within a step (docs/fmus.md).
 """
 
 from __future__ import annotations
@@ -62,7 +63,7 @@ class DepthLoop:
                               record_every=record_every)
 
     def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None):
-        values = {"controller.h": self.step, "controller.z_initial": scenario.z_initial,
+        values = {"controller.z_initial": scenario.z_initial,
                   **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
                   **{f"plant.{k}": v for k, v in (plant or {}).items()},
                   **qualified(parameters or {})}

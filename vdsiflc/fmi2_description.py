@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
+from vdsiflc import __version__
 from vdsiflc.fmu_declaration import ModelDeclaration, Variable
 
 # SI base-unit exponents (and factor) of the units the declarations use, for UnitDefinitions.
@@ -20,15 +21,16 @@ _BASE_UNITS: dict[str, dict[str, str]] = {
 }
 
 
+# Display units: (unit, display unit) -> factor, display value = factor * value (FMI 2.0, 2.2.2).
+DISPLAY_UNITS: dict[tuple[str, str], float] = {("rad", "deg"): 180 / math.pi}
+
+
 def _number(value: float | int | bool, type_: str) -> str:
     if type_ == "Boolean":
         return "true" if value else "false"
     if type_ == "Integer":
         return str(int(value))
-    value = float(value)
-    if math.isinf(value):  # xs:double spells infinity INF
-        return "INF" if value > 0 else "-INF"
-    return repr(value)
+    return repr(float(value))  # always finite: the declaration refuses infinities
 
 
 def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
@@ -45,12 +47,14 @@ def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
     type_attrs: dict[str, str] = {}
     if v.start is not None:
         type_attrs["start"] = _number(v.start, v.type)
-    if v.min is not None and math.isfinite(v.min):
+    if v.min is not None:
         type_attrs["min"] = _number(v.min, v.type)
-    if v.max is not None and math.isfinite(v.max):
+    if v.max is not None:
         type_attrs["max"] = _number(v.max, v.type)
     if v.unit:
         type_attrs["unit"] = v.unit
+    if v.display_unit:
+        type_attrs["displayUnit"] = v.display_unit
     ET.SubElement(sv, v.type, type_attrs)
 
 
@@ -62,7 +66,7 @@ def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> by
         "guid": decl.guid,
         "description": decl.description,
         "version": decl.version,
-        "generationTool": "vdsiflc builder",
+        "generationTool": f"vdsiflc builder {__version__}",
         "variableNamingConvention": "structured",
         "numberOfEventIndicators": "0",
     })
@@ -89,6 +93,10 @@ def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> by
             raise ValueError(f"{decl.model_identifier}: unit {unit!r} has no base-unit definition")
         u = ET.SubElement(units, "Unit", {"name": unit})
         ET.SubElement(u, "BaseUnit", _BASE_UNITS[unit])
+        for display in sorted({v.display_unit for v in decl.variables if v.unit == unit and v.display_unit}):
+            if (unit, display) not in DISPLAY_UNITS:
+                raise ValueError(f"{decl.model_identifier}: no factor from {unit!r} to display unit {display!r}")
+            ET.SubElement(u, "DisplayUnit", {"name": display, "factor": repr(DISPLAY_UNITS[unit, display])})
 
     cats = ET.SubElement(root, "LogCategories")
     for name, text in decl.log_categories:

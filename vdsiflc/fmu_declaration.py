@@ -42,10 +42,11 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar variable. `min_open`/`max_open` make a bound exclusive: FMI's min/max are
-    inclusive, so the XML carries the bound and the C wrapper also refuses the bound itself.
-    No bound (None) means open at infinity: -inf and inf are refused. To admit inf (a limit
-    that can be switched off), give `max=math.inf` explicitly."""
+    """One scalar variable. `min`/`max` are inclusive, as FMI's are: every value in [min, max]
+    is accepted by the FMU (docs/timing-and-interface.md). No bound (None) means unbounded.
+    A value is always finite: an importer must be able to read every variable as a number,
+    so a bound or a start value cannot be infinite (a limit that can be switched off is
+    written as a large finite default, documented as 'no limit')."""
 
     name: str
     type: VarType
@@ -55,11 +56,12 @@ class Variable:
     start: float | int | bool | None = None
     min: float | None = None
     max: float | None = None
-    min_open: bool = False
-    max_open: bool = False
     unit: str | None = None
+    display_unit: str | None = None  # how an importer shows it, e.g. rad shown in deg
 
     def __post_init__(self) -> None:
+        if self.display_unit and not self.unit:
+            raise ValueError(f"{self.name}: a display unit needs a unit")
         if not _NAME.match(self.name):
             raise ValueError(f"variable name {self.name!r} is not a structured FMI name")
         if self.type not in _TYPES:
@@ -76,10 +78,15 @@ class Variable:
             raise ValueError(f"{self.name}: outputs are calculated and take no start value")
         if self.type == "Boolean" and (self.min is not None or self.max is not None):
             raise ValueError(f"{self.name}: a Boolean has no range")
+        for what, bound in (("min", self.min), ("max", self.max)):
+            if bound is not None and not math.isfinite(bound):
+                raise ValueError(f"{self.name}: {what} = {bound} is not finite (leave it out for no bound)")
+        if self.min is not None and self.max is not None and self.min > self.max:
+            raise ValueError(f"{self.name}: min = {self.min} exceeds max = {self.max}")
         if self.start is not None and self.type != "Boolean":
             start = float(self.start)
-            if math.isnan(start):
-                raise ValueError(f"{self.name}: start value is NaN")
+            if not math.isfinite(start):
+                raise ValueError(f"{self.name}: start value {self.start} is not finite")
             if not self.in_range(start):
                 raise ValueError(f"{self.name}: start value {self.start} is outside {self.domain_text()}")
 
@@ -99,23 +106,18 @@ class Variable:
         return None
 
     @property
-    def lower(self) -> tuple[float, bool]:
-        """(bound, open) with None as an open -inf."""
-        return (-math.inf, True) if self.min is None else (self.min, self.min_open)
+    def lower(self) -> float:
+        return -math.inf if self.min is None else self.min
 
     @property
-    def upper(self) -> tuple[float, bool]:
-        return (math.inf, True) if self.max is None else (self.max, self.max_open)
+    def upper(self) -> float:
+        return math.inf if self.max is None else self.max
 
     def in_range(self, value: float) -> bool:
-        (lo, lo_open), (hi, hi_open) = self.lower, self.upper
-        above = value > lo if lo_open else value >= lo
-        below = value < hi if hi_open else value <= hi
-        return above and below
+        return math.isfinite(value) and self.lower <= value <= self.upper
 
     def domain_text(self) -> str:
-        (lo, lo_open), (hi, hi_open) = self.lower, self.upper
-        return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        return f"[{self.lower:g}, {self.upper:g}]"
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,14 @@
 /* VD-SIFLC depth controller (SPEC.md section 2), and the SIFLC baseline as mode 1.
 
-   One sample per communication step: model_do_step(t, h) reads z_ref and z at t and sets u
-   for [t, t + h]. The Grunwald-Letnikov derivative keeps a ring buffer of the error history
-   (the last N = memory / h samples, or every sample up to the stop time for memory = 0) and
-   precomputed weights for each of the orders; both are allocated in model_initialize, so a
-   step allocates nothing. */
+   A sampled controller with its own sample period h: sample n falls at t0 + n h (t0 = the
+   start time). model_do_step(t, H), for any H > 0, takes every sample due in [t, t + H) with
+   the inputs as the master set them at t (co-simulation's zero-order hold) and leaves the
+   outputs at the command of the last sample taken, which holds until the next sample. At
+   H = h that is one sample per step, read at t: a Gauss-Seidel master that steps the
+   controller first has zero delay. The Grunwald-Letnikov derivative keeps a ring buffer of
+   the error history (the last N = memory / h samples, or every sample up to the stop time for
+   memory = 0) and precomputed weights for each of the orders; both are allocated in
+   model_initialize, so a step allocates nothing. */
 
 #include <math.h>
 #include <stddef.h>
@@ -35,6 +39,7 @@ typedef struct {
 struct ModelState {
     Host host;
     int prepared;
+    double t0;                 /* start time: sample n falls at t0 + n h */
     Plan plan;
     double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
@@ -178,13 +183,24 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
 
 /* ---------------------------------------------------------------- set-up */
 
-static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const Experiment *x, Plan *p) {
+/* The cross-parameter rules among the tunable parameters: checked at initialisation and
+   again before every step, since a tunable parameter may change between steps. */
+static ModelStatus check_tunables(const ModelState *m, const ModelVariables *v) {
     const Host *H = &m->host;
 #define REJECT(...) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__); \
                          return MODEL_ERROR; } while (0)
     if (!(v->x_e < v->x_p)) REJECT("x_e = %g must be smaller than x_p = %g", v->x_e, v->x_p);
     if (v->a1 > v->b) REJECT("a1 = %g must not exceed b = %g (a1 is the lower bound)", v->a1, v->b);
     if (v->a2 > v->b) REJECT("a2 = %g must not exceed b = %g (a2 is the lower bound)", v->a2, v->b);
+#undef REJECT
+    return MODEL_OK;
+}
+
+static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const Experiment *x, Plan *p) {
+    const Host *H = &m->host;
+#define REJECT(...) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__); \
+                         return MODEL_ERROR; } while (0)
+    if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
     if (v->tau < v->h) REJECT("tau = %g must be at least one sample period h = %g", v->tau, v->h);
     double n_mem;
     if (v->memory == 0.0) {
@@ -287,9 +303,10 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     Plan p;
     if (plan_run(m, v, x, &p) != MODEL_OK || allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
     m->n = 0;
+    m->t0 = x->start_time;
     m->bk = initial_bookkeeping(v);
     take_sample(m, v, 0);
-    if (v->mode == 0 && v->h > v->T_PWM * v->D_PWM / 100.0) {
+    if (v->mode == 0 && v->D_PWM > 0.0 && v->h > v->T_PWM * v->D_PWM / 100.0) {
         m->host.log(m->host.ctx, MODEL_WARNING, LOG_CATEGORY_logStatusWarning,
                     "h = %g s is longer than the PWM high phase T_PWM * D_PWM / 100 = %g s: "
                     "the order selector cannot resolve it", v->h, v->T_PWM * v->D_PWM / 100.0);
@@ -298,20 +315,28 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     return MODEL_OK;
 }
 
-ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) {
-    (void)t; /* the wrapper has checked t against its clock; the model counts samples */
-    if (fabs(h - v->h) > 1e-9 * v->h) {
+/* The number of samples due before `end`: those n with t0 + n h < end. A master that
+   accumulates t += H, or shortens its last step to land on the stop time, ends a step a few
+   ulps before or after a sample instant; the tolerance (a billionth of the time, at most a
+   thousandth of a sample) keeps such a sample for the step that starts there, so that no
+   instant is taken twice or lost. */
+static uint64_t samples_due(const ModelState *m, const ModelVariables *v, double end) {
+    double tol = fmin(1e-3, 1e-9 * fmax(1.0, fabs(end)) / v->h);
+    double due = ceil((end - m->t0) / v->h - tol);
+    return due > 0.0 ? (uint64_t)due : 0;
+}
+
+ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) {
+    /* the wrapper has checked t against its clock and H > 0 */
+    if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
+    uint64_t due = samples_due(m, v, t + H);
+    if (v->memory == 0.0 && due > m->plan.n_mem + 1) {
         m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "communicationStepSize = %.17g differs from the sample period h = %.17g: "
-                    "set the parameter 'h' to the master's step", h, v->h);
+                    "full memory holds %zu samples and a step to %.17g s needs %llu", m->plan.n_mem + 1, t + H,
+                    (unsigned long long)due);
         return MODEL_ERROR;
     }
-    if (v->memory == 0.0 && m->n > m->plan.n_mem) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "full memory holds %zu samples and the run has used them all", m->plan.n_mem + 1);
-        return MODEL_ERROR;
-    }
-    take_sample(m, v, 1);
+    while (m->n < due) take_sample(m, v, 1); /* inputs held: every sample of the step reads them */
     return MODEL_OK;
 }
 
@@ -374,6 +399,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (!apply) return MODEL_OK;
     if (allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
     memcpy(m->ring, hist, p.ring_len * sizeof(double));
+    m->t0 = x->start_time;
     m->n = n;
     m->bk = b;
     return MODEL_OK;

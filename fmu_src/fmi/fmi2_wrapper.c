@@ -57,9 +57,18 @@ typedef enum {
 #define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
 #define MSG_LEN 1024
 
+/* The importer's callbacks, copied member by member: FMI 2.0.0's fmi2CallbackFunctions has
+   const members (2.0.1 dropped them), so the struct itself cannot be assigned. */
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocateMemory;
+    fmi2CallbackFreeMemory freeMemory;
+    fmi2ComponentEnvironment componentEnvironment;
+} Callbacks;
+
 typedef struct {
     uint32_t magic;
-    fmi2CallbackFunctions cb;
+    Callbacks cb;
     char *name;
     FmiState state;
     int category_on[MODEL_N_LOG_CATEGORIES];
@@ -88,7 +97,7 @@ static const char *state_name(FmiState s) {
 
 /* Format the message here and hand the logger the finished text with every '%' doubled:
    the logger's message is a printf format, and some importers format it, others print it. */
-static void emit(const fmi2CallbackFunctions *cb, const char *name, fmi2Status status, const char *category,
+static void emit(const Callbacks *cb, const char *name, fmi2Status status, const char *category,
                  const char *fmt, va_list ap) {
     char msg[MSG_LEN], esc[2 * MSG_LEN];
     if (!cb->logger) return;
@@ -102,12 +111,8 @@ static void emit(const fmi2CallbackFunctions *cb, const char *name, fmi2Status s
     cb->logger(cb->componentEnvironment, name, status, category, esc);
 }
 
-static void emitf(const fmi2CallbackFunctions *cb, const char *name, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-static void emitf(const fmi2CallbackFunctions *cb, const char *name, const char *fmt, ...) {
+static void emitf(const Callbacks *cb, const char *name, const char *fmt, ...) MODEL_PRINTF(3, 4);
+static void emitf(const Callbacks *cb, const char *name, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     emit(cb, name, fmi2Error, "logStatusError", fmt, ap);
@@ -122,11 +127,7 @@ static void vlog(Instance *s, fmi2Status status, int category, const char *fmt, 
         emit(&s->cb, s->name, status, model_log_categories[category], fmt, ap);
 }
 
-static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 4, 5)))
-#endif
-    ;
+static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
 static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
@@ -135,11 +136,7 @@ static void logf_(Instance *s, fmi2Status status, int category, const char *fmt,
 }
 
 /* The error exit of every function: log the cause, move to the error state. */
-static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
 static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) {
     char what[MSG_LEN];
     va_list ap;
@@ -189,14 +186,13 @@ static void apply_start_values(ModelVariables *v) {
     }
 }
 
+/* The declared [min, max], inclusive as FMI's bounds are; no variable takes an infinity. */
 static int in_domain(const VariableInfo *info, double x) {
-    int above = info->min_open ? x > info->min : x >= info->min;
-    int below = info->max_open ? x < info->max : x <= info->max;
-    return above && below;
+    return isfinite(x) && x >= info->min && x <= info->max;
 }
 
 static const char *domain_text(const VariableInfo *info, char *buf, size_t n) {
-    snprintf(buf, n, "%c%g, %g%c", info->min_open ? '(' : '[', info->min, info->max, info->max_open ? ')' : ']');
+    snprintf(buf, n, "[%g, %g]", info->min, info->max);
     return buf;
 }
 
@@ -229,8 +225,7 @@ static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *i
         !(s->state & (ST_INSTANTIATED | ST_INIT)))
         return fail(s, fn, "'%s' is a fixed parameter: it can be set only before the end of "
                     "initialisation (state: %s); call fmi2Reset to change it", info->name, state_name(s->state));
-    if (isnan(x) || (isinf(x) && !in_domain(info, x)))
-        return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
+    if (!isfinite(x)) return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
     if (!in_domain(info, x))
         return fail(s, fn, "'%s' = %.17g is outside its domain %s", info->name, x,
                     domain_text(info, dom, sizeof dom));
@@ -269,8 +264,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)fmuResourceLocation;
     (void)visible;
     if (!functions) return NULL;
+    const Callbacks cb = { functions->logger, functions->allocateMemory, functions->freeMemory,
+                           functions->componentEnvironment };
     const char *who = instanceName ? instanceName : "?";
-#define REFUSE(...) do { emitf(functions, who, __VA_ARGS__); return NULL; } while (0)
+#define REFUSE(...) do { emitf(&cb, who, __VA_ARGS__); return NULL; } while (0)
     if (!functions->allocateMemory || !functions->freeMemory)
         REFUSE("fmi2Instantiate: allocateMemory and freeMemory callbacks are required");
     if (!instanceName || !instanceName[0]) REFUSE("fmi2Instantiate: instanceName is missing or empty");
@@ -290,7 +287,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
 #undef REFUSE
     memcpy(s->name, instanceName, n);
-    s->cb = *functions;
+    s->cb = cb;
     s->magic = INSTANCE_MAGIC;
     for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
     s->state = ST_INSTANTIATED;

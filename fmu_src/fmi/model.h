@@ -11,16 +11,23 @@
 #include "model_interface.h"
 #include "fmu_state.h"
 
+/* printf-style checking of the logging functions. mingw-w64 builds use its C99 printf
+   (__USE_MINGW_ANSI_STDIO, set by the builder), which gnu_printf describes; plain printf
+   there would mean Microsoft's, which lacks %zu. */
+#if defined(__MINGW32__)
+#define MODEL_PRINTF(fmt, first) __attribute__((format(gnu_printf, fmt, first)))
+#elif defined(__GNUC__)
+#define MODEL_PRINTF(fmt, first) __attribute__((format(printf, fmt, first)))
+#else
+#define MODEL_PRINTF(fmt, first)
+#endif
+
 typedef enum { MODEL_OK = 0, MODEL_WARNING = 1, MODEL_ERROR = 3 } ModelStatus;
 
 /* What the wrapper lends the model: logging and memory from the importer's callbacks. */
 typedef struct {
     void *ctx;
-    void (*log)(void *ctx, ModelStatus status, int category, const char *fmt, ...)
-#if defined(__GNUC__)
-        __attribute__((format(printf, 4, 5)))
-#endif
-        ;
+    void (*log)(void *ctx, ModelStatus status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
     void *(*alloc)(void *ctx, size_t n, size_t size); /* zeroed, like calloc; NULL on failure */
     void (*dealloc)(void *ctx, void *p);
 } Host;

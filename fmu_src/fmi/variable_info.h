@@ -16,9 +16,8 @@ typedef struct {
     Variability variability;
     size_t offset;    /* of the field in ModelVariables */
     double start;     /* Integer and Boolean values are held as doubles here */
-    double min, max;  /* -INFINITY / INFINITY when unbounded */
-    int min_open, max_open;  /* 1: the bound itself is outside the domain (always so for an
-                                absent bound, so that infinities are refused) */
+    double min, max;  /* inclusive, as in FMI; -INFINITY / INFINITY when unbounded (a value
+                         is always finite, so an infinity is never inside) */
 } VariableInfo;
 
 #endif /* VARIABLE_INFO_H */

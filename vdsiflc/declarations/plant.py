@@ -6,8 +6,6 @@ parameter set. The internal-wave gate `strong` is an input: the mission timeline
 the scenario that drives the master, not to the FMU.
 """
 
-import math
-
 from vdsiflc.fmu_declaration import WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration, Variable, log_categories
 
 A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
@@ -19,13 +17,15 @@ STATES = (("w", "heave velocity", "m/s"), ("q", "pitch rate", "rad/s"),
           ("theta", "pitch angle", "rad"), ("z", "depth (positive down)", "m"))
 
 
-def _param(name, start, description, unit=None, lo=None, hi=None, lo_open=False, hi_open=False, type="Real"):
-    return Variable(name, type, "parameter", "fixed", description, start=start, min=lo, max=hi,
-                    min_open=lo_open, max_open=hi_open, unit=unit)
+NO_LIMIT = 1e60  # Modelica.Constants.inf: the finite number that means "no limit"
 
 
-def _output(name, description, unit=None):
-    return Variable(name, "Real", "output", "continuous", description, unit=unit)
+def _param(name, start, description, unit=None, lo=None, hi=None, type="Real"):
+    return Variable(name, type, "parameter", "fixed", description, start=start, min=lo, max=hi, unit=unit)
+
+
+def _output(name, description, unit=None, display_unit=None):
+    return Variable(name, "Real", "output", "continuous", description, unit=unit, display_unit=display_unit)
 
 
 _MATRIX = tuple(
@@ -35,32 +35,33 @@ _INPUT = tuple(_param(f"B[{i + 1}]", B_DSRV[i], f"input matrix: d{STATES[i][0]}/
 _INITIAL = tuple(_param(f"x0[{i + 1}]", 0.0, f"initial {STATES[i][1]}", unit=STATES[i][2]) for i in range(4))
 
 VARIABLES = (
-    Variable("u", "Real", "input", "continuous", "stern-plane command (held over each communication step)",
-             start=0.0),
+    Variable("u", "Real", "input", "continuous",
+             "stern-plane command (held over each communication step); B is per rad of stern-plane angle",
+             start=0.0, unit="rad"),
     Variable("strong", "Real", "input", "continuous",
              "internal-wave gate: 0 = off, 1 = on, values between scale the internal wave", start=0.0,
              min=0.0, max=1.0),
     _output("w", "heave velocity", "m/s"),
     _output("q", "pitch rate", "rad/s"),
-    _output("theta", "pitch angle", "rad"),
+    _output("theta", "pitch angle", "rad", display_unit="deg"),
     _output("theta_deg", "pitch angle", "deg"),
     _output("z", "depth (positive down)", "m"),
     _output("d", "disturbance on dz/dt: d_wave + strong * d_strong", "m/s"),
     _output("d_wave", "conventional-wave disturbance", "m/s"),
     _output("d_strong", "internal-wave disturbance before the gate", "m/s"),
-    _output("u_applied", "command applied over the last step, after the limit u_max"),
+    _output("u_applied", "command applied over the last step, after the limit u_max", "rad"),
     *_MATRIX,
     *_INPUT,
     *_INITIAL,
-    _param("u_max", math.inf, "actuator limit: |u| is clipped to u_max (inf = no limit)", lo=0.0, lo_open=True,
-           hi=math.inf),
+    _param("u_max", NO_LIMIT, "actuator limit: |u| is clipped to u_max (1e60, the default, = no limit)",
+           unit="rad", lo=0.0, hi=NO_LIMIT),
     _param("h_int", 0.005, "internal step; a communication step that is not a multiple is split", unit="s",
-           lo=0.0, lo_open=True, hi=10.0),
+           lo=1e-6, hi=10.0),
     _param("waves", True, "disturbance on (conventional and internal waves)", type="Boolean"),
     _param("noise_psd", 0.01, "power spectral density S of the white noise driving both wave filters",
            lo=0.0),
-    _param("zeta", 0.1, "relative damping of the wave filters", lo=0.0, lo_open=True),
-    _param("w0", 1.2, "peak frequency of the wave spectrum", unit="rad/s", lo=0.0, lo_open=True),
+    _param("zeta", 0.1, "relative damping of the wave filters", lo=0.0),
+    _param("w0", 1.2, "peak frequency of the wave spectrum", unit="rad/s", lo=0.0),
     _param("sigma_w", 0.5, "conventional wave strength", lo=0.0),
     _param("sigma_w_strong", 5.0, "internal-wave strength", lo=0.0),
     _param("seed", 1, "seed of the instance's noise generator", type="Integer", lo=0, hi=2**31 - 1),
@@ -92,5 +93,7 @@ PLANT = ModelDeclaration(
         "generator. d = d_wave + strong * d_strong enters dz/dt. The samples are drawn whatever the gate, so "
         "the same seed gives the same sea for any mission; the generator is part of the FMU state.",
         "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
+        "No limit on the command is u_max = 1e60 (Modelica.Constants.inf), the default: every variable is "
+        "finite, so that every importer can read it.",
     ),
 )

@@ -1,0 +1,148 @@
+/* The depth loop in C: the controller and plant FMUs' binaries loaded at run time and stepped
+   Gauss-Seidel (controller first) through their fmi2 functions, as an importer would.
+
+   The same source builds for Linux (dlopen) and for Windows (LoadLibrary, with mingw-w64),
+   so the linux64 .so and the win64 .dll of the same FMU can be run on the same loop (the
+   .exe under Wine) and their outputs compared. Every recorded value is printed as the hex
+   bit pattern of the double: the comparison sees every bit, with no printf rounding between.
+
+   usage: closed_loop CONTROLLER_LIB CONTROLLER_GUID PLANT_LIB PLANT_GUID VRS STOP STEP PRECISION
+     VRS: controller z_ref,z,u then plant u,strong,z,q,theta,d (value references, commas)
+     PRECISION: 53 or 64 sets the x87 precision control before anything runs (Windows only:
+                mingw-w64's math library is x87 code that depends on it), "default" leaves it.
+   Output: one line per step: t u z q theta d, each as 16 hex digits. Exit 0 if every call
+   returned fmi2OK or fmi2Warning. */
+
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifdef _WIN32
+#include <windows.h>
+typedef HMODULE Library;
+static Library open_library(const char *path) { return LoadLibraryA(path); }
+static void *symbol(Library lib, const char *name) { return (void *)(intptr_t)GetProcAddress(lib, name); }
+#else
+#include <dlfcn.h>
+typedef void *Library;
+static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
+static void *symbol(Library lib, const char *name) { return dlsym(lib, name); }
+#endif
+
+typedef struct {
+    fmi2InstantiateTYPE *instantiate;
+    fmi2SetupExperimentTYPE *setup;
+    fmi2EnterInitializationModeTYPE *enter_init;
+    fmi2ExitInitializationModeTYPE *exit_init;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetRealTYPE *get_real;
+    fmi2DoStepTYPE *do_step;
+    fmi2TerminateTYPE *terminate;
+    fmi2FreeInstanceTYPE *free_instance;
+} Api;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
+    (void)env;
+    if (status >= fmi2Warning) fprintf(stderr, "[%s] %s: %s\n", name, category, message);
+}
+
+static const fmi2CallbackFunctions callbacks = { logger, calloc, free, NULL, NULL };
+
+static void die(const char *what) {
+    fprintf(stderr, "closed_loop: %s\n", what);
+    exit(2);
+}
+
+#define GET(api, lib, field, name) \
+    do { if (!((api)->field = (void *)symbol(lib, name))) die("missing symbol " name); } while (0)
+
+static Api load(const char *path) {
+    Library lib = open_library(path);
+    if (!lib) die(path);
+    Api a;
+    GET(&a, lib, instantiate, "fmi2Instantiate");
+    GET(&a, lib, setup, "fmi2SetupExperiment");
+    GET(&a, lib, enter_init, "fmi2EnterInitializationMode");
+    GET(&a, lib, exit_init, "fmi2ExitInitializationMode");
+    GET(&a, lib, set_real, "fmi2SetReal");
+    GET(&a, lib, get_real, "fmi2GetReal");
+    GET(&a, lib, do_step, "fmi2DoStep");
+    GET(&a, lib, terminate, "fmi2Terminate");
+    GET(&a, lib, free_instance, "fmi2FreeInstance");
+    return a;
+}
+
+static void ok(fmi2Status st, const char *what) {
+    if (st > fmi2Warning) die(what);
+}
+
+static void print_bits(double x) {
+    uint64_t bits;
+    memcpy(&bits, &x, sizeof bits);
+    printf(" %016llx", (unsigned long long)bits);
+}
+
+int main(int argc, char **argv) {
+    if (argc != 9) die("usage: CONTROLLER_LIB CONTROLLER_GUID PLANT_LIB PLANT_GUID VRS STOP STEP PRECISION");
+#if defined(_WIN32) && defined(__x86_64__)
+    /* the precision-control bits 8-9 of the x87 control word, set directly: the CRT's
+       _controlfp ignores _MCW_PC on x64 */
+    if (strcmp(argv[8], "53") == 0 || strcmp(argv[8], "64") == 0) {
+        unsigned short cw;
+        __asm__ __volatile__("fnstcw %0" : "=m"(cw));
+        cw = (unsigned short)((cw & ~0x300u) | (strcmp(argv[8], "53") == 0 ? 0x200u : 0x300u));
+        __asm__ __volatile__("fldcw %0" : : "m"(cw));
+        __asm__ __volatile__("fnstcw %0" : "=m"(cw));
+        fprintf(stderr, "x87 control word 0x%04x\n", cw);
+    }
+#endif
+    unsigned vr[9];
+    if (sscanf(argv[5], "%u,%u,%u,%u,%u,%u,%u,%u,%u", &vr[0], &vr[1], &vr[2], &vr[3], &vr[4], &vr[5], &vr[6],
+               &vr[7], &vr[8]) != 9)
+        die("VRS must be nine value references");
+    const fmi2ValueReference c_in[2] = { vr[0], vr[1] }, c_u = vr[2];
+    const fmi2ValueReference p_u = vr[3], p_strong = vr[4], p_out[4] = { vr[5], vr[6], vr[7], vr[8] };
+    const double stop = atof(argv[6]), step = atof(argv[7]);
+    if (!(stop > 0.0 && step > 0.0)) die("STOP and STEP must be > 0");
+
+    Api ca = load(argv[1]), pa = load(argv[3]);
+    fmi2Component c = ca.instantiate("controller", fmi2CoSimulation, argv[2], "", &callbacks, fmi2False, fmi2False);
+    fmi2Component p = pa.instantiate("plant", fmi2CoSimulation, argv[4], "", &callbacks, fmi2False, fmi2False);
+    if (!c || !p) die("instantiation failed");
+    ok(ca.setup(c, fmi2False, 0.0, 0.0, fmi2True, stop), "controller setup");
+    ok(pa.setup(p, fmi2False, 0.0, 0.0, fmi2True, stop), "plant setup");
+    ok(ca.enter_init(c), "controller enter init");
+    ok(pa.enter_init(p), "plant enter init");
+    ok(ca.exit_init(c), "controller exit init");
+    ok(pa.exit_init(p), "plant exit init");
+
+    const long n = (long)(stop / step + 0.5);
+    double out[4] = { 0.0, 0.0, 0.0, 0.0 };
+    ok(pa.get_real(p, p_out, 4, out), "plant get");
+    for (long i = 0; i < n; i++) {
+        double t = (double)i * step;
+        /* a dive to 20 m, then 30 m at 60 s; the internal wave on over [40, 70) s */
+        double in[2] = { t < 60.0 ? 20.0 : 30.0, out[0] }, gate = (t >= 40.0 && t < 70.0) ? 1.0 : 0.0, u;
+        ok(ca.set_real(c, c_in, 2, in), "controller set");
+        ok(ca.do_step(c, t, step, fmi2True), "controller step");
+        ok(ca.get_real(c, &c_u, 1, &u), "controller get");
+        ok(pa.set_real(p, &p_u, 1, &u), "plant set u");
+        ok(pa.set_real(p, &p_strong, 1, &gate), "plant set strong");
+        ok(pa.do_step(p, t, step, fmi2True), "plant step");
+        ok(pa.get_real(p, p_out, 4, out), "plant get");
+        print_bits(t + step);
+        print_bits(u);
+        for (int k = 0; k < 4; k++) print_bits(out[k]);
+        printf("\n");
+    }
+    ok(ca.terminate(c), "controller terminate");
+    ok(pa.terminate(p), "plant terminate");
+    ca.free_instance(c);
+    pa.free_instance(p);
+    return 0;
+}

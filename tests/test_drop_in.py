@@ -1,0 +1,152 @@
+"""What an importer other than ours relies on: the shipped sources compile with every FMI 2.0.x
+header set, the metadata a tool shows, and the win64 binary: exports, imports, and the same
+closed loop as the linux64 binary when run under Wine (tests/c/closed_loop.c)."""
+
+import os
+import shutil
+import struct
+import subprocess
+import zipfile
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+
+from c_harness import C_DIR, fmi2_0_0_headers
+from vdsiflc import __version__
+from vdsiflc.builder import CFLAGS, WIN64_CC, WIN64_CFLAGS, fmi_headers_dir, win64_compiler
+
+MODELS = ["vdsiflc_controller", "vdsiflc_plant"]
+HAVE_WINE = shutil.which("wine") is not None
+
+
+def compile_sources(sources, headers, out, cc="cc", flags=CFLAGS):
+    cmd = [cc, *flags, f"-I{sources}", f"-I{headers}", "-o", str(out), *map(str, sorted(sources.glob("*.c"))), "-lm"]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("ident", MODELS)
+@pytest.mark.parametrize("headers", ["2.0.0", "fmpy"])
+def test_shipped_sources_compile_with_every_fmi2_header_set(fmus, tmp_path, ident, headers):
+    """FMI 2.0.0 (const callback members) and fmpy's 2.0.x headers, -Wall -Wextra -Wpedantic -Werror."""
+    sources = extract(str(fmus[ident]), str(tmp_path / "fmu"))
+    include = fmi2_0_0_headers() if headers == "2.0.0" else fmi_headers_dir()
+    if headers == "2.0.0":
+        assert "const fmi2CallbackLogger" in (include / "fmi2FunctionTypes.h").read_text(encoding="latin-1")
+    result = compile_sources(tmp_path / "fmu" / "sources", include, tmp_path / f"{ident}.so")
+    assert result.returncode == 0, result.stderr
+    assert sources
+
+
+def test_metadata_an_importer_shows(controller_md, plant_md):
+    for md in (controller_md, plant_md):
+        assert md.generationTool == f"vdsiflc builder {__version__}"
+    var = {v.name: v for v in controller_md.modelVariables}
+    assert var["u"].unit == "rad"
+    pv = {v.name: v for v in plant_md.modelVariables}
+    assert pv["u"].unit == "rad" and pv["theta"].unit == "rad" and pv["theta"].displayUnit == "deg"
+    rad = next(u for u in plant_md.unitDefinitions if u.name == "rad")
+    deg = next(d for d in rad.displayUnits if d.name == "deg")
+    assert deg.factor == pytest.approx(180 / np.pi, rel=1e-15)
+
+
+needs_mingw = pytest.mark.skipif(not win64_compiler(), reason=f"{WIN64_CC} not installed (.ci/run installs it)")
+needs_wine = pytest.mark.skipif(not (win64_compiler() and HAVE_WINE), reason="mingw-w64 or wine not installed "
+                                "(.ci/run installs both)")
+
+
+def objdump(path):
+    tool = shutil.which("x86_64-w64-mingw32-objdump")
+    return subprocess.run([tool, "-p", str(path)], capture_output=True, text=True, check=True).stdout
+
+
+@needs_mingw
+@pytest.mark.parametrize("ident", MODELS)
+def test_win64_binary_exports_the_fmi2_functions_and_needs_only_windows(fmus, tmp_path, ident):
+    with zipfile.ZipFile(fmus[ident]) as zf:
+        assert f"binaries/win64/{ident}.dll" in zf.namelist()
+    d = extract(str(fmus[ident]), str(tmp_path / "fmu"))
+    dump = objdump(os.path.join(d, "binaries", "win64", f"{ident}.dll"))
+    exports = dump.split("[Ordinal/Name Pointer] Table")[1]
+    names = sorted(line.split("]")[1].strip() for line in exports.splitlines() if line.strip().startswith("["))
+    linux = subprocess.run(["nm", "-D", "--defined-only", os.path.join(d, "binaries", "linux64", f"{ident}.so")],
+                           capture_output=True, text=True, check=True).stdout
+    linux_names = sorted(line.split()[-1] for line in linux.splitlines() if " T " in line)
+    assert names == linux_names and len(names) == 34 and all(n.startswith("fmi2") for n in names)
+    imported = sorted(line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line)
+    assert imported == ["kernel32.dll", "msvcrt.dll"]  # no libgcc_s, no libwinpthread
+
+
+@needs_mingw
+def test_win64_build_is_reproducible(tmp_path):
+    from vdsiflc.builder import build_fmu
+    from vdsiflc.declarations import PLANT
+
+    a = build_fmu(PLANT, tmp_path / "a")
+    b = build_fmu(PLANT, tmp_path / "b", force=True)
+    read = lambda p: zipfile.ZipFile(p).read("binaries/win64/vdsiflc_plant.dll")
+    assert read(a) == read(b)
+
+
+def loop_arguments(fmus, tmp_path, platform, ext, stop):
+    args = []
+    for ident in MODELS:
+        d = extract(str(fmus[ident]), str(tmp_path / f"{ident}-{platform}"))
+        md = read_model_description(d)
+        lib = os.path.join(d, "binaries", platform, ident + ext)
+        args += [lib if platform == "linux64" else "Z:" + lib.replace("/", "\\"), md.guid]
+    vr = lambda md, n: str(next(v.valueReference for v in md.modelVariables if v.name == n))
+    cmd_md = read_model_description(str(fmus["vdsiflc_controller"]))
+    plant_md = read_model_description(str(fmus["vdsiflc_plant"]))
+    vrs = [vr(cmd_md, n) for n in ("z_ref", "z", "u")] + [vr(plant_md, n) for n in ("u", "strong", "z", "q", "theta", "d")]
+    return [args[0], args[1], args[2], args[3], ",".join(vrs), str(stop), "0.01"]
+
+
+def decode(stdout):
+    rows = [[struct.unpack("<d", bytes.fromhex(x)[::-1])[0] for x in line.split()] for line in stdout.splitlines()]
+    return np.array(rows)  # t, u, z, q, theta, d
+
+
+@pytest.fixture(scope="module")
+def wine_prefix(tmp_path_factory):
+    prefix = tmp_path_factory.mktemp("wineprefix")
+    env = {**os.environ, "WINEPREFIX": str(prefix), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml="}
+    subprocess.run(["wineboot", "--init"], env=env, capture_output=True, timeout=300)
+    return env
+
+
+@needs_wine
+def test_win64_closed_loop_under_wine_matches_linux64(fmus, tmp_path, wine_prefix, capsys):
+    """120 s of the depth loop (dive, second step, an internal-wave window, waves on), once
+    through the linux64 .so files and once through the win64 .dll files under Wine, with the
+    x87 precision control at 53 bits (64-bit Windows' start-up value) and at 64 (mingw's)."""
+    harness = C_DIR / "closed_loop.c"
+    linux_exe = tmp_path / "closed_loop"
+    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers_dir()}", str(harness),
+                    "-ldl", "-o", str(linux_exe)], check=True)
+    win_exe = tmp_path / "closed_loop.exe"
+    subprocess.run([win64_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1",
+                    "-static", f"-I{fmi_headers_dir()}", str(harness), "-o", str(win_exe)], check=True)
+    stop = 120.0
+    linux = subprocess.run([str(linux_exe), *loop_arguments(fmus, tmp_path, "linux64", ".so", stop), "default"],
+                           capture_output=True, text=True, check=True, timeout=300)
+    ref = decode(linux.stdout)
+    assert ref.shape == (12000, 6) and abs(ref[-1, 2] - 30.0) < 1.0  # the loop really tracked 30 m
+    report = []
+    for precision in ("53", "64"):
+        win = subprocess.run(["wine", str(win_exe), *loop_arguments(fmus, tmp_path, "win64", ".dll", stop), precision],
+                             capture_output=True, text=True, env=wine_prefix, timeout=600)
+        assert win.returncode == 0, win.stderr[-2000:]
+        got = decode(win.stdout)
+        assert got.shape == ref.shape
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-13)
+        names = ("t", "u", "z", "q", "theta", "d")
+        differ = {n: int(np.sum(got[:, k] != ref[:, k])) for k, n in enumerate(names)}
+        rel = {n: float(np.max(np.abs(got[:, k] - ref[:, k]) / np.maximum(np.abs(ref[:, k]), 1e-300)))
+               for k, n in enumerate(names)}
+        first = {n: float(ref[np.argmax(got[:, k] != ref[:, k]), 0]) for k, n in enumerate(names) if differ[n]}
+        report.append(f"x87 {precision} bits ({win.stderr.strip()}): values that differ from linux64 {differ}, "
+                      f"first at t = {first}; max relative {rel}")
+    with capsys.disabled():
+        print("\n" + "\n".join(report))
