@@ -224,3 +224,10 @@ def test_two_instances_with_different_parameters_step_independently(controller_d
     finally:
         a.free()
         b.free()
+
+
+def test_a_step_of_too_many_samples_is_refused_not_a_hang(slave):
+    slave.fmu.setupExperiment(startTime=0.0)  # no stop time: nothing else bounds the step
+    slave.fmu.enterInitializationMode()
+    slave.fmu.exitInitializationMode()
+    refused(slave, lambda: slave.fmu.doStep(0.0, 1e300), "fmi2DoStep", "more than the 100000000 one step may take")

@@ -18,6 +18,7 @@
 
 #define N_ORDERS 3
 #define MAX_HISTORY 10000000u /* samples: 4 arrays of 80 MB at most */
+#define MAX_SAMPLES_PER_STEP 1e8 /* a step longer than this many samples is refused, not a hang */
 #define SIGMOID_SLOPE 27.6    /* end sets: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1 */
 
 /* Sizes that follow from the parameters and the experiment. */
@@ -320,23 +321,28 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
    ulps before or after a sample instant; the tolerance (a billionth of the time, at most a
    thousandth of a sample) keeps such a sample for the step that starts there, so that no
    instant is taken twice or lost. */
-static uint64_t samples_due(const ModelState *m, const ModelVariables *v, double end) {
+static double samples_due(const ModelState *m, const ModelVariables *v, double end) {
     double tol = fmin(1e-3, 1e-9 * fmax(1.0, fabs(end)) / v->h);
-    double due = ceil((end - m->t0) / v->h - tol);
-    return due > 0.0 ? (uint64_t)due : 0;
+    return fmax(0.0, ceil((end - m->t0) / v->h - tol));
 }
 
 ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) {
     /* the wrapper has checked t against its clock and H > 0 */
     if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
-    uint64_t due = samples_due(m, v, t + H);
-    if (v->memory == 0.0 && due > m->plan.n_mem + 1) {
+    double due = samples_due(m, v, t + H);
+    if (due - (double)m->n > MAX_SAMPLES_PER_STEP) { /* also keeps the count inside uint64_t */
         m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "full memory holds %zu samples and a step to %.17g s needs %llu", m->plan.n_mem + 1, t + H,
-                    (unsigned long long)due);
+                    "a step of %g s holds %.3g samples of h = %g s: more than the %.0f one step may take",
+                    H, due - (double)m->n, v->h, MAX_SAMPLES_PER_STEP);
         return MODEL_ERROR;
     }
-    while (m->n < due) take_sample(m, v, 1); /* inputs held: every sample of the step reads them */
+    if (v->memory == 0.0 && due > (double)m->plan.n_mem + 1.0) {
+        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
+                    "full memory holds %zu samples and a step to %.17g s needs %.0f", m->plan.n_mem + 1, t + H, due);
+        return MODEL_ERROR;
+    }
+    const uint64_t last = (uint64_t)due;
+    while (m->n < last) take_sample(m, v, 1); /* inputs held: every sample of the step reads them */
     return MODEL_OK;
 }
 
