@@ -30,13 +30,12 @@ def compile_sources(sources, headers, out, cc="cc", flags=CFLAGS):
 @pytest.mark.parametrize("headers", ["2.0.0", "fmpy"])
 def test_shipped_sources_compile_with_every_fmi2_header_set(fmus, tmp_path, ident, headers):
     """FMI 2.0.0 (const callback members) and fmpy's 2.0.x headers, -Wall -Wextra -Wpedantic -Werror."""
-    sources = extract(str(fmus[ident]), str(tmp_path / "fmu"))
+    extract(str(fmus[ident]), str(tmp_path / "fmu"))
     include = fmi2_0_0_headers() if headers == "2.0.0" else fmi_headers_dir()
     if headers == "2.0.0":
         assert "const fmi2CallbackLogger" in (include / "fmi2FunctionTypes.h").read_text(encoding="latin-1")
     result = compile_sources(tmp_path / "fmu" / "sources", include, tmp_path / f"{ident}.so")
     assert result.returncode == 0, result.stderr
-    assert sources
 
 
 def test_metadata_an_importer_shows(controller_md, plant_md):

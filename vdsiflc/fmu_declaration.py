@@ -43,7 +43,7 @@ _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
 @dataclass(frozen=True)
 class Variable:
     """One scalar variable. `min`/`max` are inclusive, as FMI's are: every value in [min, max]
-    is accepted by the FMU (docs/timing-and-interface.md). No bound (None) means unbounded.
+    is accepted by the FMU (docs/fmus.md). No bound (None) means unbounded.
     A value is always finite: an importer must be able to read every variable as a number,
     so a bound or a start value cannot be infinite (a limit that can be switched off is
     written as a large finite default, documented as 'no limit')."""
