@@ -54,6 +54,35 @@ class Slave:
         self.fmu.freeInstance()
 
 
+def step_controller(unzipdir, md, steps, stop, z_ref, z, params=None, start=0.0, outputs=CONTROLLER_OUTPUTS,
+                    before_step=None):
+    """Step j is fmi2DoStep(*steps[j]) = (t_j, H_j), with z_ref[j], z[j] set just before it (and
+    the first ones in initialisation mode); the experiment runs from start to stop. Optional
+    before_step(slave, j) runs before the inputs of step j are set. Returns the outputs after
+    exitInitializationMode (a dict), those after each step (an array, a row per step, columns
+    as `outputs`) and the FMU's messages."""
+    s = Slave(str(unzipdir), md)
+    try:
+        s.set(**(params or {}))
+        s.fmu.setupExperiment(startTime=start, stopTime=stop)
+        s.fmu.enterInitializationMode()
+        s.set(z_ref=z_ref[0], z=z[0])
+        s.fmu.exitInitializationMode()
+        vrs = [s.vr[o] for o in outputs]
+        initial = dict(zip(outputs, s.fmu.getReal(vrs)))
+        rec = np.empty((len(steps), len(outputs)))
+        in_vr = [s.vr["z_ref"], s.vr["z"]]
+        for j, (t, H) in enumerate(steps):
+            if before_step:
+                before_step(s, j)
+            s.fmu.setReal(in_vr, [z_ref[j], z[j]])
+            s.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+            rec[j] = s.fmu.getReal(vrs)
+        return initial, rec, list(s.messages)
+    finally:
+        s.free()
+
+
 def run_controller(unzipdir, md, z_ref, z, h=0.01, start=0.0, stop=None, params=None,
                    outputs=CONTROLLER_OUTPUTS):
     """Sample n sees z_ref[n], z[n] at t_n = start + n h; returns {name: array}, entry n being
@@ -63,28 +92,15 @@ def run_controller(unzipdir, md, z_ref, z, h=0.01, start=0.0, stop=None, params=
     z = np.asarray(z, float)
     n = len(z)
     stop = start + n * h if stop is None else stop
-    s = Slave(str(unzipdir), md)
-    try:
-        s.set(h=h, **(params or {}))
-        s.fmu.setupExperiment(startTime=start, stopTime=stop)
-        s.fmu.enterInitializationMode()
-        s.set(z_ref=z_ref[0], z=z[0])
-        s.fmu.exitInitializationMode()
-        vrs = [s.vr[o] for o in outputs]
-        result = {"initial": dict(zip(outputs, s.fmu.getReal(vrs)))}
-        rec = np.empty((n, len(outputs)))
-        in_vr = [s.vr["z_ref"], s.vr["z"]]
-        for i in range(n):
-            s.fmu.setReal(in_vr, [z_ref[i], z[i]])
-            s.fmu.doStep(currentCommunicationPoint=start + i * h, communicationStepSize=h)
-            rec[i] = s.fmu.getReal(vrs)
-        for j, name in enumerate(outputs):
-            result[name] = rec[:, j]
-        result["t"] = start + h * np.arange(n)
-        result["messages"] = list(s.messages)
-        return result
-    finally:
-        s.free()
+    steps = [(start + i * h, h) for i in range(n)]
+    initial, rec, messages = step_controller(unzipdir, md, steps, stop, z_ref, z, params={"h": h, **(params or {})},
+                                             start=start, outputs=outputs)
+    result = {"initial": initial}
+    for j, name in enumerate(outputs):
+        result[name] = rec[:, j]
+    result["t"] = start + h * np.arange(n)
+    result["messages"] = messages
+    return result
 
 
 PLANT_OUTPUTS = ("w", "q", "theta", "theta_deg", "z", "d", "d_wave", "d_strong", "u_applied")

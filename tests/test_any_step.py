@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from fmu_driver import CONTROLLER_OUTPUTS, Slave, run_controller
+from fmu_driver import CONTROLLER_OUTPUTS, Slave, run_controller, step_controller
 from vdsiflc.declarations import CONTROLLER
 
 H_SAMPLE = 0.01
@@ -27,22 +27,11 @@ def depth(t):
 def step_run(controller_dir, controller_md, starts, stop, z_ref=20.0, params=None):
     """Step at the given communication points (the last step ends at stop); the inputs are set
     once per step, at its start. Returns the outputs after each step."""
-    s = Slave(str(controller_dir), controller_md)
-    try:
-        s.set(**(params or {}))
-        s.fmu.setupExperiment(startTime=0.0, stopTime=stop)
-        s.fmu.enterInitializationMode()
-        s.fmu.exitInitializationMode()
-        vrs = [s.vr[o] for o in CONTROLLER_OUTPUTS]
-        ends = list(starts[1:]) + [stop]
-        rec = np.empty((len(starts), len(vrs)))
-        for j, (t, end) in enumerate(zip(starts, ends)):
-            s.fmu.setReal([s.vr["z_ref"], s.vr["z"]], [z_ref, float(depth(t))])
-            s.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=end - t)
-            rec[j] = s.fmu.getReal(vrs)
-        return rec
-    finally:
-        s.free()
+    ends = list(starts[1:]) + [stop]
+    z = [float(depth(t)) for t in starts]
+    _, rec, _ = step_controller(controller_dir, controller_md, [(t, end - t) for t, end in zip(starts, ends)], stop,
+                                [z_ref] * len(starts), z, params=params)
+    return rec
 
 
 def reference(controller_dir, controller_md, starts, stop, exact_starts, z_ref=20.0, params=None):
@@ -128,21 +117,9 @@ def test_tunable_b_takes_effect_at_the_next_sample(controller_dir, controller_md
     stop, n_switch = 40.0, 3000
     z = 20.0 - 19.0 * np.exp(-np.arange(4000) * H_SAMPLE / 8.0)  # settles towards 20 m
     base = run_controller(controller_dir, controller_md, 20.0, z, h=H_SAMPLE, stop=stop)
-    s = Slave(str(controller_dir), controller_md)
-    try:
-        s.fmu.setupExperiment(startTime=0.0, stopTime=stop)
-        s.fmu.enterInitializationMode()
-        s.fmu.exitInitializationMode()
-        vrs = [s.vr[o] for o in CONTROLLER_OUTPUTS]
-        rec = np.empty((4000, len(vrs)))
-        for i in range(4000):
-            if i == n_switch:
-                s.set(b=12.0)
-            s.fmu.setReal([s.vr["z_ref"], s.vr["z"]], [20.0, z[i]])
-            s.fmu.doStep(currentCommunicationPoint=i * H_SAMPLE, communicationStepSize=H_SAMPLE)
-            rec[i] = s.fmu.getReal(vrs)
-    finally:
-        s.free()
+    retune = lambda slave, j: slave.set(b=12.0) if j == n_switch else None
+    _, rec, _ = step_controller(controller_dir, controller_md, [(i * H_SAMPLE, H_SAMPLE) for i in range(4000)], stop,
+                                [20.0] * 4000, z, before_step=retune)
     out = {o: rec[:, j] for j, o in enumerate(CONTROLLER_OUTPUTS)}
     for o in CONTROLLER_OUTPUTS:
         np.testing.assert_array_equal(out[o][:n_switch], base[o][:n_switch])

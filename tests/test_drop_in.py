@@ -8,22 +8,16 @@ import struct
 import subprocess
 import zipfile
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 
 from c_harness import C_DIR, fmi2_0_0_headers
 from vdsiflc import __version__
-from vdsiflc.builder import CFLAGS, WIN64_CC, WIN64_CFLAGS, fmi_headers_dir, win64_compiler
+from vdsiflc.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
 
 MODELS = ["vdsiflc_controller", "vdsiflc_plant"]
 HAVE_WINE = shutil.which("wine") is not None
-
-
-def compile_sources(sources, headers, out, cc="cc", flags=CFLAGS):
-    cmd = [cc, *flags, f"-I{sources}", f"-I{headers}", "-o", str(out), *map(str, sorted(sources.glob("*.c"))), "-lm"]
-    return subprocess.run(cmd, capture_output=True, text=True)
 
 
 @pytest.mark.parametrize("ident", MODELS)
@@ -34,8 +28,10 @@ def test_shipped_sources_compile_with_every_fmi2_header_set(fmus, tmp_path, iden
     include = fmi2_0_0_headers() if headers == "2.0.0" else fmi_headers_dir()
     if headers == "2.0.0":
         assert "const fmi2CallbackLogger" in (include / "fmi2FunctionTypes.h").read_text(encoding="latin-1")
-    result = compile_sources(tmp_path / "fmu" / "sources", include, tmp_path / f"{ident}.so")
-    assert result.returncode == 0, result.stderr
+    sources = tmp_path / "fmu" / "sources"
+    # the builder's own compile step and flags; a BuildError carries the compiler's output
+    compile_binary(ident, "cc", CFLAGS, sources, sorted(p.name for p in sources.glob("*.c")),
+                   tmp_path / f"{ident}.so", fmi_headers=include)
 
 
 def test_metadata_an_importer_shows(controller_md, plant_md):
@@ -89,17 +85,17 @@ def test_win64_build_is_reproducible(tmp_path):
 
 
 def loop_arguments(fmus, tmp_path, platform, ext, stop):
-    args = []
+    """closed_loop.c's arguments for the binaries of one platform (Wine takes Windows paths)."""
+    libs, mds = [], {}
     for ident in MODELS:
         d = extract(str(fmus[ident]), str(tmp_path / f"{ident}-{platform}"))
-        md = read_model_description(d)
+        mds[ident] = read_model_description(d)
         lib = os.path.join(d, "binaries", platform, ident + ext)
-        args += [lib if platform == "linux64" else "Z:" + lib.replace("/", "\\"), md.guid]
-    vr = lambda md, n: str(next(v.valueReference for v in md.modelVariables if v.name == n))
-    cmd_md = read_model_description(str(fmus["vdsiflc_controller"]))
-    plant_md = read_model_description(str(fmus["vdsiflc_plant"]))
-    vrs = [vr(cmd_md, n) for n in ("z_ref", "z", "u")] + [vr(plant_md, n) for n in ("u", "strong", "z", "q", "theta", "d")]
-    return [args[0], args[1], args[2], args[3], ",".join(vrs), str(stop), "0.01"]
+        libs += [lib if platform == "linux64" else "Z:" + lib.replace("/", "\\"), mds[ident].guid]
+    vr = lambda ident, n: str(next(v.valueReference for v in mds[ident].modelVariables if v.name == n))
+    vrs = [vr("vdsiflc_controller", n) for n in ("z_ref", "z", "u")] + \
+          [vr("vdsiflc_plant", n) for n in ("u", "strong", "z", "q", "theta", "d")]
+    return [*libs, ",".join(vrs), str(stop), "0.01"]
 
 
 def decode(stdout):
@@ -132,9 +128,9 @@ def test_win64_closed_loop_under_wine_matches_linux64(fmus, tmp_path, wine_prefi
                            capture_output=True, text=True, check=True, timeout=300)
     ref = decode(linux.stdout)
     assert ref.shape == (12000, 6) and abs(ref[-1, 2] - 30.0) < 1.0  # the loop really tracked 30 m
-    report = []
+    report, win_args = [], loop_arguments(fmus, tmp_path, "win64", ".dll", stop)
     for precision in ("53", "64"):
-        win = subprocess.run(["wine", str(win_exe), *loop_arguments(fmus, tmp_path, "win64", ".dll", stop), precision],
+        win = subprocess.run(["wine", str(win_exe), *win_args, precision],
                              capture_output=True, text=True, env=wine_prefix, timeout=600)
         assert win.returncode == 0, win.stderr[-2000:]
         got = decode(win.stdout)

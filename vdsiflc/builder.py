@@ -14,6 +14,7 @@ hash matches is skipped.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import html
 import os
@@ -64,6 +65,7 @@ def win64_compiler() -> str | None:
     return shutil.which(cc) if cc else None
 
 
+@functools.lru_cache(maxsize=None)  # asked once per process, not once per FMU and build
 def _compiler_identity(cc: str) -> str:
     try:
         out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
@@ -150,14 +152,16 @@ def _zip(root: Path, target: Path, key: str) -> None:
     os.replace(tmp, target)  # a reader never sees a half-written FMU
 
 
-def _compile(decl: ModelDeclaration, cc: str, flags: tuple[str, ...], sources: Path, c_files: list[str],
-             binary: Path) -> None:
-    binary.parent.mkdir(parents=True)
-    cmd = [cc, *flags, f"-I{sources}", f"-I{fmi_headers_dir()}", "-o", str(binary),
+def compile_binary(name: str, cc: str, flags: tuple[str, ...], sources: Path, c_files: list[str], binary: Path,
+                   fmi_headers: Path | None = None) -> None:
+    """Compile c_files of sources/ into binary with cc and flags, against fmi_headers (default:
+    fmpy's). Raises BuildError with the compiler's output."""
+    binary.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [cc, *flags, f"-I{sources}", f"-I{fmi_headers or fmi_headers_dir()}", "-o", str(binary),
            *[str(sources / f) for f in c_files], "-lm"]
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
-        raise BuildError(f"compiling {decl.model_identifier} failed:\n{' '.join(cmd)}\n{result.stderr}")
+        raise BuildError(f"compiling {name} failed:\n{' '.join(cmd)}\n{result.stderr}")
 
 
 def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False) -> Path:
@@ -180,11 +184,11 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         key = _tree_digest(root, [*compilers, fmpy.__version__])
         if not force and target.is_file() and _existing_key(target) == key:
             return target
-        _compile(decl, cc, CFLAGS, sources, c_files,
-                 root / "binaries" / fmpy.platform / f"{decl.model_identifier}{fmpy.sharedLibraryExtension}")
+        ident = decl.model_identifier
+        compile_binary(ident, cc, CFLAGS, sources, c_files,
+                       root / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}")
         if win_cc:
-            _compile(decl, win_cc, WIN64_CFLAGS, sources, c_files,
-                     root / "binaries" / "win64" / f"{decl.model_identifier}.dll")
+            compile_binary(ident, win_cc, WIN64_CFLAGS, sources, c_files, root / "binaries" / "win64" / f"{ident}.dll")
         _zip(root, target, key)
     return target
 
