@@ -1,8 +1,11 @@
-"""Fixed-step co-simulation master over fmpy (FMI 2.0 co-simulation FMUs).
+"""Fixed-step co-simulation master over fmpy (FMI 2.0 and FMI 3.0 co-simulation FMUs, mixed).
 
 `Simulation` loads and instantiates every component of a `System` once; `run()` can then be
-called many times (each run resets the instances with fmi2Reset), which is what an
-optimiser needs. Stepping is Gauss-Seidel in a given or derived order (default) or Jacobi.
+called many times (each run resets the instances with fmi2Reset / fmi3Reset), which is what
+an optimiser needs. Stepping is Gauss-Seidel in a given or derived order (default) or Jacobi.
+A component's FMI version comes from its model description; the step loop calls
+fmi2SetReal/fmi2DoStep/fmi2GetReal or fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64 with argument
+tuples built once per run, so both versions take the same path.
 
 The per-step path is built for speed (see PERFORMANCE.md: a foreign call costs ~0.7 us,
 fmpy's checks and per-call lists ~11 us): it calls the FMI functions of fmpy's loaded
@@ -31,10 +34,11 @@ from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 
 from cosim.signals import Timeline
-from cosim.system import Port, System, SystemDescriptionError, parse_port
+from cosim.system import Component, Port, System, SystemDescriptionError, kind, parse_port
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
@@ -77,37 +81,96 @@ def derive_order(system: System) -> list[str]:
     return order
 
 
+# The FMI functions a run calls, per FMI version, by role (errors name them as the FMU does).
+_FUNCTIONS = {
+    2: {"instantiate": "fmi2Instantiate", "reset": "fmi2Reset", "enter": "fmi2EnterInitializationMode",
+        "exit": "fmi2ExitInitializationMode", "get": "fmi2GetReal", "set": "fmi2SetReal", "step": "fmi2DoStep",
+        "terminate": "fmi2Terminate"},
+    3: {"instantiate": "fmi3InstantiateCoSimulation", "reset": "fmi3Reset", "enter": "fmi3EnterInitializationMode",
+        "exit": "fmi3ExitInitializationMode", "get": "fmi3GetFloat64", "set": "fmi3SetFloat64",
+        "step": "fmi3DoStep", "terminate": "fmi3Terminate"},
+}
+
+
 @dataclass
 class _Instance:
     """One instantiated component and what the step loop needs of it."""
 
     name: str
-    fmu: FMU2Slave
-    variables: dict
+    fmu: FMU2Slave | FMU3Slave
+    component: Component
     log: deque
-    callbacks: fmi2CallbackFunctions
-    logger: object  # keeps the ctypes callback alive
+    keep: tuple = ()  # the ctypes callbacks the FMU holds, kept alive with it
+
+    @property
+    def version(self) -> int:
+        return self.component.fmi_version
+
+    @property
+    def variables(self) -> dict:
+        return self.component.variables
+
+    def fn(self, role: str) -> str:
+        return _FUNCTIONS[self.version][role]
 
     def log_lines(self) -> list[str]:
         return [f"[{_STATUS.get(s, s)}] {cat}: {msg}" for s, cat, msg in self.log]
 
-    def set_start_value(self, name: str, value) -> None:
-        v = self.variables[name]
-        vr = [v.valueReference]
-        if v.type == "Real":
-            self.fmu.setReal(vr, [float(value)])
-        elif v.type == "Integer":
-            self.fmu.setInteger(vr, [int(value)])
-        elif v.type == "Boolean":
-            self.fmu.setBoolean(vr, [bool(value)])
+    def get_reals(self, vrs: list[int]) -> list[float]:
+        return self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs)
+
+    def set_reals(self, vrs: list[int], values: list[float]) -> None:
+        if self.version == 2:
+            self.fmu.setReal(vrs, values)
         else:
-            raise SystemDescriptionError([f"{self.name}.{name}: type {v.type} is not supported"])
+            self.fmu.setFloat64(vrs, values)
+
+    def enter_initialization(self, start_time: float, stop_time: float) -> None:
+        """FMI 2.0: fmi2SetupExperiment has been called; FMI 3.0 gives the times here."""
+        if self.version == 2:
+            self.fmu.enterInitializationMode()
+        else:
+            self.fmu.enterInitializationMode(startTime=start_time, stopTime=stop_time)
+
+    def start_value_calls(self, values: dict) -> list[tuple[str, Callable, tuple]]:
+        """(label, function, arguments) that set these start values: one call per scalar, one per
+        FMI 3.0 array (its declared start values with the named elements A[i,j] replaced)."""
+        calls, arrays = [], {}
+        for name, value in values.items():
+            v, position = self.component.element(name)
+            if position is None and not v.dimensions:
+                calls.append((f"setting start values ({name} = {value})", self._set, (v, [value])))
+                continue
+            if position is None:
+                raise SystemDescriptionError([f"{self.name}.{name} is an array: give its elements, {name}[1, ...]"])
+            _, elements = arrays.setdefault(v.name, (v, str(v.start).split()))
+            elements[position] = value
+        for name, (v, elements) in arrays.items():
+            calls.append((f"setting start values ({name}[...])", self._set, (v, elements)))
+        return calls
+
+    def _set(self, v, values: list) -> None:
+        vr, k = [v.valueReference], kind(v)
+        if k == "Real":
+            self.set_reals(vr, [float(x) for x in values])
+        elif k == "Integer":
+            (self.fmu.setInteger if self.version == 2 else self.fmu.setInt32)(vr, [int(x) for x in values])
+        elif k == "Boolean":
+            self.fmu.setBoolean(vr, [x if isinstance(x, bool) else str(x).lower() in ("true", "1") for x in values])
+        else:
+            raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
 
 
 def _new_logger(log: deque):
     def logger(env, instance, status, category, message):
         log.append((status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")))
     return fmi2CallbackLoggerTYPE(logger)
+
+
+def _fmi3_logger(log: deque):
+    def logger(env, status, category, message):
+        log.append((status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")))
+    return logger
 
 
 class Simulation:
@@ -148,7 +211,8 @@ class Simulation:
 
     def _all_outputs(self) -> list[str]:
         return [f"{n}.{v.name}" for n, c in self.system.components.items()
-                for v in c.model_description.modelVariables if v.causality == "output" and v.type == "Real"]
+                for v in c.model_description.modelVariables
+                if v.causality == "output" and kind(v) == "Real" and not v.dimensions]
 
     def _check_record(self) -> None:
         problems = []
@@ -158,8 +222,8 @@ class Simulation:
                 problems.append(f"record {comp}.{var}: no component {comp!r}")
             elif var not in c.variables:
                 problems.append(f"record {comp}.{var}: {comp} has no variable {var!r}")
-            elif c.variables[var].type != "Real":
-                problems.append(f"record {comp}.{var}: only Real variables can be recorded")
+            elif kind(c.variables[var]) != "Real" or c.variables[var].dimensions:
+                problems.append(f"record {comp}.{var}: only scalar Real variables can be recorded")
         if problems:
             raise SystemDescriptionError(problems)
 
@@ -168,19 +232,28 @@ class Simulation:
         md = comp.model_description
         unzipdir = extract(str(comp.fmu), unzipdir=f"{self._tmp}/{name}")
         log: deque = deque(maxlen=40)
-        callbacks = fmi2CallbackFunctions()
-        logger = _new_logger(log)
-        callbacks.logger = logger
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName=name)
+        kwargs = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=name)
         try:
-            fmu.instantiate(callbacks=callbacks)
+            if comp.fmi_version == 2:
+                callbacks = fmi2CallbackFunctions()
+                callbacks.logger = _new_logger(log)
+                callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+                callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+                fmu, keep = FMU2Slave(**kwargs), (callbacks,)
+                fmu.instantiate(callbacks=callbacks)
+            elif comp.fmi_version == 3:
+                fmu, keep = FMU3Slave(**kwargs), ()
+                fmu.instantiate(logMessage=_fmi3_logger(log))  # fmpy keeps the callback
+            else:
+                raise SystemDescriptionError([f"component {name}: FMI {md.fmiVersion} is not supported (2.0, 3.0)"])
+        except SystemDescriptionError:
+            raise
         except Exception as exc:
-            raise CosimError(f"{name}: fmi2Instantiate failed ({exc})", name, "fmi2Instantiate", None,
+            function = _FUNCTIONS.get(comp.fmi_version, {}).get("instantiate", "instantiate")
+            raise CosimError(f"{name}: {function} failed ({exc})", name, function, None,
                              [f"[{_STATUS.get(s, s)}] {c}: {m}" for s, c, m in log]) from exc
-        return _Instance(name, fmu, comp.variables, log, callbacks, logger)
+        return _Instance(name, fmu, comp, log, keep)
 
     def _plan_layout(self) -> None:
         """Columns of the frame array, per component: the outputs that feed connections, then
@@ -255,15 +328,28 @@ class Simulation:
         for k, name in enumerate(self.order):
             inst = self._instances[name]
             dll = inst.fmu.dll
+            c = ctypes.c_void_p(inst.fmu.component)
             n_in = len(self._inputs[name])
             in_vr = (ctypes.c_uint * max(1, n_in))(*[inst.variables[v].valueReference for _, v in self._inputs[name]])
             reads = self._reads[name]
+            n_out = ctypes.c_size_t(len(reads))
             out_vr = (ctypes.c_uint * max(1, len(reads)))(*[inst.variables[v].valueReference for v in reads])
+            out_ptr = ctypes.c_void_p()
             feeds = tuple((slot, self._col[src], self.method == GAUSS_SEIDEL and position[src[0]] < k)
                           for slot, src in self._feeds[name])
-            plan.append((inst, ctypes.c_void_p(inst.fmu.component), dll["fmi2SetReal"] if n_in else None, in_vr,
-                         ctypes.c_size_t(n_in), bufs[name], dll["fmi2DoStep"], dll["fmi2GetReal"] if reads else None,
-                         out_vr, ctypes.c_size_t(len(reads)), ctypes.c_void_p(),
+            # The arguments of each call, built once: only t_c and out_ptr change, in place.
+            set_args = (c, in_vr, ctypes.c_size_t(n_in), bufs[name])
+            get_args = (c, out_vr, n_out, out_ptr)
+            if inst.version == 2:
+                step_args, terminate = (c, t_c, h_c, 1), None
+            else:  # FMI 3.0: nValues after the values; fmi3DoStep's four out-arguments
+                set_args, get_args = set_args + (ctypes.c_size_t(n_in),), get_args + (n_out,)
+                terminate = ctypes.c_bool()
+                outs = (ctypes.c_bool(), terminate, ctypes.c_bool(), ctypes.c_double())
+                step_args = (c, t_c, h_c, ctypes.c_bool(True), *map(ctypes.byref, outs))
+                inst.keep = inst.keep + outs
+            plan.append((inst, dll[inst.fn("set")] if n_in else None, set_args, bufs[name], dll[inst.fn("step")],
+                         step_args, terminate, dll[inst.fn("get")] if reads else None, get_args, out_ptr,
                          8 * (self._col[(name, reads[0])] if reads else 0), feeds))
         check = self.check_finite
         prev_row = 0
@@ -287,7 +373,8 @@ class Simulation:
                     row = i // every if i % every == 0 else (scratch[0] if prev_row != scratch[0] else scratch[1])
                     new_off, prev_off = row * ncols, prev_row * ncols
                     row_addr = base + row * row_bytes
-                    for (inst, c, fset, in_vr, n_in, buf, fstep, fget, out_vr, n_out, out_ptr, col0, feeds) in plan:
+                    for (inst, fset, set_args, buf, fstep, step_args, terminate, fget, get_args, out_ptr, col0,
+                         feeds) in plan:
                         for slot, col, fresh in feeds:
                             v = frame_ct[(new_off if fresh else prev_off) + col]
                             if check and v - v != 0.0:  # NaN and inf, not 0: the cheapest test
@@ -296,21 +383,24 @@ class Simulation:
                                     f"{'.'.join(self._inputs[inst.name][slot])} at t = {t:.17g}",
                                     inst.name, "connection", t, inst.log_lines())
                             buf[slot] = v
-                        if fset and (st := fset(c, in_vr, n_in, buf)) > 1:
-                            raise self._fail(inst, "fmi2SetReal", t, st)
-                        if (st := fstep(c, t_c, h_c, 1)) > 1:
-                            raise self._fail(inst, "fmi2DoStep", t, st)
+                        if fset and (st := fset(*set_args)) > 1:
+                            raise self._fail(inst, inst.fn("set"), t, st)
+                        if (st := fstep(*step_args)) > 1:
+                            raise self._fail(inst, inst.fn("step"), t, st)
+                        if terminate is not None and terminate.value:
+                            raise self._fail(inst, inst.fn("step"), t, detail=" (terminateSimulation = true: the "
+                                             "FMU asks to end the simulation before the stop time)")
                         if fget:
                             out_ptr.value = row_addr + col0
-                            if (st := fget(c, out_vr, n_out, out_ptr)) > 1:
-                                raise self._fail(inst, "fmi2GetReal", t + h, st)
+                            if (st := fget(*get_args)) > 1:
+                                raise self._fail(inst, inst.fn("get"), t + h, st)
                     prev_row = row
                 if progress:
                     progress(i / n_steps)
         finally:
             del frame_ct  # release the export of frame's buffer
         for inst in self._instances.values():  # the run is over (the next one resets)
-            self._call(inst, "fmi2Terminate", time_list[-1], inst.fmu.terminate)
+            self._call(inst, inst.fn("terminate"), time_list[-1], inst.fmu.terminate)
         return self._result(frame[:n_rows], times[::every][:n_rows], inputs)
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
@@ -320,7 +410,7 @@ class Simulation:
             comp, var = parse_port(key)
             if comp not in merged:
                 problems.append(f"start value {key}: no component {comp!r}")
-            elif var not in self._instances[comp].variables:
+            elif self.system.components[comp].element(var) is None:
                 problems.append(f"start value {key}: {comp} has no variable {var!r}")
             else:
                 merged[comp][var] = value
@@ -355,18 +445,19 @@ class Simulation:
         for name in self.order:
             inst = self._instances[name]
             if self._runs:
-                self._call(inst, "fmi2Reset", t, inst.fmu.reset)
-            self._call(inst, "fmi2SetupExperiment", t, inst.fmu.setupExperiment, None, start_time, stop_time)
-            for var, value in start_values[name].items():
-                self._call(inst, f"setting start values ({var} = {value})", t, inst.set_start_value, var, value)
-            self._call(inst, "fmi2EnterInitializationMode", t, inst.fmu.enterInitializationMode)
+                self._call(inst, inst.fn("reset"), t, inst.fmu.reset)
+            if inst.version == 2:  # FMI 3.0 takes the times in fmi3EnterInitializationMode
+                self._call(inst, "fmi2SetupExperiment", t, inst.fmu.setupExperiment, None, start_time, stop_time)
+            for label, call, args in inst.start_value_calls(start_values[name]):
+                self._call(inst, label, t, call, *args)
+            self._call(inst, inst.fn("enter"), t, inst.enter_initialization, start_time, stop_time)
         # connections at the start time: each pass propagates one more link of a chain
         for _ in range(len(self.order)):
             for name in self.order:
                 inst = self._instances[name]
                 for slot, (src, var) in self._feeds[name]:
                     src_inst = self._instances[src]
-                    value = self._call(src_inst, "fmi2GetReal", t, src_inst.fmu.getReal,
+                    value = self._call(src_inst, src_inst.fn("get"), t, src_inst.get_reals,
                                        [src_inst.variables[var].valueReference])[0]
                     if self.check_finite and not math.isfinite(value):
                         raise CosimError(f"{name}: non-finite value {value} arrives at "
@@ -375,13 +466,13 @@ class Simulation:
                     bufs[name][slot] = value
                 if self._inputs[name]:
                     vrs = [inst.variables[v].valueReference for _, v in self._inputs[name]]
-                    self._call(inst, "fmi2SetReal", t, inst.fmu.setReal, vrs, list(bufs[name])[:len(vrs)])
+                    self._call(inst, inst.fn("set"), t, inst.set_reals, vrs, list(bufs[name])[:len(vrs)])
         for name in self.order:
             inst = self._instances[name]
-            self._call(inst, "fmi2ExitInitializationMode", t, inst.fmu.exitInitializationMode)
+            self._call(inst, inst.fn("exit"), t, inst.fmu.exitInitializationMode)
             reads = self._reads[name]
             if reads:
-                values = self._call(inst, "fmi2GetReal", t, inst.fmu.getReal,
+                values = self._call(inst, inst.fn("get"), t, inst.get_reals,
                                     [inst.variables[v].valueReference for v in reads])
                 for var, value in zip(reads, values):
                     frame[0, self._col[(name, var)]] = value

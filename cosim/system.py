@@ -2,12 +2,14 @@
 inputs, and system inputs that the caller supplies as signals.
 
 Built in Python or read from an SSP system structure file (`cosim.ssp.read_ssd`), with the
-same meaning. `System.check()` compares the system with each FMU's model description and
-reports every unknown name, wrong causality and type mismatch before anything runs.
+same meaning. Components may be FMI 2.0 or FMI 3.0 FMUs, mixed. `System.check()` compares the
+system with each FMU's model description and reports every unknown name, wrong causality and
+type mismatch before anything runs.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -23,6 +25,15 @@ class SystemDescriptionError(ValueError):
         super().__init__("the system is not consistent with its FMUs:\n  " + "\n  ".join(problems))
 
 Port = tuple[str, str]  # (component name, variable name)
+
+# FMI 3.0 names its types by width; cosim speaks of the kinds both versions share.
+_KINDS = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
+_ELEMENT = re.compile(r"^(.+)\[([0-9]+(?:,[0-9]+)*)\]$")
+
+
+def kind(variable) -> str:
+    """'Real', 'Integer' or 'Boolean' for an FMI 2.0 or FMI 3.0 variable (else its own type name)."""
+    return _KINDS.get(variable.type, variable.type)
 
 
 def parse_port(text: str) -> Port:
@@ -48,6 +59,29 @@ class Component:
     @cached_property
     def variables(self) -> dict:
         return {v.name: v for v in self.model_description.modelVariables}
+
+    @cached_property
+    def fmi_version(self) -> int:
+        return int(self.model_description.fmiVersion.split(".")[0])
+
+    def element(self, name: str):
+        """(variable, None) for a variable of this FMU; (variable, position) for an element
+        A[i,j] of an FMI 3.0 array variable A (1-based indices, row-major position), so that
+        the structured names of FMI 2.0 work for both versions; None if there is no such name."""
+        if name in self.variables:
+            return self.variables[name], None
+        m = _ELEMENT.match(name)
+        v = self.variables.get(m.group(1)) if m else None
+        if v is None or not v.dimensions or any(d.start is None for d in v.dimensions):
+            return None
+        shape = [int(d.start) for d in v.dimensions]
+        index = [int(i) for i in m.group(2).split(",")]
+        if len(index) != len(shape) or not all(1 <= i <= n for i, n in zip(index, shape)):
+            return None
+        position = 0
+        for i, n in zip(index, shape):
+            position = position * n + i - 1
+        return v, position
 
 
 @dataclass(frozen=True)
@@ -85,14 +119,14 @@ class System:
             problems.append(f"{what}: no component {comp!r}")
             return None
         try:
-            variables = self.components[comp].variables
+            found = self.components[comp].element(var)
         except SystemDescriptionError as exc:
             problems.extend(p for p in exc.problems if p not in problems)
             return None
-        if var not in variables:
+        if found is None:
             problems.append(f"{what}: {comp} has no variable {var!r}")
             return None
-        return variables[var]
+        return found[0]
 
     def check(self) -> None:
         """Raise SystemDescriptionError listing every inconsistency; return quietly if none."""
@@ -115,17 +149,19 @@ class System:
                 problems.append(f"connection {c}: {'.'.join(c.source)} is a {src.causality}, not an output")
             if dst is not None and dst.causality != "input":
                 problems.append(f"connection {c}: {'.'.join(c.target)} is a {dst.causality}, not an input")
-            if src is not None and dst is not None and src.type != dst.type:
+            if src is not None and dst is not None and kind(src) != kind(dst):
                 problems.append(f"connection {c}: type mismatch, {src.type} -> {dst.type}")
-            if src is not None and src.type != "Real":
+            if src is not None and kind(src) != "Real":
                 problems.append(f"connection {c}: only Real connections are supported")
+            if any(v is not None and v.dimensions for v in (src, dst)):
+                problems.append(f"connection {c}: only scalar variables can be connected, not arrays")
             if c.target in fed:
                 problems.append(f"connection {c}: {'.'.join(c.target)} is already fed by {fed[c.target]}")
             fed[c.target] = ".".join(c.source)
         for name, targets in self.inputs.items():
             for port in targets:
                 v = self._variable(port, problems, f"system input {name}")
-                if v is not None and (v.causality != "input" or v.type != "Real"):
+                if v is not None and (v.causality != "input" or kind(v) != "Real" or v.dimensions):
                     problems.append(f"system input {name}: {'.'.join(port)} is not a Real input")
                 if port in fed:
                     problems.append(f"system input {name}: {'.'.join(port)} is already fed by {fed[port]}")

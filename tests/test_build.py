@@ -161,4 +161,6 @@ def test_build_command_prints_the_fmu_paths(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "build", "--out", str(tmp_path)],
                          capture_output=True, text=True, check=True).stdout.splitlines()
     platforms = "[linux64, win64]" if win64_compiler() else "[linux64]"
-    assert sorted(out) == sorted(f"{tmp_path / f'{ident}.fmu'}  {platforms}" for ident in ALL)
+    platforms3 = "[x86_64-linux, x86_64-windows]" if win64_compiler() else "[x86_64-linux]"
+    assert sorted(out) == sorted([f"{tmp_path / f'{ident}.fmu'}  {platforms}" for ident in ALL] +
+                                 [f"{tmp_path / 'fmi3' / f'{ident}.fmu'}  {platforms3}" for ident in ALL])

@@ -3,6 +3,7 @@ header set, the metadata a tool shows, and the win64 binary: exports, imports, a
 closed loop as the linux64 binary when run under Wine (tests/c/closed_loop.c)."""
 
 import os
+import re
 import shutil
 import struct
 import subprocess
@@ -14,7 +15,7 @@ from fmpy import extract, read_model_description
 
 from c_harness import C_DIR, fmi2_0_0_headers
 from vdsiflc import __version__
-from vdsiflc.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
+from vdsiflc.builder import CFLAGS, WIN64_CC, build_all, compile_binary, fmi_headers_dir, win64_compiler
 
 MODELS = ["vdsiflc_controller", "vdsiflc_plant"]
 HAVE_WINE = shutil.which("wine") is not None
@@ -56,19 +57,31 @@ def objdump(path):
     return subprocess.run([tool, "-p", str(path)], capture_output=True, text=True, check=True).stdout
 
 
+def declared_functions(fmi_version):
+    """The functions the FMI headers declare for export (the independent list of what to export)."""
+    if fmi_version == 2:
+        return None
+    text = (fmi_headers_dir() / "fmi3Functions.h").read_text()
+    return sorted(re.findall(r"^FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", text, re.MULTILINE))
+
+
 @needs_mingw
+@pytest.mark.parametrize("fmi_version", [2, 3])
 @pytest.mark.parametrize("ident", MODELS)
-def test_win64_binary_exports_the_fmi2_functions_and_needs_only_windows(fmus, tmp_path, ident):
-    with zipfile.ZipFile(fmus[ident]) as zf:
-        assert f"binaries/win64/{ident}.dll" in zf.namelist()
-    d = extract(str(fmus[ident]), str(tmp_path / "fmu"))
-    dump = objdump(os.path.join(d, "binaries", "win64", f"{ident}.dll"))
+def test_win64_binary_exports_the_fmi_functions_and_needs_only_windows(tmp_path, ident, fmi_version):
+    fmu = build_all(fmi_version=fmi_version)[ident]
+    win, linux = ("win64", "linux64") if fmi_version == 2 else ("x86_64-windows", "x86_64-linux")
+    with zipfile.ZipFile(fmu) as zf:
+        assert f"binaries/{win}/{ident}.dll" in zf.namelist()
+    d = extract(str(fmu), str(tmp_path / "fmu"))
+    dump = objdump(os.path.join(d, "binaries", win, f"{ident}.dll"))
     exports = dump.split("[Ordinal/Name Pointer] Table")[1]
     names = sorted(line.split("]")[1].strip() for line in exports.splitlines() if line.strip().startswith("["))
-    linux = subprocess.run(["nm", "-D", "--defined-only", os.path.join(d, "binaries", "linux64", f"{ident}.so")],
+    linux = subprocess.run(["nm", "-D", "--defined-only", os.path.join(d, "binaries", linux, f"{ident}.so")],
                            capture_output=True, text=True, check=True).stdout
     linux_names = sorted(line.split()[-1] for line in linux.splitlines() if " T " in line)
-    assert names == linux_names and len(names) == 34 and all(n.startswith("fmi2") for n in names)
+    assert names == linux_names and all(n.startswith(f"fmi{fmi_version}") for n in names)
+    assert len(names) == 34 if fmi_version == 2 else names == declared_functions(3)  # every one, nothing else
     imported = sorted(line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line)
     assert imported == ["kernel32.dll", "msvcrt.dll"]  # no libgcc_s, no libwinpthread
 

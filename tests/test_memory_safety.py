@@ -1,6 +1,7 @@
 """The FMUs' C code under valgrind and AddressSanitizer/UBSan: 1,000 lifecycles and every
-error path of tests/c/fmu_lifecycle.c, with no leak, no invalid access, no undefined
-behaviour, and no allocation inside fmi2DoStep. Built from the sources/ inside each FMU."""
+error path of tests/c/fmu_lifecycle.c (FMI 2.0) and tests/c/fmu3_lifecycle.c (FMI 3.0), with
+no leak, no invalid access, no undefined behaviour, and no allocation inside fmi2DoStep or
+fmi3DoStep. Built from the sources/ inside each FMU."""
 
 import os
 import shutil
@@ -9,15 +10,25 @@ import subprocess
 import pytest
 
 from c_harness import compile_with_fmu, fmu_sources as extract_sources
+from vdsiflc.builder import build_all
+
+# FMI 3.0 passes no memory callbacks: the harness counts the FMU's own allocator calls.
+WRAP_ALLOCATOR = ["-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free"]
+HARNESS = {2: ("fmu_lifecycle.c", []), 3: ("fmu3_lifecycle.c", WRAP_ALLOCATOR)}
 
 
-@pytest.fixture(scope="module", params=["vdsiflc_controller", "vdsiflc_plant"])
-def fmu_sources(request, fmus, tmp_path_factory):
-    return extract_sources(fmus[request.param], tmp_path_factory.mktemp(request.param))
+@pytest.fixture(scope="module", params=[(m, v) for v in (2, 3) for m in ("vdsiflc_controller", "vdsiflc_plant")],
+                ids=lambda p: f"{p[0]}-fmi{p[1]}")
+def fmu_sources(request, tmp_path_factory):
+    model, version = request.param
+    sources = extract_sources(build_all(fmi_version=version)[model], tmp_path_factory.mktemp(f"{model}{version}"))
+    return sources, version
 
 
-def compile_harness(sources, out, flags):
-    return compile_with_fmu("fmu_lifecycle.c", sources, out, flags)
+def compile_harness(fmu_sources, out, flags):
+    sources, version = fmu_sources
+    program, extra = HARNESS[version]
+    return compile_with_fmu(program, sources, out, flags + extra)
 
 
 def run(cmd, env=None):

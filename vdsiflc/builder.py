@@ -1,12 +1,14 @@
-"""Build FMI 2.0 co-simulation FMUs from a declaration and the C sources in fmu_src/.
+"""Build FMI 2.0 and FMI 3.0 co-simulation FMUs from a declaration and the C sources in fmu_src/.
 
-For each declaration the builder stages a flat sources/ folder (the model's and the shared
-wrapper's C files, plus model_interface.h/.c generated from the declaration), writes
-modelDescription.xml and documentation/index.html, compiles sources/ with the system C
-compiler against the FMI headers that fmpy ships, and zips the lot deterministically. What is
+For each declaration and FMI version the builder stages a flat sources/ folder (the model's
+C files, the wrapper of that FMI version and what the wrappers share, plus
+model_interface.h/.c generated from the declaration), writes modelDescription.xml (and, for
+FMI 3.0, sources/buildDescription.xml) and documentation/index.html, compiles sources/ with
+the system C compiler against the FMI headers that fmpy ships, and zips the lot
+deterministically. FMI 2.0 FMUs land in <out>/<id>.fmu, FMI 3.0 FMUs in <out>/fmi3/<id>.fmu. What is
 compiled is exactly what is shipped in sources/, so fmpy.build.build_platform_binary rebuilds
 it. Where the mingw-w64 cross compiler is installed, the same sources are also compiled to
-binaries/win64/<id>.dll (statically linked, so the DLL needs nothing beside Windows' own
+binaries/win64/<id>.dll (FMI 3.0: binaries/x86_64-windows/; statically linked, so the DLL needs nothing beside Windows' own
 DLLs); where it is not, the FMU is Linux-only and `vdsiflc build` says so. The .fmu's zip
 comment holds a hash of every input (sources, declaration, flags, compilers); a build whose
 hash matches is skipped.
@@ -26,10 +28,10 @@ from pathlib import Path
 
 import fmpy
 
-from vdsiflc import c_interface
+from vdsiflc import c_interface, fmi2_description, fmi3_description
 from vdsiflc.declarations import ALL
-from vdsiflc.fmi2_description import model_description_xml
-from vdsiflc.fmu_declaration import ModelDeclaration
+from vdsiflc.fmi3_description import FMI3_TYPES
+from vdsiflc.fmu_declaration import FMI_VERSIONS, WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 FMU_SRC = PROJECT_ROOT / "fmu_src"
@@ -74,14 +76,28 @@ def _compiler_identity(cc: str) -> str:
     return out.splitlines()[0] if out else cc
 
 
-def _stage_sources(decl: ModelDeclaration, sources_dir: Path) -> list[str]:
-    """Copy the model's files flat into sources_dir; return the .c file names to compile."""
+# Where each FMI version puts the binaries of a platform (FMI 3.0 names platforms by tuple).
+PLATFORM_DIRS = {2: {"linux": fmpy.platform, "win64": "win64"},
+                 3: {"linux": fmpy.platform_tuple, "win64": "x86_64-windows"}}
+
+
+def fmu_path(model_identifier: str, out_dir: Path = DEFAULT_OUT, fmi_version: int = 2) -> Path:
+    """Where build_fmu puts an FMU: <out>/<id>.fmu (FMI 2.0), <out>/fmi3/<id>.fmu (FMI 3.0)."""
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"FMI version {fmi_version!r} is not one of {FMI_VERSIONS}")
+    out_dir = Path(out_dir)
+    return (out_dir if fmi_version == 2 else out_dir / "fmi3") / f"{model_identifier}.fmu"
+
+
+def _stage_sources(decl: ModelDeclaration, sources_dir: Path, fmi_version: int) -> list[str]:
+    """Copy the model's and the wrapper's files flat into sources_dir; return the .c file
+    names to compile."""
     if not FMU_SRC.is_dir():
         raise BuildError(f"{FMU_SRC} not found: the builder needs the project's source tree "
                          "(install the project with 'pip install -e .')")
     sources_dir.mkdir(parents=True)
     c_files: list[str] = []
-    for rel in decl.sources + decl.headers:
+    for rel in (*decl.sources, *WRAPPER_SOURCES[fmi_version], *decl.headers, *WRAPPER_HEADERS):
         src = FMU_SRC / rel
         if not src.is_file():
             raise BuildError(f"{decl.model_identifier}: source {src} is missing")
@@ -90,29 +106,53 @@ def _stage_sources(decl: ModelDeclaration, sources_dir: Path) -> list[str]:
         shutil.copyfile(src, sources_dir / src.name)
         if src.suffix == ".c":
             c_files.append(src.name)
-    (sources_dir / "model_interface.h").write_text(c_interface.header(decl))
-    (sources_dir / "model_interface.c").write_text(c_interface.source(decl))
+    (sources_dir / "model_interface.h").write_text(c_interface.header(decl, fmi_version))
+    (sources_dir / "model_interface.c").write_text(c_interface.source(decl, fmi_version))
     return c_files + ["model_interface.c"]
 
 
-def _documentation(decl: ModelDeclaration) -> str:
+# FMI 2.0's function names in the declaration's documentation, and FMI 3.0's for the same call.
+_FMI3_NAMES = (("fmi2SetupExperiment", "fmi3EnterInitializationMode"), ("fmi2", "fmi3"))
+
+
+def _for_version(text: str, fmi_version: int) -> str:
+    if fmi_version == 3:
+        for old, new in _FMI3_NAMES:
+            text = text.replace(old, new)
+    return text
+
+
+def _documentation(decl: ModelDeclaration, fmi_version: int) -> str:
+    fmi = "fmi2" if fmi_version == 2 else "fmi3"
+    identity = (f"GUID <code>{decl.guid}</code>" if fmi_version == 2
+                else f"instantiation token <code>{decl.instantiation_token}</code>")
     rows = []
+    sizes = decl.fmi3_sizes() if fmi_version == 3 else [1] * len(decl.variables)
+    arrays = decl.array_layout() if fmi_version == 3 else {}
     for vr, v in enumerate(decl.variables):
+        if not sizes[vr]:
+            continue
+        name, start, description = v.name, "" if v.start is None else v.start, v.description
+        type_ = v.type if fmi_version == 2 else FMI3_TYPES[v.type]
+        if vr in arrays:  # one row for the array: its shape, and its elements' starts
+            base, shape, description = arrays[vr]
+            name = f"{base} [{' x '.join(map(str, shape))}]"
+            start = " ".join(f"{m.start:g}" for m in decl.variables[vr:vr + sizes[vr]])
         domain = "" if v.causality == "output" or v.type == "Boolean" else v.domain_text()
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
-            v.name, vr, v.type, v.causality, "" if v.start is None else v.start, domain,
-            v.unit or "", v.description)) + "</tr>")
+            name, vr, type_, v.causality, start, domain, v.unit or "", description)) + "</tr>")
     return f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{html.escape(decl.model_name)}</title></head>
 <body>
 <h1>{html.escape(decl.model_name)}</h1>
 <p>{html.escape(decl.description)}</p>
-<p>FMI 2.0 co-simulation, model identifier <code>{decl.model_identifier}</code>,
-GUID <code>{decl.guid}</code>. The C sources are in <code>sources/</code>.</p>
-{"".join(f"<p>{html.escape(par)}</p>" for par in decl.documentation)}
+<p>FMI {fmi_version}.0 co-simulation, model identifier <code>{decl.model_identifier}</code>,
+{identity}. The C sources are in <code>sources/</code>.</p>
+{"".join(f"<p>{html.escape(_for_version(par, fmi_version))}</p>" for par in decl.documentation)}
 <p>Errors and warnings are always passed to the logger; the categories
-{", ".join(name for name, _ in decl.log_categories)} can be switched with fmi2SetDebugLogging.
-Any fmi2Error moves the instance to the error state (fmi2Reset or fmi2SetFMUstate recover it).</p>
+{", ".join(name for name, _ in decl.log_categories)} can be switched with {fmi}SetDebugLogging.
+Any {fmi}Error moves the instance to the error state ({fmi}Reset or {fmi}SetFMU{"state" if fmi_version == 2 else "State"}
+recover it).</p>
 <table border="1" cellspacing="0" cellpadding="3">
 <tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>start</th><th>domain</th><th>unit</th><th>description</th></tr>
 {chr(10).join(rows)}
@@ -164,19 +204,24 @@ def compile_binary(name: str, cc: str, flags: tuple[str, ...], sources: Path, c_
         raise BuildError(f"compiling {name} failed:\n{' '.join(cmd)}\n{result.stderr}")
 
 
-def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False) -> Path:
-    """Build decl into out_dir/<model_identifier>.fmu unless an up-to-date one is there."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    target = out_dir / f"{decl.model_identifier}.fmu"
+def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False,
+              fmi_version: int = 2) -> Path:
+    """Build decl as an FMI `fmi_version` FMU at fmu_path(...) unless an up-to-date one is there."""
+    target = fmu_path(decl.model_identifier, out_dir, fmi_version)
+    target.parent.mkdir(parents=True, exist_ok=True)
     cc = _compiler()
     with tempfile.TemporaryDirectory(prefix=f"{decl.model_identifier}-") as tmp:
         root = Path(tmp) / "fmu"
         sources = root / "sources"
-        c_files = _stage_sources(decl, sources)
-        (root / "modelDescription.xml").write_bytes(model_description_xml(decl, c_files))
+        c_files = _stage_sources(decl, sources, fmi_version)
+        if fmi_version == 2:
+            description = fmi2_description.model_description_xml(decl, c_files)
+        else:
+            description = fmi3_description.model_description_xml(decl)
+            (sources / "buildDescription.xml").write_bytes(fmi3_description.build_description_xml(decl, c_files))
+        (root / "modelDescription.xml").write_bytes(description)
         (root / "documentation").mkdir()
-        (root / "documentation" / "index.html").write_text(_documentation(decl))
+        (root / "documentation" / "index.html").write_text(_documentation(decl, fmi_version))
         win_cc = win64_compiler()
         compilers = [*CFLAGS, _compiler_identity(cc)]
         if win_cc:
@@ -184,21 +229,22 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         key = _tree_digest(root, [*compilers, fmpy.__version__])
         if not force and target.is_file() and _existing_key(target) == key:
             return target
-        ident = decl.model_identifier
+        ident, dirs = decl.model_identifier, PLATFORM_DIRS[fmi_version]
         compile_binary(ident, cc, CFLAGS, sources, c_files,
-                       root / "binaries" / fmpy.platform / f"{ident}{fmpy.sharedLibraryExtension}")
+                       root / "binaries" / dirs["linux"] / f"{ident}{fmpy.sharedLibraryExtension}")
         if win_cc:
-            compile_binary(ident, win_cc, WIN64_CFLAGS, sources, c_files, root / "binaries" / "win64" / f"{ident}.dll")
+            compile_binary(ident, win_cc, WIN64_CFLAGS, sources, c_files,
+                           root / "binaries" / dirs["win64"] / f"{ident}.dll")
         _zip(root, target, key)
     return target
 
 
 def fmu_platforms(fmu: Path) -> list[str]:
-    """The platforms an .fmu has binaries for (linux64, win64, ...)."""
+    """The platforms an .fmu has binaries for (linux64, win64, ...; x86_64-linux, ... in FMI 3.0)."""
     with zipfile.ZipFile(fmu) as zf:
         return sorted({n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/") and n.count("/") >= 2})
 
 
-def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False) -> dict[str, Path]:
-    """Build every declared FMU; returns {model_identifier: path}."""
-    return {ident: build_fmu(decl, out_dir, force) for ident, decl in ALL.items()}
+def build_all(out_dir: Path = DEFAULT_OUT, force: bool = False, fmi_version: int = 2) -> dict[str, Path]:
+    """Build every declared FMU as FMI `fmi_version`; returns {model_identifier: path}."""
+    return {ident: build_fmu(decl, out_dir, force, fmi_version) for ident, decl in ALL.items()}

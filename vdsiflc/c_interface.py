@@ -4,7 +4,10 @@ The header gives the model's identity (identifier, GUID), one value-reference co
 variable, and `ModelVariables`, the struct that holds every parameter, input and output.
 The .c file holds the variable table (type, causality, variability, offset, start, range)
 from which the FMI wrapper applies start values and checks every get and set, so the C code
-cannot disagree with the XML: both come from the same declaration.
+cannot disagree with the XML: both come from the same declaration. The files differ between
+FMI versions only in the identity (GUID or instantiation token) and, for FMI 3.0, in the
+table of how many scalars each value reference addresses (arrays); the model's C code is the
+same for both.
 """
 
 from __future__ import annotations
@@ -77,11 +80,13 @@ def _banner(decl: ModelDeclaration) -> str:
             f"   Do not edit: change the declaration in vdsiflc/declarations/ instead. */\n")
 
 
-def header(decl: ModelDeclaration) -> str:
+def header(decl: ModelDeclaration, fmi_version: int = 2) -> str:
     lines = [_banner(decl), "#ifndef MODEL_INTERFACE_H", "#define MODEL_INTERFACE_H", "",
              "#include <stdint.h>", '#include "variable_info.h"', "",
              f"#define MODEL_IDENTIFIER_STRING {_c_string(decl.model_identifier)}",
-             f"#define MODEL_GUID {_c_string(decl.guid)}",
+             f"#define MODEL_FMI_VERSION {fmi_version}",
+             "/* the FMI 2.0 GUID or the FMI 3.0 instantiation token */",
+             f"#define MODEL_GUID {_c_string(decl.guid_for(fmi_version))}",
              f"#define MODEL_N_VARIABLES {len(decl.variables)}",
              f"#define MODEL_N_LOG_CATEGORIES {len(decl.log_categories)}", ""]
     for i, (name, _) in enumerate(decl.log_categories):
@@ -94,8 +99,14 @@ def header(decl: ModelDeclaration) -> str:
     lines += _struct_fields(decl)
     lines += ["} ModelVariables;", "",
               "extern const VariableInfo model_variables[MODEL_N_VARIABLES];",
-              "extern const char *const model_log_categories[MODEL_N_LOG_CATEGORIES];", "",
-              "#endif /* MODEL_INTERFACE_H */", ""]
+              "extern const char *const model_log_categories[MODEL_N_LOG_CATEGORIES];", ""]
+    if fmi_version == 3:
+        lines += ["/* FMI 3.0: how many scalars (consecutive rows of model_variables) value reference i",
+                  "   addresses: 1, an array's size at its first element, 0 for its other elements. */",
+                  "extern const uint32_t model_fmi3_size[MODEL_N_VARIABLES];",
+                  "/* FMI 3.0: the value reference of the independent variable, time (read-only). */",
+                  "#define MODEL_FMI3_TIME_VR MODEL_N_VARIABLES", ""]
+    lines += ["#endif /* MODEL_INTERFACE_H */", ""]
     return "\n".join(lines)
 
 
@@ -112,7 +123,7 @@ def _row(v: Variable) -> str:
     ]) + " },")
 
 
-def source(decl: ModelDeclaration) -> str:
+def source(decl: ModelDeclaration, fmi_version: int = 2) -> str:
     lines = [_banner(decl), "#include <math.h>", "#include <stddef.h>", '#include "model_interface.h"', "",
              "const VariableInfo model_variables[MODEL_N_VARIABLES] = {",
              "    /* name, type, causality, variability, offset, start, min, max */"]
@@ -120,4 +131,9 @@ def source(decl: ModelDeclaration) -> str:
     lines += ["};", "", "const char *const model_log_categories[MODEL_N_LOG_CATEGORIES] = {"]
     lines += [f"    {_c_string(name)}," for name, _ in decl.log_categories]
     lines += ["};", ""]
+    if fmi_version == 3:
+        sizes = decl.fmi3_sizes()
+        lines += ["const uint32_t model_fmi3_size[MODEL_N_VARIABLES] = {"]
+        lines += [f"    {n}, /* {v.name} */" for n, v in zip(sizes, decl.variables)]
+        lines += ["};", ""]
     return "\n".join(lines)

@@ -8,17 +8,18 @@ from pathlib import Path
 
 from cosim.master import CosimError
 from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
+from vdsiflc.fmu_declaration import FMI_VERSIONS
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    fmus = build_all(Path(args.out), force=args.force)
+    fmus = [path for version in FMI_VERSIONS for path in build_all(Path(args.out), args.force, version).values()]
     if not win64_compiler():
         print(f"note: no Windows binaries: the cross compiler {WIN64_CC} is not installed "
               "(Debian: apt-get install gcc-mingw-w64-x86-64)", file=sys.stderr)
     failed = False
-    for path in fmus.values():
+    for path in fmus:
         problems = validate_fmu(str(path))
         print(f"{path}  [{', '.join(fmu_platforms(path))}]")
         for p in problems:
@@ -70,7 +71,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("build", help="build the FMUs (only what changed), validate them, print their paths")
+    p = sub.add_parser("build", help="build the FMI 2.0 and FMI 3.0 FMUs (only what changed), validate them, "
+                       "print their paths")
     p.add_argument("--out", default=str(DEFAULT_OUT), help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
     p.set_defaults(func=_cmd_build)

@@ -3,7 +3,8 @@
 `DepthLoop` keeps one `cosim.Simulation` (instances made once) and runs it with per-run start
 values: the controller's parameters and the scenario's plant values. The communication step
 is the master's choice; the controller keeps its own sample period `h` (default 0.01 s) and
-takes every sample due within a step (docs/fmus.md).
+takes every sample due within a step (docs/fmus.md). Each FMU can be run as FMI 2.0 (the
+default) or FMI 3.0: the same model, the same numbers.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ from pathlib import Path
 
 from cosim.master import GAUSS_SEIDEL, Simulation
 from cosim.ssp import read_ssd, read_ssv
-from cosim.system import System
-from vdsiflc.builder import DEFAULT_OUT, build_all
+from cosim.system import Component, System
+from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
 from vdsiflc.scenario import MODELS, Scenario
 
 SSD = MODELS / "uuv_depth_loop.ssd"
@@ -22,9 +23,22 @@ RECORD = ["z_ref", "strong", "plant.z", "plant.w", "plant.q", "plant.theta", "pl
           "controller.u", "controller.alpha", "controller.scale"]
 
 
-def depth_loop_system(fmu_dir: Path = DEFAULT_OUT) -> System:
-    build_all(fmu_dir)
+FmiVersions = int | dict[str, int]  # one FMI version for both FMUs, or {"controller": 3, "plant": 2}
+
+
+def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2) -> System:
+    """The system of models/uuv_depth_loop.ssd with each component's FMU in the FMI version
+    asked for (built if needed)."""
     system = read_ssd(SSD, fmu_dir=fmu_dir)
+    versions = fmi_version if isinstance(fmi_version, dict) else dict.fromkeys(system.components, fmi_version)
+    unknown = sorted(set(versions) - set(system.components))
+    if unknown:
+        raise ValueError(f"fmi_version names {unknown}, but the depth loop's components are {sorted(system.components)}")
+    for version in sorted(set(versions.values()) | {2}):
+        build_all(fmu_dir, fmi_version=version)
+    for name, comp in list(system.components.items()):
+        fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, versions.get(name, 2))
+        system.components[name] = Component(name, fmu, comp.start_values)
     system.order = ["controller", "plant"]  # controller first: zero delay (README, Timing)
     return system
 
@@ -57,9 +71,9 @@ def qualified(values: dict) -> dict:
 
 class DepthLoop:
     def __init__(self, step: float = 0.01, record: list[str] = RECORD, record_every: int = 1,
-                 method: str = GAUSS_SEIDEL, fmu_dir: Path = DEFAULT_OUT):
+                 method: str = GAUSS_SEIDEL, fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2):
         self.step = step
-        self.sim = Simulation(depth_loop_system(fmu_dir), step, method=method, record=record,
+        self.sim = Simulation(depth_loop_system(fmu_dir, fmi_version), step, method=method, record=record,
                               record_every=record_every)
 
     def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None):

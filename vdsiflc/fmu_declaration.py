@@ -2,11 +2,11 @@
 
 A `ModelDeclaration` lists every variable with its type, causality, variability, start
 value, range, unit and description. Everything else is derived from it: the value
-references (the position in the list), the FMI 2.0 modelDescription.xml
-(`vdsiflc.fmi2_description`), the C interface the model includes (`vdsiflc.c_interface`)
-and the GUID, which is a hash of the interface so that the same declaration always gives
-the same GUID. Nothing here is specific to one FMI version: an FMI 3.0 description is
-another writer over the same declaration.
+references (the position in the list), the FMI 2.0 and FMI 3.0 modelDescription.xml
+(`vdsiflc.fmi2_description`, `vdsiflc.fmi3_description`), the C interface the model
+includes (`vdsiflc.c_interface`) and the GUID and FMI 3.0 instantiation token, hashes of the
+interface, so that the same declaration always gives the same identity. Nothing here is
+specific to one FMI version.
 """
 
 from __future__ import annotations
@@ -23,10 +23,12 @@ VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]
 Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
 
-# The shared FMI wrapper (fmu_src/fmi/) that every model is compiled with, and the log
-# categories it logs to; a model adds its own sources and describes its events.
-WRAPPER_SOURCES = ("fmi/fmi2_wrapper.c", "fmi/fmu_state.c")
-WRAPPER_HEADERS = ("fmi/model.h", "fmi/fmu_state.h", "fmi/variable_info.h")
+# The FMI wrappers (fmu_src/fmi/) every model is compiled with, one per FMI version, over
+# what they share; a model adds its own sources and describes its events in the log categories.
+FMI_VERSIONS = (2, 3)
+WRAPPER_SOURCES = {2: ("fmi/fmi2_wrapper.c", "fmi/wrapper_core.c", "fmi/fmu_state.c"),
+                   3: ("fmi/fmi3_wrapper.c", "fmi/wrapper_core.c", "fmi/fmu_state.c")}
+WRAPPER_HEADERS = ("fmi/model.h", "fmi/wrapper_core.h", "fmi/fmu_state.h", "fmi/variable_info.h")
 
 
 def log_categories(events: str) -> tuple[tuple[str, str], ...]:
@@ -129,13 +131,17 @@ class ModelDeclaration:
     description: str
     version: str
     variables: tuple[Variable, ...]
-    sources: tuple[str, ...]  # C sources, paths relative to fmu_src/
-    headers: tuple[str, ...]  # headers the sources include, relative to fmu_src/
+    sources: tuple[str, ...]  # the model's C sources, relative to fmu_src/ (the wrapper is added per FMI version)
+    headers: tuple[str, ...]  # headers the model's sources include besides the wrapper's, relative to fmu_src/
     log_categories: tuple[tuple[str, str], ...]
     can_handle_variable_step: bool
     default_step: float
     default_stop: float
     documentation: tuple[str, ...] = ()  # paragraphs for documentation/index.html (not part of the GUID)
+    # Structured names that FMI 3.0 shows as one array variable (Dimension), with its
+    # description: ("A", "state matrix ..."). Their elements must agree on everything but the
+    # description. In FMI 2.0, and for every group not listed, the elements stay scalars.
+    arrays: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]
@@ -147,6 +153,43 @@ class ModelDeclaration:
             raise ValueError(f"{self.model_identifier}: two variables map to the same C name")
         if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", self.model_identifier):
             raise ValueError(f"model identifier {self.model_identifier!r} is not a C identifier")
+        self.array_layout()  # raises if a declared array is not a uniform, row-major block
+
+    def array_layout(self) -> dict[int, tuple[str, tuple[int, ...], str]]:
+        """FMI 3.0 arrays by the index of their first element: {index: (name, shape, description)}.
+        The elements of an array are consecutive in `variables`, in row-major order (the last
+        index varies fastest, as FMI 3.0 and C store arrays), and agree on type, causality,
+        variability, unit, display unit and range."""
+        layout = {}
+        for base, description in self.arrays:
+            members = [(i, v) for i, v in enumerate(self.variables) if v.name.startswith(base + "[")]
+            if not members:
+                raise ValueError(f"{self.model_identifier}: array {base!r} has no elements")
+            indices = [tuple(int(k) for k in v.name[len(base) + 1:-1].split(",")) for _, v in members]
+            shape = tuple(max(ix[d] for ix in indices) for d in range(len(indices[0])))
+            expected = sorted(indices)  # row-major: lexicographic order of the index tuples
+            first = members[0][0]
+            if (indices != expected or len(indices) != math.prod(shape) or len(set(indices)) != len(indices)
+                    or [i for i, _ in members] != list(range(first, first + len(members)))
+                    or min(min(ix) for ix in indices) != 1):
+                raise ValueError(f"{self.model_identifier}: the elements of array {base!r} are not a complete "
+                                 "block of consecutive variables in row-major order")
+            keys = {(v.type, v.causality, v.variability, v.unit, v.display_unit, v.min, v.max) for _, v in members}
+            if len(keys) != 1:
+                raise ValueError(f"{self.model_identifier}: the elements of array {base!r} differ in type, "
+                                 "causality, variability, unit or range")
+            layout[first] = (base, shape, description)
+        return layout
+
+    def fmi3_sizes(self) -> list[int]:
+        """Per variable: how many scalars its index addresses as an FMI 3.0 value reference: 1 for
+        a scalar, the array's size for an array's first element, 0 for its other elements (an
+        FMI 3.0 array has the value reference of its first element; the others have none)."""
+        sizes = [1] * len(self.variables)
+        for first, (_, shape, _) in self.array_layout().items():
+            n = math.prod(shape)
+            sizes[first:first + n] = [n] + [0] * (n - 1)
+        return sizes
 
     def value_reference(self, name: str) -> int:
         for vr, v in enumerate(self.variables):
@@ -182,3 +225,13 @@ class ModelDeclaration:
     @property
     def guid(self) -> str:
         return "{" + str(uuid.UUID(hex=self.interface_digest()[:32])) + "}"
+
+    @property
+    def instantiation_token(self) -> str:
+        """FMI 3.0's GUID: the interface and the array layout, distinct from the FMI 2.0 GUID, so
+        that an FMU state or a model description of one version is never taken for the other's."""
+        text = json.dumps([self.interface_digest(), "fmi3", self.arrays], separators=(",", ":"))
+        return "{" + str(uuid.UUID(hex=hashlib.sha256(text.encode()).hexdigest()[:32])) + "}"
+
+    def guid_for(self, fmi_version: int) -> str:
+        return self.guid if fmi_version == 2 else self.instantiation_token

@@ -207,7 +207,7 @@ static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const 
     if (v->memory == 0.0) {
         if (!x->stop_time_defined)
             REJECT("memory = 0 (full memory) needs a stop time: give one in fmi2SetupExperiment "
-                   "or set memory > 0");
+                   "(fmi3EnterInitializationMode) or set memory > 0");
         n_mem = ceil((x->stop_time - x->start_time) / v->h - 1e-9);
     } else {
         if (v->memory < v->h) REJECT("memory = %g s is shorter than one sample period h = %g s", v->memory, v->h);

@@ -4,7 +4,8 @@
    live: the call sequence (each function has a mask of the states that allow it), argument
    checks, start values, write permissions by causality and variability, NaN and range checks
    from the generated variable table, logging through the importer's callback, and the
-   FMU-state blob (magic, format version, GUID, checksum). Any fmi2Error moves the instance to
+   FMU-state functions. What it shares with fmi3_wrapper.c (start values, value checks, the
+   blob format with magic, format version, GUID and checksum) is in wrapper_core.c. Any fmi2Error moves the instance to
    the error state, as the standard says; from there fmi2Reset, fmi2SetFMUstate, the getters
    and fmi2FreeInstance are allowed. No global mutable state: everything is in Instance. */
 
@@ -15,7 +16,11 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "model.h"
+#include "wrapper_core.h"
+
+#if MODEL_FMI_VERSION != 2
+#error "model_interface.h was generated for another FMI version"
+#endif
 
 typedef enum {
     ST_INSTANTIATED = 1 << 0,
@@ -51,11 +56,7 @@ typedef enum {
 #define MASK_GetStatus (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | ST_TERMINATED)
 
 #define INSTANCE_MAGIC 0x56445349u  /* marks a live Instance; cleared when freed */
-#define BLOB_MAGIC 0x53464456u      /* "VDFS" */
-#define BLOB_VERSION 1u
-#define BLOB_GUID_LEN 40
-#define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
-#define MSG_LEN 1024
+#define MSG_LEN CORE_MSG_LEN
 
 /* The importer's callbacks, copied member by member: FMI 2.0.0's fmi2CallbackFunctions has
    const members (2.0.1 dropped them), so the struct itself cannot be assigned. */
@@ -70,13 +71,8 @@ typedef struct {
     uint32_t magic;
     Callbacks cb;
     char *name;
-    FmiState state;
     int category_on[MODEL_N_LOG_CATEGORIES];
-    Experiment x;
-    double time;
-    int outputs_stale; /* an input or parameter changed in initialisation mode */
-    ModelVariables v;
-    ModelState *model;
+    Core core; /* state (an FmiState), experiment, time, variables, model */
 } Instance;
 
 static const char *state_name(FmiState s) {
@@ -144,7 +140,7 @@ static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) {
     vsnprintf(what, sizeof what, fmt, ap);
     va_end(ap);
     logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
-    if (s->state != ST_FATAL) s->state = ST_ERROR;
+    if (s->core.state != ST_FATAL) s->core.state = ST_ERROR;
     return fmi2Error;
 }
 
@@ -173,28 +169,9 @@ static void host_dealloc(void *ctx, void *p) {
     Instance *s = (Instance *)c;                                                        \
     if (!s || s->magic != INSTANCE_MAGIC) return fmi2Error;                             \
     if (s->category_on[LOG_CATEGORY_logCalls])                                          \
-        logf_(s, fmi2OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name(s->state)); \
-    if (!((mask) & s->state))                                                           \
-        return fail(s, fn, "not allowed in state '%s'", state_name(s->state))
-
-static void apply_start_values(ModelVariables *v) {
-    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
-        const VariableInfo *info = &model_variables[i];
-        unsigned char *field = (unsigned char *)v + info->offset;
-        if (info->type == VT_REAL) *(double *)field = info->start;
-        else *(int32_t *)field = (int32_t)info->start;
-    }
-}
-
-/* The declared [min, max], inclusive as FMI's bounds are; no variable takes an infinity. */
-static int in_domain(const VariableInfo *info, double x) {
-    return isfinite(x) && x >= info->min && x <= info->max;
-}
-
-static const char *domain_text(const VariableInfo *info, char *buf, size_t n) {
-    snprintf(buf, n, "[%g, %g]", info->min, info->max);
-    return buf;
-}
+        logf_(s, fmi2OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name((FmiState)s->core.state)); \
+    if (!((mask) & s->core.state))                                                           \
+        return fail(s, fn, "not allowed in state '%s'", state_name((FmiState)s->core.state))
 
 static const char *type_name(VarType t) {
     return t == VT_REAL ? "Real" : t == VT_INTEGER ? "Integer" : "Boolean";
@@ -217,23 +194,11 @@ static const VariableInfo *lookup(Instance *s, const char *fn, fmi2ValueReferenc
 
 /* May the importer write this variable now, and is the value valid? */
 static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *info, double x) {
-    char dom[96];
-    if (info->causality == CAUS_OUTPUT || info->causality == CAUS_LOCAL || info->variability == VAR_CONSTANT)
-        return fail(s, fn, "'%s' is an %s and cannot be set", info->name,
-                    info->causality == CAUS_OUTPUT ? "output" : "internal variable");
-    if (info->causality == CAUS_PARAMETER && info->variability == VAR_FIXED &&
-        !(s->state & (ST_INSTANTIATED | ST_INIT)))
-        return fail(s, fn, "'%s' is a fixed parameter: it can be set only before the end of "
-                    "initialisation (state: %s); call fmi2Reset to change it", info->name, state_name(s->state));
-    if (!isfinite(x)) return fail(s, fn, "'%s' = %g is not a finite number", info->name, x);
-    if (!in_domain(info, x))
-        return fail(s, fn, "'%s' = %.17g is outside its domain %s", info->name, x,
-                    domain_text(info, dom, sizeof dom));
+    char why[MSG_LEN];
+    int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
+    if (!core_check_write(info, x, fixed_settable, state_name((FmiState)s->core.state), "fmi2Reset", why, sizeof why))
+        return fail(s, fn, "%s", why);
     return fmi2OK;
-}
-
-static int time_matches(double a, double b) {
-    return fabs(a - b) <= 1e-9 * fmax(1.0, fabs(b));
 }
 
 /* ---------------------------------------------------------------- model glue */
@@ -247,9 +212,9 @@ static fmi2Status model_status(Instance *s, const char *fn, ModelStatus st) {
 
 /* In initialisation mode the outputs follow the inputs and parameters as they are set. */
 static fmi2Status refresh_initial_outputs(Instance *s, const char *fn) {
-    if (s->state != ST_INIT || !s->outputs_stale) return fmi2OK;
-    fmi2Status st = model_status(s, fn, model_initialize(s->model, &s->v, &s->x));
-    if (st <= fmi2Warning) s->outputs_stale = 0;
+    if (s->core.state != ST_INIT || !s->core.outputs_stale) return fmi2OK;
+    fmi2Status st = model_status(s, fn, model_initialize(s->core.model, &s->core.v, &s->core.x));
+    if (st <= fmi2Warning) s->core.outputs_stale = 0;
     return st;
 }
 
@@ -290,14 +255,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     s->cb = cb;
     s->magic = INSTANCE_MAGIC;
     for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
-    s->state = ST_INSTANTIATED;
-    s->x.start_time = 0.0;
-    s->x.stop_time = INFINITY;
-    s->x.stop_time_defined = 0;
-    apply_start_values(&s->v);
+    s->core.state = ST_INSTANTIATED;
+    s->core.x.start_time = 0.0;
+    s->core.x.stop_time = INFINITY;
+    s->core.x.stop_time_defined = 0;
+    core_apply_start_values(&s->core.v);
     Host host = { s, host_log, host_alloc, host_dealloc };
-    s->model = model_new(&host);
-    if (!s->model) {
+    s->core.model = model_new(&host);
+    if (!s->core.model) {
         logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
         functions->freeMemory(s->name);
         s->magic = 0;
@@ -310,7 +275,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 void fmi2FreeInstance(fmi2Component c) {
     Instance *s = (Instance *)c;
     if (!s || s->magic != INSTANCE_MAGIC) return;
-    model_free(s->model);
+    model_free(s->core.model);
     s->magic = 0;
     fmi2CallbackFreeMemory release = s->cb.freeMemory;
     release(s->name);
@@ -321,19 +286,9 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
                                const fmi2String categories[]) {
     ENTER("fmi2SetDebugLogging", MASK_SetDebugLogging);
     if (nCategories > 0 && !categories) return fail(s, "fmi2SetDebugLogging", "categories is NULL");
-    for (size_t i = 0; i < nCategories; i++) {
-        int found = 0;
-        for (int k = 0; categories[i] && k < MODEL_N_LOG_CATEGORIES; k++)
-            found |= strcmp(categories[i], model_log_categories[k]) == 0;
-        if (!found)
-            return fail(s, "fmi2SetDebugLogging", "unknown log category '%s'",
-                        categories[i] ? categories[i] : "(null)");
-    }
-    for (int k = 0; k < MODEL_N_LOG_CATEGORIES; k++) {
-        int named = nCategories == 0;
-        for (size_t i = 0; i < nCategories; i++) named |= strcmp(categories[i], model_log_categories[k]) == 0;
-        if (named) s->category_on[k] = loggingOn ? 1 : 0;
-    }
+    char why[MSG_LEN];
+    if (!core_set_log_categories(s->category_on, loggingOn, nCategories, categories, why, sizeof why))
+        return fail(s, "fmi2SetDebugLogging", "%s", why);
     return fmi2OK;
 }
 
@@ -348,46 +303,41 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
         return fail(s, "fmi2SetupExperiment", "stopTime = %g must be finite and >= startTime = %g",
                     stopTime, startTime);
-    s->x.start_time = startTime;
-    s->x.stop_time_defined = stopTimeDefined ? 1 : 0;
-    s->x.stop_time = stopTimeDefined ? stopTime : INFINITY;
-    s->time = startTime;
+    s->core.x.start_time = startTime;
+    s->core.x.stop_time_defined = stopTimeDefined ? 1 : 0;
+    s->core.x.stop_time = stopTimeDefined ? stopTime : INFINITY;
+    s->core.time = startTime;
     return fmi2OK;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     ENTER("fmi2EnterInitializationMode", MASK_EnterInitializationMode);
-    s->state = ST_INIT;
-    s->time = s->x.start_time;
-    s->outputs_stale = 1;
+    s->core.state = ST_INIT;
+    s->core.time = s->core.x.start_time;
+    s->core.outputs_stale = 1;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi2Status st = model_status(s, "fmi2ExitInitializationMode", model_initialize(s->model, &s->v, &s->x));
+    fmi2Status st = model_status(s, "fmi2ExitInitializationMode", model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi2Warning) return st;
-    s->outputs_stale = 0;
-    s->state = ST_STEP_COMPLETE;
+    s->core.outputs_stale = 0;
+    s->core.state = ST_STEP_COMPLETE;
     return st;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
     ENTER("fmi2Terminate", MASK_Terminate);
-    s->state = ST_TERMINATED;
+    s->core.state = ST_TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
     ENTER("fmi2Reset", MASK_Reset);
-    model_reset(s->model);
-    apply_start_values(&s->v);
-    s->x.start_time = 0.0;
-    s->x.stop_time = INFINITY;
-    s->x.stop_time_defined = 0;
-    s->time = 0.0;
-    s->outputs_stale = 0;
-    s->state = ST_INSTANTIATED;
+    model_reset(s->core.model);
+    core_reset(&s->core);
+    s->core.state = ST_INSTANTIATED;
     return fmi2OK;
 }
 
@@ -405,7 +355,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     fmi2Status st = refresh_initial_outputs(s, "fmi2GetReal");
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *(const double *)((const unsigned char *)&s->v + model_variables[vr[i]].offset);
+        value[i] = *(const double *)((const unsigned char *)&s->core.v + model_variables[vr[i]].offset);
     return st;
 }
 
@@ -416,7 +366,7 @@ static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2Va
     fmi2Status st = refresh_initial_outputs(s, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *(const int32_t *)((const unsigned char *)&s->v + model_variables[vr[i]].offset);
+        value[i] = *(const int32_t *)((const unsigned char *)&s->core.v + model_variables[vr[i]].offset);
     return st;
 }
 
@@ -449,8 +399,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!info || check_write(s, "fmi2SetReal", info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *(double *)((unsigned char *)&s->v + model_variables[vr[i]].offset) = value[i];
-    if (nvr) s->outputs_stale = 1;
+        *(double *)((unsigned char *)&s->core.v + model_variables[vr[i]].offset) = value[i];
+    if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }
 
@@ -462,9 +412,9 @@ static fmi2Status set_int32(Instance *s, const char *fn, VarType t, const fmi2Va
         if (!info || check_write(s, fn, info, x) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *(int32_t *)((unsigned char *)&s->v + model_variables[vr[i]].offset) =
+        *(int32_t *)((unsigned char *)&s->core.v + model_variables[vr[i]].offset) =
             t == VT_BOOLEAN ? (value[i] != 0) : (int32_t)value[i];
-    if (nvr) s->outputs_stale = 1;
+    if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }
 
@@ -489,122 +439,24 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* ---------------------------------------------------------------- FMU state
-   Blob: u32 magic | u32 format version | GUID (40 bytes, zero-padded) | u64 payload length |
-         u64 FNV-1a checksum of the payload | payload.
-   Payload: u64 FMI state | f64 time | f64 start | f64 stop | u64 stop defined |
-            u64 sizeof(ModelVariables) | ModelVariables | the model's share.
-   An FMUstate handle is a pointer to such a blob, allocated with the importer's callbacks. */
+   An FMUstate handle is a pointer to a blob (wrapper_core.h), allocated with the importer's
+   callbacks. Every blob is validated completely before anything changes. */
 
-static size_t payload_size(const Instance *s) {
-    BlobWriter count = { NULL, 0 };
-    model_state_write(s->model, &count);
-    return 6 * 8 + sizeof(ModelVariables) + count.pos;
-}
-
-static void write_blob(const Instance *s, unsigned char *out, size_t payload_len) {
-    BlobWriter w = { out, 0 };
-    uint32_t magic = BLOB_MAGIC, version = BLOB_VERSION;
-    char guid[BLOB_GUID_LEN] = { 0 };
-    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
-    blob_put(&w, &magic, 4);
-    blob_put(&w, &version, 4);
-    blob_put(&w, guid, BLOB_GUID_LEN);
-    blob_put_u64(&w, payload_len);
-    blob_put_u64(&w, 0); /* checksum, filled in below */
-    blob_put_u64(&w, (uint64_t)s->state);
-    blob_put_f64(&w, s->time);
-    blob_put_f64(&w, s->x.start_time);
-    blob_put_f64(&w, s->x.stop_time);
-    blob_put_u64(&w, (uint64_t)s->x.stop_time_defined);
-    blob_put_u64(&w, sizeof(ModelVariables));
-    blob_put(&w, &s->v, sizeof(ModelVariables));
-    model_state_write(s->model, &w);
-    uint64_t sum = blob_checksum(out + BLOB_HEADER_LEN, payload_len);
-    memcpy(out + BLOB_HEADER_LEN - 8, &sum, 8);
-}
-
-static uint64_t blob_payload_len(const unsigned char *p) {
-    uint64_t n;
-    memcpy(&n, p + 4 + 4 + BLOB_GUID_LEN, 8);
-    return n;
-}
-
-static int is_blob(const unsigned char *p) {
-    uint32_t magic;
-    memcpy(&magic, p, 4);
-    return magic == BLOB_MAGIC;
-}
-
-/* Validate a blob of len bytes completely; with apply, then make it the instance's state.
-   Nothing is changed unless every check passes. */
 static fmi2Status read_blob(Instance *s, const char *fn, const unsigned char *p, size_t len, int apply) {
-    uint32_t magic, version;
-    uint64_t payload_len, sum;
-    if (len < BLOB_HEADER_LEN) return fail(s, fn, "FMU state of %zu bytes is too short", len);
-    memcpy(&magic, p, 4);
-    memcpy(&version, p + 4, 4);
-    if (magic != BLOB_MAGIC) return fail(s, fn, "not an FMU state of this project (bad magic number)");
-    if (version != BLOB_VERSION)
-        return fail(s, fn, "FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
-    char guid[BLOB_GUID_LEN] = { 0 };
-    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
-    if (memcmp(p + 8, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */
-        return fail(s, fn, "FMU state belongs to another FMU (GUID %.40s, expected %s)", (const char *)p + 8, MODEL_GUID);
-    payload_len = blob_payload_len(p);
-    if (payload_len != len - BLOB_HEADER_LEN)
-        return fail(s, fn, "FMU state is %zu bytes but its header says %llu", len,
-                    (unsigned long long)(payload_len + BLOB_HEADER_LEN));
-    memcpy(&sum, p + BLOB_HEADER_LEN - 8, 8);
-    if (sum != blob_checksum(p + BLOB_HEADER_LEN, payload_len))
-        return fail(s, fn, "FMU state is corrupt (checksum mismatch)");
-
-    BlobReader r = { p + BLOB_HEADER_LEN, payload_len, 0, 0 };
-    uint64_t state = blob_get_u64(&r);
-    double time = blob_get_f64(&r);
-    Experiment x;
-    x.start_time = blob_get_f64(&r);
-    x.stop_time = blob_get_f64(&r);
-    x.stop_time_defined = (int)blob_get_u64(&r);
-    uint64_t vsize = blob_get_u64(&r);
-    ModelVariables v;
-    blob_get(&r, &v, sizeof v);
-    if (r.failed || vsize != sizeof(ModelVariables))
-        return fail(s, fn, "FMU state is truncated or from a different build");
-    if (!(state & ALL_BUT_FATAL) || (state & (state - 1)) || !isfinite(time) || !isfinite(x.start_time))
-        return fail(s, fn, "FMU state holds an invalid instance state");
-    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
-        const VariableInfo *info = &model_variables[i];
-        const unsigned char *field = (const unsigned char *)&v + info->offset;
-        double val = info->type == VT_REAL ? *(const double *)field : (double)*(const int32_t *)field;
-        int ok = info->causality == CAUS_OUTPUT ? isfinite(val) : in_domain(info, val);
-        if (info->type == VT_BOOLEAN) ok = val == 0.0 || val == 1.0;
-        if (!ok) return fail(s, fn, "FMU state holds an invalid value %g for '%s'", val, info->name);
-    }
-    BlobReader check = r;
-    if (model_state_read(s->model, &v, &x, &check, 0) != MODEL_OK)
-        return fail(s, fn, "FMU state rejected by the model (see the message before this one)");
-    if (check.failed || check.pos != check.len)
-        return fail(s, fn, "FMU state has %zu bytes the model did not expect", check.len - check.pos);
-    if (!apply) return fmi2OK;
-    if (model_state_read(s->model, &v, &x, &r, 1) != MODEL_OK)
-        return fail(s, fn, "could not restore the model's state (out of memory?)");
-    s->v = v;
-    s->x = x;
-    s->time = time;
-    s->state = (FmiState)state;
-    s->outputs_stale = 0;
+    char why[MSG_LEN];
+    if (!core_blob_read(&s->core, p, len, ALL_BUT_FATAL, apply, why, sizeof why)) return fail(s, fn, "%s", why);
     return fmi2OK;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2GetFMUstate", MASK_FMUstate);
     if (!FMUstate) return fail(s, "fmi2GetFMUstate", "FMUstate is NULL");
-    if (*FMUstate && !is_blob((const unsigned char *)*FMUstate))
+    if (*FMUstate && !core_is_blob((const unsigned char *)*FMUstate))
         return fail(s, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
-    size_t payload_len = payload_size(s);
-    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(BLOB_HEADER_LEN + payload_len, 1);
-    if (!blob) return fail(s, "fmi2GetFMUstate", "out of memory for %zu bytes", BLOB_HEADER_LEN + payload_len);
-    write_blob(s, blob, payload_len);
+    size_t size = core_blob_size(&s->core);
+    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(size, 1);
+    if (!blob) return fail(s, "fmi2GetFMUstate", "out of memory for %zu bytes", size);
+    core_blob_write(&s->core, blob);
     if (*FMUstate) s->cb.freeMemory(*FMUstate); /* overwrite a previous state, as FMI asks */
     *FMUstate = blob;
     return fmi2OK;
@@ -614,15 +466,15 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER("fmi2SetFMUstate", MASK_FMUstate);
     const unsigned char *p = (const unsigned char *)FMUstate;
     if (!p) return fail(s, "fmi2SetFMUstate", "FMUstate is NULL");
-    if (!is_blob(p)) return fail(s, "fmi2SetFMUstate", "not an FMU state of this project (bad magic number)");
-    return read_blob(s, "fmi2SetFMUstate", p, BLOB_HEADER_LEN + blob_payload_len(p), 1);
+    if (!core_is_blob(p)) return fail(s, "fmi2SetFMUstate", "not an FMU state of this project (bad magic number)");
+    return read_blob(s, "fmi2SetFMUstate", p, core_blob_len(p), 1);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2FreeFMUstate", MASK_FMUstate);
     if (!FMUstate) return fail(s, "fmi2FreeFMUstate", "FMUstate is NULL");
     if (!*FMUstate) return fmi2OK;
-    if (!is_blob((const unsigned char *)*FMUstate))
+    if (!core_is_blob((const unsigned char *)*FMUstate))
         return fail(s, "fmi2FreeFMUstate", "not an FMU state of this project (bad magic number)");
     memset(*FMUstate, 0, 4); /* a second free of the same handle is then refused, not a double free */
     s->cb.freeMemory(*FMUstate);
@@ -633,18 +485,18 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER("fmi2SerializedFMUstateSize", MASK_FMUstate);
     if (!FMUstate || !size) return fail(s, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
-    if (!is_blob((const unsigned char *)FMUstate))
+    if (!core_is_blob((const unsigned char *)FMUstate))
         return fail(s, "fmi2SerializedFMUstateSize", "not an FMU state of this project (bad magic number)");
-    *size = BLOB_HEADER_LEN + blob_payload_len((const unsigned char *)FMUstate);
+    *size = core_blob_len((const unsigned char *)FMUstate);
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     ENTER("fmi2SerializeFMUstate", MASK_FMUstate);
     if (!FMUstate || !serializedState) return fail(s, "fmi2SerializeFMUstate", "FMUstate or serializedState is NULL");
-    if (!is_blob((const unsigned char *)FMUstate))
+    if (!core_is_blob((const unsigned char *)FMUstate))
         return fail(s, "fmi2SerializeFMUstate", "not an FMU state of this project (bad magic number)");
-    size_t n = BLOB_HEADER_LEN + blob_payload_len((const unsigned char *)FMUstate);
+    size_t n = core_blob_len((const unsigned char *)FMUstate);
     if (size < n) return fail(s, "fmi2SerializeFMUstate", "buffer of %zu bytes, the state needs %zu", size, n);
     memcpy(serializedState, FMUstate, n);
     return fmi2OK;
@@ -654,7 +506,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
                                    fmi2FMUstate *FMUstate) {
     ENTER("fmi2DeSerializeFMUstate", MASK_FMUstate);
     if (!serializedState || !FMUstate) return fail(s, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
-    if (*FMUstate && !is_blob((const unsigned char *)*FMUstate))
+    if (*FMUstate && !core_is_blob((const unsigned char *)*FMUstate))
         return fail(s, "fmi2DeSerializeFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
     fmi2Status st = read_blob(s, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size, 0);
     if (st != fmi2OK) return st;
@@ -697,15 +549,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     ENTER("fmi2DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
     double t = currentCommunicationPoint, h = communicationStepSize;
-    if (!isfinite(t) || !time_matches(t, s->time))
-        return fail(s, "fmi2DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->time);
+    if (!isfinite(t) || !core_time_matches(t, s->core.time))
+        return fail(s, "fmi2DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->core.time);
     if (!(isfinite(h) && h > 0.0))
         return fail(s, "fmi2DoStep", "communicationStepSize = %g must be > 0", h);
-    if (s->x.stop_time_defined && t + h > s->x.stop_time && !time_matches(t + h, s->x.stop_time))
-        return fail(s, "fmi2DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->x.stop_time);
-    fmi2Status st = model_status(s, "fmi2DoStep", model_do_step(s->model, &s->v, t, h));
+    if (s->core.x.stop_time_defined && t + h > s->core.x.stop_time && !core_time_matches(t + h, s->core.x.stop_time))
+        return fail(s, "fmi2DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->core.x.stop_time);
+    fmi2Status st = model_status(s, "fmi2DoStep", model_do_step(s->core.model, &s->core.v, t, h));
     if (st > fmi2Warning) return st;
-    s->time = t + h;
+    s->core.time = t + h;
     return st;
 }
 
@@ -725,7 +577,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Rea
     ENTER("fmi2GetRealStatus", MASK_GetStatus);
     if (!value) return fail(s, "fmi2GetRealStatus", "value is NULL");
     if (kind != fmi2LastSuccessfulTime) return fmi2Discard;
-    *value = s->time;
+    *value = s->core.time;
     return fmi2OK;
 }
 

@@ -2,7 +2,7 @@
 
    A model is plain C over its own opaque ModelState and the generated ModelVariables
    (parameters, inputs, outputs). It knows nothing of FMI versions: the wrappers turn this
-   API into fmi2 (and later fmi3) functions, apply start values, check every argument and the
+   API into fmi2 and fmi3 functions, apply start values, check every argument and the
    call sequence, and own the FMU-state blob format. */
 #ifndef MODEL_H
 #define MODEL_H
@@ -32,7 +32,7 @@ typedef struct {
     void (*dealloc)(void *ctx, void *p);
 } Host;
 
-/* What the importer said in setupExperiment. */
+/* What the importer said in fmi2SetupExperiment or fmi3EnterInitializationMode. */
 typedef struct {
     double start_time;
     double stop_time;

@@ -1,7 +1,8 @@
 """Benchmark: the paper mission (1440 s at h = 0.01 s, 144,000 macro steps, 8 variables
-recorded each step) through cosim, and through a plain loop over fmpy's FMU2Slave
-setReal/doStep/getReal, in one run on this machine. Prints macro steps per second and the
-ratio. Usage: python tests/benchmarks/bench_master.py [--repeat N] [--profile]"""
+recorded each step) through cosim with the FMI 2.0 FMUs and with the FMI 3.0 FMUs, and
+through a plain loop over fmpy's FMU2Slave setReal/doStep/getReal, in one run on this
+machine. Prints macro steps per second and the ratios.
+Usage: python tests/benchmarks/bench_master.py [--repeat N] [--profile]"""
 
 from __future__ import annotations
 
@@ -73,26 +74,33 @@ def main() -> None:
     args = parser.parse_args()
     sc = load_scenario("paper_mission")
     n = round(sc.stop_time / 0.01)
-    with DepthLoop(step=0.01, record=RECORD) as loop:
-        fmus = {name: c.fmu for name, c in loop.sim.system.components.items()}
-        rates = []
-        for _ in range(args.repeat):
-            start = time.perf_counter()
-            loop.run(sc)
-            rates.append(n / (time.perf_counter() - start))
+    rates = {2: [], 3: []}
+    loops = {v: DepthLoop(step=0.01, record=RECORD, fmi_version=v) for v in rates}
+    try:
+        fmus = {name: c.fmu for name, c in loops[2].sim.system.components.items()}
+        for _ in range(args.repeat):  # interleaved, so that a noisy moment hits both versions
+            for version, loop in loops.items():
+                start = time.perf_counter()
+                loop.run(sc)
+                rates[version].append(n / (time.perf_counter() - start))
         if args.profile:
             prof = cProfile.Profile()
             prof.enable()
-            loop.run(sc)
+            loops[2].run(sc)
             prof.disable()
             pstats.Stats(prof).sort_stats("tottime").print_stats(8)
+    finally:
+        for loop in loops.values():
+            loop.close()
     plain = [plain_fmpy_loop(sc, fmus) for _ in range(max(1, args.repeat // 3))]
-    cosim, fmpy_rate = statistics.median(rates), statistics.median(plain)
+    cosim, cosim3, fmpy_rate = statistics.median(rates[2]), statistics.median(rates[3]), statistics.median(plain)
     print(f"paper mission: {n} macro steps, 2 FMUs, {len(RECORD)} variables recorded per step")
-    print(f"cosim:            {cosim:10.0f} macro steps/s  (whole mission {n / cosim:.3f} s, "
-          f"{sc.stop_time * cosim / n:.0f} x real time; runs: {', '.join(f'{r:.0f}' for r in rates)})")
+    for label, rate, runs in (("cosim, FMI 2.0:", cosim, rates[2]), ("cosim, FMI 3.0:", cosim3, rates[3])):
+        print(f"{label:18s}{rate:10.0f} macro steps/s  (whole mission {n / rate:.3f} s, "
+              f"{sc.stop_time * rate / n:.0f} x real time; runs: {', '.join(f'{r:.0f}' for r in runs)})")
     print(f"plain fmpy loop:  {fmpy_rate:10.0f} macro steps/s  (whole mission {n / fmpy_rate:.2f} s)")
     print(f"ratio cosim / plain fmpy: {cosim / fmpy_rate:.1f}  (targets: >= 150000 steps/s, ratio >= 3)")
+    print(f"cost of a coupled step, FMI 3.0 / FMI 2.0: {cosim / cosim3:.2f}")
 
 
 if __name__ == "__main__":

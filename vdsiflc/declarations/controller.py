@@ -5,7 +5,7 @@ of the paper's Table 5. min/max give each parameter's valid domain, not the tune
 range (that is Table 4 and belongs to the tuner).
 """
 
-from vdsiflc.fmu_declaration import WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
 
 NO_BOUND = None
 SHORTEST_TIME = 1e-4  # s: the smallest sample period, window and PWM period accepted
@@ -92,8 +92,8 @@ CONTROLLER = ModelDeclaration(
     ),
     version="0.1.0",
     variables=VARIABLES,
-    sources=(*WRAPPER_SOURCES, "controller/controller.c"),
-    headers=WRAPPER_HEADERS,
+    sources=("controller/controller.c",),
+    headers=(),
     log_categories=log_categories("reference changes and detected large disturbances (new t_c)"),
     can_handle_variable_step=True,
     default_step=0.01,

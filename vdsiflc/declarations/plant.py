@@ -6,7 +6,7 @@ parameter set. The internal-wave gate `strong` is an input: the mission timeline
 the scenario that drives the master, not to the FMU.
 """
 
-from vdsiflc.fmu_declaration import WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
 
 A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
           (3.2219, -3.1309, -44.6794, 0.0),
@@ -77,12 +77,14 @@ PLANT = ModelDeclaration(
     ),
     version="0.1.0",
     variables=VARIABLES,
-    sources=(*WRAPPER_SOURCES, "plant/plant.c"),
-    headers=WRAPPER_HEADERS,
+    sources=("plant/plant.c",),
+    headers=(),
     log_categories=log_categories("transition matrices computed for a new internal step or gate value"),
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
+    arrays=(("A", "state matrix of dx/dt = A x + B u + E d, x = (w, q, theta, z): A[i,j] = dx_i/dt per unit x_j"),
+            ("B", "input matrix: B[i] = dx_i/dt per unit u (rad)")),
     documentation=(
         "Integration: exact for the linear dynamics. Over each internal step (h_int, and one shorter step "
         "for the remainder of a communication step) the input u and the two noise samples are held and the "
@@ -93,6 +95,8 @@ PLANT = ModelDeclaration(
         "generator. d = d_wave + strong * d_strong enters dz/dt. The samples are drawn whatever the gate, so "
         "the same seed gives the same sea for any mission; the generator is part of the FMU state.",
         "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
+        "FMI 3.0: A (4 x 4) and B (4) are array variables (Dimension), row-major, with the value references "
+        "of A[1,1] and B[1]; x0 stays four scalars x0[1] .. x0[4], whose units differ.",
         "No limit on the command is u_max = 1e60 (Modelica.Constants.inf), the default: every variable is "
         "finite, so that every importer can read it.",
     ),

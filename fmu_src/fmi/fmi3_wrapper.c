@@ -1,0 +1,854 @@
+/* FMI 3.0 co-simulation wrapper, shared by every model of the project.
+
+   The FMI 3.0 face of the model API (model.h), beside fmi2_wrapper.c and over the same core
+   (wrapper_core.h: start values, value checks, the FMU-state blob). It refuses what the FMI
+   2.0 wrapper refuses, under FMI 3.0's rules: the call sequence (a mask of allowed states per
+   function), NULL and bad arguments, NaN/inf and out-of-domain values, write permissions,
+   foreign or corrupt FMU states. Co-simulation only, without event mode, clocks,
+   intermediate update or early return: fmi3DoStep always completes the whole step, and every
+   function of the other interface types returns fmi3Error with the reason. Arrays: a value
+   reference addresses model_fmi3_size[vr] consecutive scalars of the variable table, so the
+   model's C code is the same as for FMI 2.0. Any fmi3Error moves the instance to the error
+   state; from there fmi3Reset, fmi3SetFMUState, the getters and fmi3FreeInstance are allowed.
+   FMI 3.0 passes no memory callbacks: the instance uses calloc and free. */
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "wrapper_core.h"
+
+#if MODEL_FMI_VERSION != 3
+#error "model_interface.h was generated for another FMI version"
+#endif
+
+typedef enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP = 1 << 2,
+    ST_TERMINATED = 1 << 3,
+    ST_ERROR = 1 << 4,
+    ST_FATAL = 1 << 5
+} FmiState;
+
+/* The states in which each function may be called (FMI 3.0, section 4.2 and its state machine;
+   without event mode the instance goes from initialisation straight to step mode). */
+#define ALL_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
+#define MASK_EnterInitializationMode ST_INSTANTIATED
+#define MASK_ExitInitializationMode ST_INIT
+#define MASK_Terminate ST_STEP
+#define MASK_Get (ST_INIT | ST_STEP | ST_TERMINATED | ST_ERROR)
+#define MASK_Set (ST_INSTANTIATED | ST_INIT | ST_STEP)
+#define MASK_DoStep ST_STEP
+
+#define INSTANCE_MAGIC 0x56445333u /* marks a live Instance; cleared when freed */
+#define MSG_LEN CORE_MSG_LEN
+
+typedef struct {
+    uint32_t magic;
+    fmi3LogMessageCallback logger;
+    fmi3InstanceEnvironment env;
+    char *name;
+    int category_on[MODEL_N_LOG_CATEGORIES];
+    Core core; /* state (an FmiState), experiment, time, variables, model */
+} Instance;
+
+static const char *state_name(uint64_t s) {
+    switch (s) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INIT: return "initialization mode";
+    case ST_STEP: return "step mode";
+    case ST_TERMINATED: return "terminated";
+    case ST_ERROR: return "error";
+    case ST_FATAL: return "fatal";
+    }
+    return "unknown";
+}
+
+/* ---------------------------------------------------------------- logging
+   FMI 3.0's message is plain text (no printf format, no instance name): format it here. */
+
+static void vlog(Instance *s, fmi3Status status, int category, const char *fmt, va_list ap) {
+    /* Errors and warnings are always reported (an error status must come with its cause);
+       the other categories only when the importer switched them on. */
+    int always = category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning;
+    if (!s->logger || !(always || s->category_on[category])) return;
+    char msg[MSG_LEN];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    s->logger(s->env, status, model_log_categories[category], msg);
+}
+
+static void logf_(Instance *s, fmi3Status status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
+static void logf_(Instance *s, fmi3Status status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog(s, status, category, fmt, ap);
+    va_end(ap);
+}
+
+/* The error exit of every function: log the cause, move to the error state. */
+static fmi3Status fail(Instance *s, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
+static fmi3Status fail(Instance *s, const char *fn, const char *fmt, ...) {
+    char what[MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    logf_(s, fmi3Error, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
+    if (s->core.state != ST_FATAL) s->core.state = ST_ERROR;
+    return fmi3Error;
+}
+
+static void host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog((Instance *)ctx, (fmi3Status)status, category, fmt, ap);
+    va_end(ap);
+}
+
+static void *host_alloc(void *ctx, size_t n, size_t size) {
+    (void)ctx;
+    return calloc(n, size);
+}
+
+static void host_dealloc(void *ctx, void *p) {
+    (void)ctx;
+    free(p);
+}
+
+/* ---------------------------------------------------------------- checks */
+
+/* Every function that takes an instance starts here: a live instance, a state that allows
+   the call. On failure the function returns the status this yields. */
+#define ENTER(fn, mask)                                                                       \
+    Instance *s = (Instance *)instance;                                                       \
+    if (!s || s->magic != INSTANCE_MAGIC) return fmi3Error;                                   \
+    if (s->category_on[LOG_CATEGORY_logCalls])                                                \
+        logf_(s, fmi3OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name(s->core.state)); \
+    if (!((mask) & s->core.state))                                                            \
+        return fail(s, fn, "not allowed in state '%s'", state_name(s->core.state))
+
+#define CHECK_ARRAYS(fn)                                                                          \
+    if (nValueReferences > 0 && !valueReferences)                                                 \
+        return fail(s, fn, "valueReferences is NULL with nValueReferences = %zu", nValueReferences); \
+    if (nValues > 0 && !values) return fail(s, fn, "values is NULL with nValues = %zu", nValues)
+
+static const char *type_name(VarType t) {
+    return t == VT_REAL ? "Float64" : t == VT_INTEGER ? "Int32" : "Boolean";
+}
+
+/* How many values vr addresses if it is a variable of FMI 3.0 type `type` (VarType, or -1 for
+   a type this FMU has none of) that may be read (or, with writing, written), else log why not
+   and return 0. */
+static size_t lookup(Instance *s, const char *fn, fmi3ValueReference vr, int type, const char *type_text,
+                     int writing) {
+    if (vr == MODEL_FMI3_TIME_VR) {
+        if (type != VT_REAL) {
+            fail(s, fn, "value reference %u is 'time', a Float64, not a %s", (unsigned)vr, type_text);
+            return 0;
+        }
+        if (writing) {
+            fail(s, fn, "'time' is the independent variable: fmi3EnterInitializationMode sets it and fmi3DoStep "
+                 "advances it");
+            return 0;
+        }
+        return 1;
+    }
+    if (vr >= MODEL_N_VARIABLES || model_fmi3_size[vr] == 0) {
+        fail(s, fn, "unknown value reference %u", (unsigned)vr);
+        return 0;
+    }
+    const VariableInfo *info = &model_variables[vr];
+    if ((int)info->type != type) {
+        fail(s, fn, "value reference %u is '%s', a %s, not a %s", (unsigned)vr, info->name, type_name(info->type),
+             type_text);
+        return 0;
+    }
+    return model_fmi3_size[vr];
+}
+
+/* Check every value reference and that nValues is what they address together. */
+static int count_values(Instance *s, const char *fn, const fmi3ValueReference vr[], size_t nvr, size_t nValues,
+                        VarType type, int writing) {
+    size_t total = 0;
+    for (size_t i = 0; i < nvr; i++) {
+        size_t n = lookup(s, fn, vr[i], (int)type, type_name(type), writing);
+        if (!n) return 0;
+        total += n;
+    }
+    if (total != nValues) {
+        fail(s, fn, "nValues = %zu, but the %zu value references address %zu values", nValues, nvr, total);
+        return 0;
+    }
+    return 1;
+}
+
+/* May the importer write this variable now, and is the value valid? */
+static int check_write(Instance *s, const char *fn, size_t row, double x) {
+    char why[MSG_LEN];
+    int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
+    if (core_check_write(&model_variables[row], x, fixed_settable, state_name(s->core.state), "fmi3Reset", why,
+                         sizeof why))
+        return 1;
+    fail(s, fn, "%s", why);
+    return 0;
+}
+
+/* ---------------------------------------------------------------- model glue */
+
+static fmi3Status model_status(Instance *s, const char *fn, ModelStatus st) {
+    if (st == MODEL_OK) return fmi3OK;
+    if (st == MODEL_WARNING) return fmi3Warning;
+    /* the model has logged the cause */
+    return fail(s, fn, "the model reported an error (see the message before this one)");
+}
+
+/* In initialisation mode the outputs follow the inputs and parameters as they are set. */
+static fmi3Status refresh_initial_outputs(Instance *s, const char *fn) {
+    if (s->core.state != ST_INIT || !s->core.outputs_stale) return fmi3OK;
+    fmi3Status st = model_status(s, fn, model_initialize(s->core.model, &s->core.v, &s->core.x));
+    if (st <= fmi3Warning) s->core.outputs_stale = 0;
+    return st;
+}
+
+static unsigned char *field(Instance *s, size_t row) {
+    return (unsigned char *)&s->core.v + model_variables[row].offset;
+}
+
+/* ---------------------------------------------------------------- creation */
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+/* A refusal before an instance exists: logged through the importer's callback if there is one. */
+static fmi3Instance refuse_instance(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, const char *fmt,
+                                    ...) MODEL_PRINTF(3, 4);
+static fmi3Instance refuse_instance(fmi3LogMessageCallback logger, fmi3InstanceEnvironment env, const char *fmt,
+                                    ...) {
+    char msg[MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (logger) logger(env, fmi3Error, "logStatusError", msg);
+    return NULL;
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate) {
+    (void)resourcePath;
+    (void)visible;
+    (void)earlyReturnAllowed; /* never used: every step completes */
+    (void)requiredIntermediateVariables;
+    (void)intermediateUpdate;
+    const fmi3LogMessageCallback lg = logMessage;
+    const fmi3InstanceEnvironment env = instanceEnvironment;
+    if (!instanceName || !instanceName[0])
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: instanceName is missing or empty");
+    if (!instantiationToken || strcmp(instantiationToken, MODEL_GUID) != 0)
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: instantiation token %s does not match this "
+                               "FMU's %s", instantiationToken ? instantiationToken : "(null)", MODEL_GUID);
+    if (eventModeUsed)
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: eventModeUsed = true, but %s has no event "
+                               "mode (hasEventMode = false)", MODEL_IDENTIFIER_STRING);
+    if (nRequiredIntermediateVariables > 0)
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: %zu required intermediate variables, but "
+                               "%s provides no intermediate update", nRequiredIntermediateVariables,
+                               MODEL_IDENTIFIER_STRING);
+
+    Instance *s = (Instance *)calloc(1, sizeof(Instance));
+    size_t n = strlen(instanceName) + 1;
+    char *name = s ? (char *)malloc(n) : NULL;
+    if (!name) {
+        free(s);
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: out of memory");
+    }
+    memcpy(name, instanceName, n);
+    s->name = name;
+    s->logger = lg;
+    s->env = env;
+    s->magic = INSTANCE_MAGIC;
+    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
+    core_reset(&s->core);
+    s->core.state = ST_INSTANTIATED;
+    Host host = { s, host_log, host_alloc, host_dealloc };
+    s->core.model = model_new(&host);
+    if (!s->core.model) {
+        s->magic = 0;
+        free(s->name);
+        free(s);
+        return refuse_instance(lg, env, "fmi3InstantiateCoSimulation: out of memory");
+    }
+    return s;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage) {
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    return refuse_instance(logMessage, instanceEnvironment, "fmi3InstantiateModelExchange: %s supports "
+                           "co-simulation only", MODEL_IDENTIFIER_STRING);
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                               fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption) {
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
+    return refuse_instance(logMessage, instanceEnvironment, "fmi3InstantiateScheduledExecution: %s supports "
+                           "co-simulation only", MODEL_IDENTIFIER_STRING);
+}
+
+void fmi3FreeInstance(fmi3Instance instance) {
+    Instance *s = (Instance *)instance;
+    if (!s || s->magic != INSTANCE_MAGIC) return;
+    model_free(s->core.model);
+    s->magic = 0;
+    free(s->name);
+    free(s);
+}
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[]) {
+    ENTER("fmi3SetDebugLogging", ALL_BUT_FATAL);
+    if (nCategories > 0 && !categories) return fail(s, "fmi3SetDebugLogging", "categories is NULL");
+    char why[MSG_LEN];
+    if (!core_set_log_categories(s->category_on, loggingOn, nCategories, categories, why, sizeof why))
+        return fail(s, "fmi3SetDebugLogging", "%s", why);
+    return fmi3OK;
+}
+
+/* ---------------------------------------------------------------- initialisation */
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    ENTER("fmi3EnterInitializationMode", MASK_EnterInitializationMode);
+    (void)toleranceDefined;
+    (void)tolerance; /* fixed-step model: no tolerance to honour */
+    if (!isfinite(startTime))
+        return fail(s, "fmi3EnterInitializationMode", "startTime = %g is not finite", startTime);
+    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
+        return fail(s, "fmi3EnterInitializationMode", "stopTime = %g must be finite and >= startTime = %g",
+                    stopTime, startTime);
+    s->core.x.start_time = startTime;
+    s->core.x.stop_time_defined = stopTimeDefined ? 1 : 0;
+    s->core.x.stop_time = stopTimeDefined ? stopTime : INFINITY;
+    s->core.time = startTime;
+    s->core.state = ST_INIT;
+    s->core.outputs_stale = 1;
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    ENTER("fmi3ExitInitializationMode", MASK_ExitInitializationMode);
+    fmi3Status st = model_status(s, "fmi3ExitInitializationMode",
+                                 model_initialize(s->core.model, &s->core.v, &s->core.x));
+    if (st > fmi3Warning) return st;
+    s->core.outputs_stale = 0;
+    s->core.state = ST_STEP; /* no event mode: straight to step mode */
+    return st;
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    ENTER("fmi3Terminate", MASK_Terminate);
+    s->core.state = ST_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    ENTER("fmi3Reset", ALL_BUT_FATAL);
+    model_reset(s->core.model);
+    core_reset(&s->core);
+    s->core.state = ST_INSTANTIATED;
+    return fmi3OK;
+}
+
+/* ---------------------------------------------------------------- get and set */
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Float64 values[], size_t nValues) {
+    ENTER("fmi3GetFloat64", MASK_Get);
+    CHECK_ARRAYS("fmi3GetFloat64");
+    if (!count_values(s, "fmi3GetFloat64", valueReferences, nValueReferences, nValues, VT_REAL, 0))
+        return fmi3Error;
+    fmi3Status st = refresh_initial_outputs(s, "fmi3GetFloat64");
+    if (st > fmi3Warning) return st;
+    size_t k = 0;
+    for (size_t i = 0; i < nValueReferences; i++) {
+        if (valueReferences[i] == MODEL_FMI3_TIME_VR) {
+            values[k++] = s->core.time;
+            continue;
+        }
+        for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
+            values[k++] = *(const double *)field(s, valueReferences[i] + j);
+    }
+    return st;
+}
+
+/* Int32 and Boolean share the int32_t storage of the variable table. */
+static fmi3Status get_int32(Instance *s, const char *fn, VarType t, const fmi3ValueReference vr[], size_t nvr,
+                            int32_t *ints, fmi3Boolean *bools, size_t nValues) {
+    if (!count_values(s, fn, vr, nvr, nValues, t, 0)) return fmi3Error;
+    fmi3Status st = refresh_initial_outputs(s, fn);
+    if (st > fmi3Warning) return st;
+    size_t k = 0;
+    for (size_t i = 0; i < nvr; i++)
+        for (uint32_t j = 0; j < model_fmi3_size[vr[i]]; j++, k++) {
+            int32_t x = *(const int32_t *)field(s, vr[i] + j);
+            if (ints) ints[k] = x;
+            else bools[k] = x != 0;
+        }
+    return st;
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Int32 values[], size_t nValues) {
+    ENTER("fmi3GetInt32", MASK_Get);
+    CHECK_ARRAYS("fmi3GetInt32");
+    return get_int32(s, "fmi3GetInt32", VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues) {
+    ENTER("fmi3GetBoolean", MASK_Get);
+    CHECK_ARRAYS("fmi3GetBoolean");
+    return get_int32(s, "fmi3GetBoolean", VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
+}
+
+/* Check every value first, then write them all: a refused call changes nothing. */
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Float64 values[], size_t nValues) {
+    ENTER("fmi3SetFloat64", MASK_Set);
+    CHECK_ARRAYS("fmi3SetFloat64");
+    if (!count_values(s, "fmi3SetFloat64", valueReferences, nValueReferences, nValues, VT_REAL, 1))
+        return fmi3Error;
+    size_t k = 0;
+    for (size_t i = 0; i < nValueReferences; i++)
+        for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
+            if (!check_write(s, "fmi3SetFloat64", valueReferences[i] + j, values[k++])) return fmi3Error;
+    k = 0;
+    for (size_t i = 0; i < nValueReferences; i++)
+        for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
+            *(double *)field(s, valueReferences[i] + j) = values[k++];
+    if (nValueReferences) s->core.outputs_stale = 1;
+    return fmi3OK;
+}
+
+static fmi3Status set_int32(Instance *s, const char *fn, VarType t, const fmi3ValueReference vr[], size_t nvr,
+                            const int32_t *ints, const fmi3Boolean *bools, size_t nValues) {
+    if (!count_values(s, fn, vr, nvr, nValues, t, 1)) return fmi3Error;
+    size_t k = 0;
+    for (size_t i = 0; i < nvr; i++)
+        for (uint32_t j = 0; j < model_fmi3_size[vr[i]]; j++, k++)
+            if (!check_write(s, fn, vr[i] + j, ints ? (double)ints[k] : (double)(bools[k] != 0))) return fmi3Error;
+    k = 0;
+    for (size_t i = 0; i < nvr; i++)
+        for (uint32_t j = 0; j < model_fmi3_size[vr[i]]; j++, k++)
+            *(int32_t *)field(s, vr[i] + j) = ints ? ints[k] : (int32_t)(bools[k] != 0);
+    if (nvr) s->core.outputs_stale = 1;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Int32 values[], size_t nValues) {
+    ENTER("fmi3SetInt32", MASK_Set);
+    CHECK_ARRAYS("fmi3SetInt32");
+    return set_int32(s, "fmi3SetInt32", VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues) {
+    ENTER("fmi3SetBoolean", MASK_Set);
+    CHECK_ARRAYS("fmi3SetBoolean");
+    return set_int32(s, "fmi3SetBoolean", VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
+}
+
+/* The types this FMU has no variable of: any value reference is unknown or of another type. */
+static fmi3Status none_of_type(Instance *s, const char *fn, const char *type_text,
+                               const fmi3ValueReference vr[], size_t nvr) {
+    if (nvr > 0) {
+        lookup(s, fn, vr[0], -1, type_text, 0);
+        return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+#define NO_VARIABLES_OF_TYPE(T)                                                                              \
+    fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
+                          size_t nValueReferences, fmi3##T values[], size_t nValues) {                      \
+        ENTER("fmi3Get" #T, MASK_Get);                                                                       \
+        CHECK_ARRAYS("fmi3Get" #T);                                                                          \
+        return none_of_type(s, "fmi3Get" #T, #T, valueReferences, nValueReferences);                         \
+    }                                                                                                        \
+    fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
+                          size_t nValueReferences, const fmi3##T values[], size_t nValues) {                \
+        ENTER("fmi3Set" #T, MASK_Set);                                                                       \
+        CHECK_ARRAYS("fmi3Set" #T);                                                                          \
+        return none_of_type(s, "fmi3Set" #T, #T, valueReferences, nValueReferences);                         \
+    }
+
+NO_VARIABLES_OF_TYPE(Float32)
+NO_VARIABLES_OF_TYPE(Int8)
+NO_VARIABLES_OF_TYPE(UInt8)
+NO_VARIABLES_OF_TYPE(Int16)
+NO_VARIABLES_OF_TYPE(UInt16)
+NO_VARIABLES_OF_TYPE(UInt32)
+NO_VARIABLES_OF_TYPE(Int64)
+NO_VARIABLES_OF_TYPE(UInt64)
+NO_VARIABLES_OF_TYPE(String)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         size_t valueSizes[], fmi3Binary values[], size_t nValues) {
+    ENTER("fmi3GetBinary", MASK_Get);
+    CHECK_ARRAYS("fmi3GetBinary");
+    (void)valueSizes;
+    return none_of_type(s, "fmi3GetBinary", "Binary", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
+    ENTER("fmi3SetBinary", MASK_Set);
+    CHECK_ARRAYS("fmi3SetBinary");
+    (void)valueSizes;
+    return none_of_type(s, "fmi3SetBinary", "Binary", valueReferences, nValueReferences);
+}
+
+/* ---------------------------------------------------------------- FMU state
+   An FMUState handle is a pointer to a blob (wrapper_core.h), allocated with calloc. Every
+   blob is validated completely before anything changes. */
+
+static fmi3Status read_blob(Instance *s, const char *fn, const unsigned char *p, size_t len, int apply) {
+    char why[MSG_LEN];
+    if (!core_blob_read(&s->core, p, len, ALL_BUT_FATAL, apply, why, sizeof why)) return fail(s, fn, "%s", why);
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    ENTER("fmi3GetFMUState", ALL_BUT_FATAL);
+    if (!FMUState) return fail(s, "fmi3GetFMUState", "FMUState is NULL");
+    if (*FMUState && !core_is_blob(*FMUState))
+        return fail(s, "fmi3GetFMUState", "*FMUState is neither NULL nor a state of this FMU");
+    size_t size = core_blob_size(&s->core);
+    unsigned char *blob = (unsigned char *)calloc(size, 1);
+    if (!blob) return fail(s, "fmi3GetFMUState", "out of memory for %zu bytes", size);
+    core_blob_write(&s->core, blob);
+    free(*FMUState); /* overwrite a previous state, as FMI asks */
+    *FMUState = blob;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    ENTER("fmi3SetFMUState", ALL_BUT_FATAL);
+    const unsigned char *p = (const unsigned char *)FMUState;
+    if (!p) return fail(s, "fmi3SetFMUState", "FMUState is NULL");
+    if (!core_is_blob(p)) return fail(s, "fmi3SetFMUState", "not an FMU state of this project (bad magic number)");
+    return read_blob(s, "fmi3SetFMUState", p, core_blob_len(p), 1);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    ENTER("fmi3FreeFMUState", ALL_BUT_FATAL);
+    if (!FMUState) return fail(s, "fmi3FreeFMUState", "FMUState is NULL");
+    if (!*FMUState) return fmi3OK;
+    if (!core_is_blob(*FMUState))
+        return fail(s, "fmi3FreeFMUState", "not an FMU state of this project (bad magic number)");
+    memset(*FMUState, 0, 4); /* a second free of the same handle is then refused, not a double free */
+    free(*FMUState);
+    *FMUState = NULL;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    ENTER("fmi3SerializedFMUStateSize", ALL_BUT_FATAL);
+    if (!FMUState || !size) return fail(s, "fmi3SerializedFMUStateSize", "FMUState or size is NULL");
+    if (!core_is_blob(FMUState))
+        return fail(s, "fmi3SerializedFMUStateSize", "not an FMU state of this project (bad magic number)");
+    *size = core_blob_len(FMUState);
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size) {
+    ENTER("fmi3SerializeFMUState", ALL_BUT_FATAL);
+    if (!FMUState || !serializedState) return fail(s, "fmi3SerializeFMUState", "FMUState or serializedState is NULL");
+    if (!core_is_blob(FMUState))
+        return fail(s, "fmi3SerializeFMUState", "not an FMU state of this project (bad magic number)");
+    size_t n = core_blob_len(FMUState);
+    if (size < n) return fail(s, "fmi3SerializeFMUState", "buffer of %zu bytes, the state needs %zu", size, n);
+    memcpy(serializedState, FMUState, n);
+    return fmi3OK;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState) {
+    ENTER("fmi3DeserializeFMUState", ALL_BUT_FATAL);
+    if (!serializedState || !FMUState)
+        return fail(s, "fmi3DeserializeFMUState", "serializedState or FMUState is NULL");
+    if (*FMUState && !core_is_blob(*FMUState))
+        return fail(s, "fmi3DeserializeFMUState", "*FMUState is neither NULL nor a state of this FMU");
+    fmi3Status st = read_blob(s, "fmi3DeserializeFMUState", serializedState, size, 0);
+    if (st != fmi3OK) return st;
+    unsigned char *blob = (unsigned char *)malloc(size);
+    if (!blob) return fail(s, "fmi3DeserializeFMUState", "out of memory for %zu bytes", size);
+    memcpy(blob, serializedState, size);
+    free(*FMUState);
+    *FMUState = blob;
+    return fmi3OK;
+}
+
+/* ---------------------------------------------------------------- stepping */
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                      fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
+                      fmi3Float64 *lastSuccessfulTime) {
+    ENTER("fmi3DoStep", MASK_DoStep);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
+        return fail(s, "fmi3DoStep", "an out-argument (eventHandlingNeeded, terminateSimulation, earlyReturn, "
+                    "lastSuccessfulTime) is NULL");
+    /* no events, no request to stop, never an early return: only the time says what happened */
+    *eventHandlingNeeded = false;
+    *terminateSimulation = false;
+    *earlyReturn = false;
+    *lastSuccessfulTime = s->core.time;
+    double t = currentCommunicationPoint, h = communicationStepSize;
+    if (!isfinite(t) || !core_time_matches(t, s->core.time))
+        return fail(s, "fmi3DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->core.time);
+    if (!(isfinite(h) && h > 0.0))
+        return fail(s, "fmi3DoStep", "communicationStepSize = %g must be > 0", h);
+    if (s->core.x.stop_time_defined && t + h > s->core.x.stop_time && !core_time_matches(t + h, s->core.x.stop_time))
+        return fail(s, "fmi3DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->core.x.stop_time);
+    fmi3Status st = model_status(s, "fmi3DoStep", model_do_step(s->core.model, &s->core.v, t, h));
+    if (st > fmi3Warning) return st;
+    s->core.time = t + h;
+    *lastSuccessfulTime = s->core.time;
+    return st;
+}
+
+/* ---------------------------------------------------------------- not provided
+   Each of these belongs to a capability the model description does not claim; the call is
+   refused with the reason, as any illegal call is. */
+
+#define NOT_PROVIDED(fn, why) return fail(s, fn, "not provided (%s)", why)
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                               size_t *nDependencies) {
+    ENTER("fmi3GetNumberOfVariableDependencies", ALL_BUT_FATAL);
+    (void)valueReference; (void)nDependencies;
+    NOT_PROVIDED("fmi3GetNumberOfVariableDependencies", "providesPerElementDependencies = false");
+}
+
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                       size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+                                       size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+                                       size_t nDependencies) {
+    ENTER("fmi3GetVariableDependencies", ALL_BUT_FATAL);
+    (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents;
+    (void)dependencyKinds; (void)nDependencies;
+    NOT_PROVIDED("fmi3GetVariableDependencies", "providesPerElementDependencies = false");
+}
+
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                        size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    ENTER("fmi3GetDirectionalDerivative", ALL_BUT_FATAL);
+    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
+    (void)nSensitivity;
+    NOT_PROVIDED("fmi3GetDirectionalDerivative", "providesDirectionalDerivatives = false");
+}
+
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    ENTER("fmi3GetAdjointDerivative", ALL_BUT_FATAL);
+    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
+    (void)nSensitivity;
+    NOT_PROVIDED("fmi3GetAdjointDerivative", "providesAdjointDerivatives = false");
+}
+
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    ENTER("fmi3EnterConfigurationMode", ALL_BUT_FATAL);
+    NOT_PROVIDED("fmi3EnterConfigurationMode", "the FMU has no structural parameters");
+}
+
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    ENTER("fmi3ExitConfigurationMode", ALL_BUT_FATAL);
+    NOT_PROVIDED("fmi3ExitConfigurationMode", "the FMU has no structural parameters");
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    ENTER("fmi3EnterEventMode", ALL_BUT_FATAL);
+    NOT_PROVIDED("fmi3EnterEventMode", "hasEventMode = false");
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    ENTER("fmi3EnterStepMode", ALL_BUT_FATAL);
+    NOT_PROVIDED("fmi3EnterStepMode", "hasEventMode = false: fmi3ExitInitializationMode enters step mode");
+}
+
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    ENTER("fmi3EvaluateDiscreteStates", ALL_BUT_FATAL);
+    NOT_PROVIDED("fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates = false");
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    ENTER("fmi3UpdateDiscreteStates", ALL_BUT_FATAL);
+    (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged;
+    (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime;
+    NOT_PROVIDED("fmi3UpdateDiscreteStates", "hasEventMode = false");
+}
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                    size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
+                                    size_t nValues) {
+    ENTER("fmi3GetOutputDerivatives", ALL_BUT_FATAL);
+    (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
+    NOT_PROVIDED("fmi3GetOutputDerivatives", "maxOutputDerivativeOrder = 0");
+}
+
+/* Clocks: the FMU has none, so every clock value reference is unknown. */
+#define NO_CLOCKS(fn) \
+    ENTER(fn, ALL_BUT_FATAL); \
+    NOT_PROVIDED(fn, "the FMU has no clocks")
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Clock values[]) {
+    (void)valueReferences; (void)nValueReferences; (void)values;
+    NO_CLOCKS("fmi3GetClock");
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Clock values[]) {
+    (void)valueReferences; (void)nValueReferences; (void)values;
+    NO_CLOCKS("fmi3SetClock");
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                  size_t nValueReferences, fmi3Float64 intervals[],
+                                  fmi3IntervalQualifier qualifiers[]) {
+    (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
+    NO_CLOCKS("fmi3GetIntervalDecimal");
+}
+
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                   size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                                   fmi3IntervalQualifier qualifiers[]) {
+    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
+    NO_CLOCKS("fmi3GetIntervalFraction");
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Float64 shifts[]) {
+    (void)valueReferences; (void)nValueReferences; (void)shifts;
+    NO_CLOCKS("fmi3GetShiftDecimal");
+}
+
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    NO_CLOCKS("fmi3GetShiftFraction");
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                  size_t nValueReferences, const fmi3Float64 intervals[]) {
+    (void)valueReferences; (void)nValueReferences; (void)intervals;
+    NO_CLOCKS("fmi3SetIntervalDecimal");
+}
+
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                   size_t nValueReferences, const fmi3UInt64 counters[],
+                                   const fmi3UInt64 resolutions[]) {
+    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    NO_CLOCKS("fmi3SetIntervalFraction");
+}
+
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Float64 shifts[]) {
+    (void)valueReferences; (void)nValueReferences; (void)shifts;
+    NO_CLOCKS("fmi3SetShiftDecimal");
+}
+
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt64 counters[],
+                                const fmi3UInt64 resolutions[]) {
+    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
+    NO_CLOCKS("fmi3SetShiftFraction");
+}
+
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                      fmi3Float64 activationTime) {
+    (void)clockReference; (void)activationTime;
+    NO_CLOCKS("fmi3ActivateModelPartition");
+}
+
+/* Model exchange: not an interface of this FMU. */
+#define NO_MODEL_EXCHANGE(fn) \
+    ENTER(fn, ALL_BUT_FATAL); \
+    NOT_PROVIDED(fn, "co-simulation only")
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { NO_MODEL_EXCHANGE("fmi3EnterContinuousTimeMode"); }
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
+    NO_MODEL_EXCHANGE("fmi3CompletedIntegratorStep");
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    (void)time;
+    NO_MODEL_EXCHANGE("fmi3SetTime");
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates) {
+    (void)continuousStates; (void)nContinuousStates;
+    NO_MODEL_EXCHANGE("fmi3SetContinuousStates");
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates) {
+    (void)derivatives; (void)nContinuousStates;
+    NO_MODEL_EXCHANGE("fmi3GetContinuousStateDerivatives");
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
+    (void)eventIndicators; (void)nEventIndicators;
+    NO_MODEL_EXCHANGE("fmi3GetEventIndicators");
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
+    (void)continuousStates; (void)nContinuousStates;
+    NO_MODEL_EXCHANGE("fmi3GetContinuousStates");
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                             size_t nContinuousStates) {
+    (void)nominals; (void)nContinuousStates;
+    NO_MODEL_EXCHANGE("fmi3GetNominalsOfContinuousStates");
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    (void)nEventIndicators;
+    NO_MODEL_EXCHANGE("fmi3GetNumberOfEventIndicators");
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    (void)nContinuousStates;
+    NO_MODEL_EXCHANGE("fmi3GetNumberOfContinuousStates");
+}

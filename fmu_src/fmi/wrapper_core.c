@@ -1,0 +1,187 @@
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "wrapper_core.h"
+
+#define BLOB_MAGIC 0x53464456u /* "VDFS" */
+#define BLOB_VERSION 1u
+#define BLOB_GUID_LEN 40
+#define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
+
+void core_apply_start_values(ModelVariables *v) {
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        const VariableInfo *info = &model_variables[i];
+        unsigned char *field = (unsigned char *)v + info->offset;
+        if (info->type == VT_REAL) *(double *)field = info->start;
+        else *(int32_t *)field = (int32_t)info->start;
+    }
+}
+
+void core_reset(Core *c) {
+    core_apply_start_values(&c->v);
+    c->x.start_time = 0.0;
+    c->x.stop_time = INFINITY;
+    c->x.stop_time_defined = 0;
+    c->time = 0.0;
+    c->outputs_stale = 0;
+}
+
+int core_in_domain(const VariableInfo *info, double x) {
+    return isfinite(x) && x >= info->min && x <= info->max;
+}
+
+int core_check_write(const VariableInfo *info, double x, int fixed_settable, const char *state_name,
+                     const char *reset_function, char *why, size_t n) {
+    if (info->causality == CAUS_OUTPUT || info->causality == CAUS_LOCAL || info->variability == VAR_CONSTANT) {
+        snprintf(why, n, "'%s' is an %s and cannot be set", info->name,
+                 info->causality == CAUS_OUTPUT ? "output" : "internal variable");
+        return 0;
+    }
+    if (info->causality == CAUS_PARAMETER && info->variability == VAR_FIXED && !fixed_settable) {
+        snprintf(why, n, "'%s' is a fixed parameter: it can be set only before the end of initialisation "
+                 "(state: %s); call %s to change it", info->name, state_name, reset_function);
+        return 0;
+    }
+    if (!isfinite(x)) {
+        snprintf(why, n, "'%s' = %g is not a finite number", info->name, x);
+        return 0;
+    }
+    if (!core_in_domain(info, x)) {
+        snprintf(why, n, "'%s' = %.17g is outside its domain [%g, %g]", info->name, x, info->min, info->max);
+        return 0;
+    }
+    return 1;
+}
+
+int core_set_log_categories(int category_on[MODEL_N_LOG_CATEGORIES], int on, size_t n,
+                            const char *const categories[], char *why, size_t len) {
+    for (size_t i = 0; i < n; i++) {
+        int found = 0;
+        for (int k = 0; categories[i] && k < MODEL_N_LOG_CATEGORIES; k++)
+            found |= strcmp(categories[i], model_log_categories[k]) == 0;
+        if (!found) {
+            snprintf(why, len, "unknown log category '%s'", categories[i] ? categories[i] : "(null)");
+            return 0;
+        }
+    }
+    for (int k = 0; k < MODEL_N_LOG_CATEGORIES; k++) {
+        int named = n == 0;
+        for (size_t i = 0; i < n; i++) named |= strcmp(categories[i], model_log_categories[k]) == 0;
+        if (named) category_on[k] = on ? 1 : 0;
+    }
+    return 1;
+}
+
+int core_time_matches(double a, double b) {
+    return fabs(a - b) <= 1e-9 * fmax(1.0, fabs(b));
+}
+
+double core_value(const ModelVariables *v, size_t i) {
+    const VariableInfo *info = &model_variables[i];
+    const unsigned char *field = (const unsigned char *)v + info->offset;
+    return info->type == VT_REAL ? *(const double *)field : (double)*(const int32_t *)field;
+}
+
+/* ---------------------------------------------------------------- FMU-state blob */
+
+static size_t payload_size(const Core *c) {
+    BlobWriter count = { NULL, 0 };
+    model_state_write(c->model, &count);
+    return 6 * 8 + sizeof(ModelVariables) + count.pos;
+}
+
+size_t core_blob_size(const Core *c) { return BLOB_HEADER_LEN + payload_size(c); }
+
+void core_blob_write(const Core *c, unsigned char *out) {
+    size_t payload_len = payload_size(c);
+    BlobWriter w = { out, 0 };
+    uint32_t magic = BLOB_MAGIC, version = BLOB_VERSION;
+    char guid[BLOB_GUID_LEN] = { 0 };
+    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
+    blob_put(&w, &magic, 4);
+    blob_put(&w, &version, 4);
+    blob_put(&w, guid, BLOB_GUID_LEN);
+    blob_put_u64(&w, payload_len);
+    blob_put_u64(&w, 0); /* checksum, filled in below */
+    blob_put_u64(&w, c->state);
+    blob_put_f64(&w, c->time);
+    blob_put_f64(&w, c->x.start_time);
+    blob_put_f64(&w, c->x.stop_time);
+    blob_put_u64(&w, (uint64_t)c->x.stop_time_defined);
+    blob_put_u64(&w, sizeof(ModelVariables));
+    blob_put(&w, &c->v, sizeof(ModelVariables));
+    model_state_write(c->model, &w);
+    uint64_t sum = blob_checksum(out + BLOB_HEADER_LEN, payload_len);
+    memcpy(out + BLOB_HEADER_LEN - 8, &sum, 8);
+}
+
+int core_is_blob(const void *p) {
+    uint32_t magic;
+    memcpy(&magic, p, 4);
+    return magic == BLOB_MAGIC;
+}
+
+size_t core_blob_len(const void *p) {
+    uint64_t n;
+    memcpy(&n, (const unsigned char *)p + 4 + 4 + BLOB_GUID_LEN, 8);
+    return BLOB_HEADER_LEN + (size_t)n;
+}
+
+#define REFUSE(...) do { snprintf(why, n, __VA_ARGS__); return 0; } while (0)
+
+int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
+                   char *why, size_t n) {
+    uint32_t magic, version;
+    uint64_t payload_len, sum;
+    if (len < BLOB_HEADER_LEN) REFUSE("FMU state of %zu bytes is too short", len);
+    memcpy(&magic, p, 4);
+    memcpy(&version, p + 4, 4);
+    if (magic != BLOB_MAGIC) REFUSE("not an FMU state of this project (bad magic number)");
+    if (version != BLOB_VERSION) REFUSE("FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
+    char guid[BLOB_GUID_LEN] = { 0 };
+    strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
+    if (memcmp(p + 8, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */
+        REFUSE("FMU state belongs to another FMU (GUID %.40s, expected %s)", (const char *)p + 8, MODEL_GUID);
+    memcpy(&payload_len, p + 4 + 4 + BLOB_GUID_LEN, 8);
+    if (payload_len != len - BLOB_HEADER_LEN)
+        REFUSE("FMU state is %zu bytes but its header says %llu", len,
+               (unsigned long long)(payload_len + BLOB_HEADER_LEN));
+    memcpy(&sum, p + BLOB_HEADER_LEN - 8, 8);
+    if (sum != blob_checksum(p + BLOB_HEADER_LEN, payload_len)) REFUSE("FMU state is corrupt (checksum mismatch)");
+
+    BlobReader r = { p + BLOB_HEADER_LEN, payload_len, 0, 0 };
+    uint64_t state = blob_get_u64(&r);
+    double time = blob_get_f64(&r);
+    Experiment x;
+    x.start_time = blob_get_f64(&r);
+    x.stop_time = blob_get_f64(&r);
+    x.stop_time_defined = (int)blob_get_u64(&r);
+    uint64_t vsize = blob_get_u64(&r);
+    ModelVariables v;
+    blob_get(&r, &v, sizeof v);
+    if (r.failed || vsize != sizeof(ModelVariables)) REFUSE("FMU state is truncated or from a different build");
+    if (!(state & valid_states) || (state & (state - 1)) || !isfinite(time) || !isfinite(x.start_time))
+        REFUSE("FMU state holds an invalid instance state");
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        const VariableInfo *info = &model_variables[i];
+        double val = core_value(&v, i);
+        int ok = info->causality == CAUS_OUTPUT ? isfinite(val) : core_in_domain(info, val);
+        if (info->type == VT_BOOLEAN) ok = val == 0.0 || val == 1.0;
+        if (!ok) REFUSE("FMU state holds an invalid value %g for '%s'", val, info->name);
+    }
+    BlobReader check = r;
+    if (model_state_read(c->model, &v, &x, &check, 0) != MODEL_OK)
+        REFUSE("FMU state rejected by the model (see the message before this one)");
+    if (check.failed || check.pos != check.len)
+        REFUSE("FMU state has %zu bytes the model did not expect", check.len - check.pos);
+    if (!apply) return 1;
+    if (model_state_read(c->model, &v, &x, &r, 1) != MODEL_OK)
+        REFUSE("could not restore the model's state (out of memory?)");
+    c->v = v;
+    c->x = x;
+    c->time = time;
+    c->state = state;
+    c->outputs_stale = 0;
+    return 1;
+}

@@ -1,0 +1,68 @@
+/* What the FMI 2.0 and FMI 3.0 wrappers share: the version-independent part of an instance,
+   start values, the checks of a value against the generated variable table, and the
+   FMU-state blob. Each wrapper keeps its own call signatures, state machine and logging;
+   everything here reports a problem as a message for the wrapper to log. */
+#ifndef WRAPPER_CORE_H
+#define WRAPPER_CORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "model.h"
+
+#define CORE_MSG_LEN 1024
+
+/* The instance data that does not depend on the FMI version. `state` is the wrapper's
+   state machine state, a single bit of a mask the wrapper defines. */
+typedef struct {
+    uint64_t state;
+    Experiment x;
+    double time;
+    int outputs_stale; /* an input or parameter changed in initialisation mode */
+    ModelVariables v;
+    ModelState *model;
+} Core;
+
+void core_apply_start_values(ModelVariables *v);
+
+/* Start values, no experiment, time 0, no history: the state right after instantiation. */
+void core_reset(Core *c);
+
+/* The declared [min, max], inclusive as FMI's bounds are; no variable takes an infinity. */
+int core_in_domain(const VariableInfo *info, double x);
+
+/* 1 if the variable may be written now with x; else 0 and the reason in why. fixed_settable:
+   whether the wrapper's state still allows fixed parameters (before the end of initialisation).
+   reset_function names the call that makes them settable again. */
+int core_check_write(const VariableInfo *info, double x, int fixed_settable, const char *state_name,
+                     const char *reset_function, char *why, size_t n);
+
+/* Switch the named log categories (every one for n = 0) to on, as fmi2/fmi3SetDebugLogging
+   ask. Returns 1; or 0, the unknown name in why, and category_on unchanged. */
+int core_set_log_categories(int category_on[MODEL_N_LOG_CATEGORIES], int on, size_t n,
+                            const char *const categories[], char *why, size_t len);
+
+/* Two times equal within 1e-9, relative above 1 s. */
+int core_time_matches(double a, double b);
+
+/* The value of row i of the variable table in v, as a double (Integer and Boolean widened). */
+double core_value(const ModelVariables *v, size_t i);
+
+/* FMU-state blob:
+     u32 magic | u32 format version | MODEL_GUID (40 bytes, zero-padded) | u64 payload length |
+     u64 FNV-1a checksum of the payload | payload
+   payload: u64 wrapper state | f64 time | f64 start | f64 stop | u64 stop defined |
+            u64 sizeof(ModelVariables) | ModelVariables | the model's share.
+   MODEL_GUID differs between the FMI 2.0 and FMI 3.0 builds of a model, so a state of one is
+   refused by the other. */
+size_t core_blob_size(const Core *c);
+void core_blob_write(const Core *c, unsigned char *out); /* out holds core_blob_size(c) bytes */
+int core_is_blob(const void *p);                          /* p has at least 4 readable bytes */
+size_t core_blob_len(const void *p);                      /* of a blob that core_is_blob */
+
+/* Validate a blob of len bytes completely: header, checksum, a wrapper state inside
+   valid_states, every variable inside its domain, the model's share. With apply, then make
+   it c's state. Returns 1 on success; else 0, the cause in why, and c unchanged. */
+int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
+                   char *why, size_t n);
+
+#endif /* WRAPPER_CORE_H */
