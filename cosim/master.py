@@ -156,7 +156,8 @@ class _Instance:
         elif k == "Integer":
             (self.fmu.setInteger if self.version == 2 else self.fmu.setInt32)(vr, [int(x) for x in values])
         elif k == "Boolean":
-            self.fmu.setBoolean(vr, [x if isinstance(x, bool) else str(x).lower() in ("true", "1") for x in values])
+            # an array's declared starts are text ("true"); a value given by the caller is its truth
+            self.fmu.setBoolean(vr, [x.lower() in ("true", "1") if isinstance(x, str) else bool(x) for x in values])
         else:
             raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
 
