@@ -207,3 +207,15 @@ def test_a_state_of_the_fmi2_build_or_a_corrupt_one_is_refused(tmp_path):
     finally:
         s2.freeInstance()
         s3.fmu.freeInstance()
+
+
+def test_log_categories_switch_what_is_logged_but_never_errors(slave):
+    f = slave.initialised().fmu
+    before = len(slave.messages)
+    f.doStep(0.0, 0.01)
+    assert len(slave.messages) == before  # logging off: a good call says nothing
+    f.setDebugLogging(True, ["logCalls"])
+    f.doStep(0.01, 0.01)
+    assert slave.messages[-1] == (0, "fmi3DoStep (state: step mode)")
+    f.setDebugLogging(False, [])
+    slave.refused(lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")  # errors: always

@@ -231,3 +231,16 @@ def test_a_step_of_too_many_samples_is_refused_not_a_hang(slave):
     slave.fmu.enterInitializationMode()
     slave.fmu.exitInitializationMode()
     refused(slave, lambda: slave.fmu.doStep(0.0, 1e300), "fmi2DoStep", "more than the 100000000 one step may take")
+
+
+def test_log_categories_switch_what_is_logged_but_never_errors(slave):
+    f = initialised(slave).fmu
+    before = len(slave.messages)
+    f.doStep(0.0, 0.01)
+    assert len(slave.messages) == before  # logging off: a good call says nothing
+    f.setDebugLogging(True, ["logCalls"])
+    f.doStep(0.01, 0.01)
+    assert slave.messages[-1] == (0, "logCalls", "fmi2DoStep (state: step complete)")
+    f.setDebugLogging(False, [])
+    refused(slave, lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")  # errors: always
+    assert slave.messages[-1][1] == "logStatusError"

@@ -1,13 +1,14 @@
 /* FMI 2.0 co-simulation wrapper, shared by every model of the project.
 
-   It turns the model API (model.h) into the fmi2 functions, and it is where the FMI rules
+   It turns the model API (model.h) into the fmi2 functions, and it is where the FMI 2.0 rules
    live: the call sequence (each function has a mask of the states that allow it), argument
-   checks, start values, write permissions by causality and variability, NaN and range checks
-   from the generated variable table, logging through the importer's callback, and the
-   FMU-state functions. What it shares with fmi3_wrapper.c (start values, value checks, the
-   blob format with magic, format version, GUID and checksum) is in wrapper_core.c. Any fmi2Error moves the instance to
-   the error state, as the standard says; from there fmi2Reset, fmi2SetFMUstate, the getters
-   and fmi2FreeInstance are allowed. No global mutable state: everything is in Instance. */
+   checks, write permissions by causality and variability, the importer's callbacks, and the
+   FMU-state functions. What it shares with fmi3_wrapper.c is written once in wrapper_core.c:
+   start values, the NaN and range checks from the generated variable table, what is logged,
+   the move to the error state, and the blob format (magic, format version, GUID, checksum).
+   Any fmi2Error moves the instance to the error state, as the standard says; from there
+   fmi2Reset, fmi2SetFMUstate, the getters and fmi2FreeInstance are allowed. No global mutable
+   state: everything is in Instance. */
 
 #include <math.h>
 #include <stdarg.h>
@@ -71,8 +72,7 @@ typedef struct {
     uint32_t magic;
     Callbacks cb;
     char *name;
-    int category_on[MODEL_N_LOG_CATEGORIES];
-    Core core; /* state (an FmiState), experiment, time, variables, model */
+    Core core; /* state (an FmiState), experiment, time, variables, model, log categories */
 } Instance;
 
 static const char *state_name(FmiState s) {
@@ -91,13 +91,12 @@ static const char *state_name(FmiState s) {
 
 /* ---------------------------------------------------------------- logging */
 
-/* Format the message here and hand the logger the finished text with every '%' doubled:
-   the logger's message is a printf format, and some importers format it, others print it. */
-static void emit(const Callbacks *cb, const char *name, fmi2Status status, const char *category,
-                 const char *fmt, va_list ap) {
-    char msg[MSG_LEN], esc[2 * MSG_LEN];
+/* Hand the logger the finished text with every '%' doubled: the logger's message is a printf
+   format, and some importers format it, others print it. */
+static void emit_text(const Callbacks *cb, const char *name, fmi2Status status, const char *category,
+                      const char *msg) {
+    char esc[2 * MSG_LEN];
     if (!cb->logger) return;
-    vsnprintf(msg, sizeof msg, fmt, ap);
     size_t j = 0;
     for (size_t i = 0; msg[i] && j + 2 < sizeof esc; i++) {
         if (msg[i] == '%') esc[j++] = '%';
@@ -107,57 +106,34 @@ static void emit(const Callbacks *cb, const char *name, fmi2Status status, const
     cb->logger(cb->componentEnvironment, name, status, category, esc);
 }
 
+/* The Core's way out to the importer (wrapper_core.h decides what is logged). */
+static void emit(void *owner, int status, const char *category, const char *message) {
+    Instance *s = (Instance *)owner;
+    emit_text(&s->cb, s->name, (fmi2Status)status, category, message);
+}
+
+/* Before an instance exists: an error to the callbacks the importer passed. */
 static void emitf(const Callbacks *cb, const char *name, const char *fmt, ...) MODEL_PRINTF(3, 4);
 static void emitf(const Callbacks *cb, const char *name, const char *fmt, ...) {
+    char msg[MSG_LEN];
     va_list ap;
     va_start(ap, fmt);
-    emit(cb, name, fmi2Error, "logStatusError", fmt, ap);
+    vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
+    emit_text(cb, name, fmi2Error, "logStatusError", msg);
 }
 
-static void vlog(Instance *s, fmi2Status status, int category, const char *fmt, va_list ap) {
-    /* Errors and warnings are always reported (an error status must come with its cause);
-       the other categories only when the importer switched them on. */
-    int always = category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning;
-    if (always || s->category_on[category])
-        emit(&s->cb, s->name, status, model_log_categories[category], fmt, ap);
-}
+/* The error exit of every function (core_fail): log the cause, move to the error state. */
+#define fail(s, ...) ((fmi2Status)core_fail(&(s)->core, __VA_ARGS__))
 
-static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
-static void logf_(Instance *s, fmi2Status status, int category, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog(s, status, category, fmt, ap);
-    va_end(ap);
-}
-
-/* The error exit of every function: log the cause, move to the error state. */
-static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
-static fmi2Status fail(Instance *s, const char *fn, const char *fmt, ...) {
-    char what[MSG_LEN];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
-    va_end(ap);
-    logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
-    if (s->core.state != ST_FATAL) s->core.state = ST_ERROR;
-    return fmi2Error;
-}
-
-static void host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog((Instance *)ctx, (fmi2Status)status, category, fmt, ap);
-    va_end(ap);
-}
-
+/* The model's memory, from the importer's callbacks (ctx: the Core, as for logging). */
 static void *host_alloc(void *ctx, size_t n, size_t size) {
-    Instance *s = (Instance *)ctx;
+    Instance *s = (Instance *)((Core *)ctx)->owner;
     return s->cb.allocateMemory(n, size);
 }
 
 static void host_dealloc(void *ctx, void *p) {
-    Instance *s = (Instance *)ctx;
+    Instance *s = (Instance *)((Core *)ctx)->owner;
     if (p) s->cb.freeMemory(p);
 }
 
@@ -168,8 +144,8 @@ static void host_dealloc(void *ctx, void *p) {
 #define ENTER(fn, mask)                                                                 \
     Instance *s = (Instance *)c;                                                        \
     if (!s || s->magic != INSTANCE_MAGIC) return fmi2Error;                             \
-    if (s->category_on[LOG_CATEGORY_logCalls])                                          \
-        logf_(s, fmi2OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name((FmiState)s->core.state)); \
+    if (s->core.category_on[LOG_CATEGORY_logCalls])                                     \
+        core_log(&s->core, fmi2OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name((FmiState)s->core.state)); \
     if (!((mask) & s->core.state))                                                           \
         return fail(s, fn, "not allowed in state '%s'", state_name((FmiState)s->core.state))
 
@@ -254,16 +230,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(s->name, instanceName, n);
     s->cb = cb;
     s->magic = INSTANCE_MAGIC;
-    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
+    s->core.emit = emit;
+    s->core.owner = s;
+    s->core.error_state = ST_ERROR;
+    s->core.fatal_state = ST_FATAL;
+    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->core.category_on[i] = loggingOn ? 1 : 0;
+    core_reset(&s->core);
     s->core.state = ST_INSTANTIATED;
-    s->core.x.start_time = 0.0;
-    s->core.x.stop_time = INFINITY;
-    s->core.x.stop_time_defined = 0;
-    core_apply_start_values(&s->core.v);
-    Host host = { s, host_log, host_alloc, host_dealloc };
+    Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
     s->core.model = model_new(&host);
     if (!s->core.model) {
-        logf_(s, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
+        core_log(&s->core, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
         functions->freeMemory(s->name);
         s->magic = 0;
         functions->freeMemory(s);
@@ -287,7 +264,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     ENTER("fmi2SetDebugLogging", MASK_SetDebugLogging);
     if (nCategories > 0 && !categories) return fail(s, "fmi2SetDebugLogging", "categories is NULL");
     char why[MSG_LEN];
-    if (!core_set_log_categories(s->category_on, loggingOn, nCategories, categories, why, sizeof why))
+    if (!core_set_log_categories(&s->core, loggingOn, nCategories, categories, why, sizeof why))
         return fail(s, "fmi2SetDebugLogging", "%s", why);
     return fmi2OK;
 }
@@ -320,7 +297,8 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi2Status st = model_status(s, "fmi2ExitInitializationMode", model_initialize(s->core.model, &s->core.v, &s->core.x));
+    fmi2Status st = model_status(s, "fmi2ExitInitializationMode",
+                                 model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi2Warning) return st;
     s->core.outputs_stale = 0;
     s->core.state = ST_STEP_COMPLETE;
@@ -355,7 +333,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     fmi2Status st = refresh_initial_outputs(s, "fmi2GetReal");
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *(const double *)((const unsigned char *)&s->core.v + model_variables[vr[i]].offset);
+        value[i] = *(const double *)core_field(&s->core, vr[i]);
     return st;
 }
 
@@ -366,7 +344,7 @@ static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2Va
     fmi2Status st = refresh_initial_outputs(s, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *(const int32_t *)((const unsigned char *)&s->core.v + model_variables[vr[i]].offset);
+        value[i] = *(const int32_t *)core_field(&s->core, vr[i]);
     return st;
 }
 
@@ -399,7 +377,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         if (!info || check_write(s, "fmi2SetReal", info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *(double *)((unsigned char *)&s->core.v + model_variables[vr[i]].offset) = value[i];
+        *(double *)core_field(&s->core, vr[i]) = value[i];
     if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }
@@ -412,7 +390,7 @@ static fmi2Status set_int32(Instance *s, const char *fn, VarType t, const fmi2Va
         if (!info || check_write(s, fn, info, x) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *(int32_t *)((unsigned char *)&s->core.v + model_variables[vr[i]].offset) =
+        *(int32_t *)core_field(&s->core, vr[i]) =
             t == VT_BOOLEAN ? (value[i] != 0) : (int32_t)value[i];
     if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;

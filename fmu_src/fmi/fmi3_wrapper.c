@@ -53,8 +53,7 @@ typedef struct {
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
     char *name;
-    int category_on[MODEL_N_LOG_CATEGORIES];
-    Core core; /* state (an FmiState), experiment, time, variables, model */
+    Core core; /* state (an FmiState), experiment, time, variables, model, log categories */
 } Instance;
 
 static const char *state_name(uint64_t s) {
@@ -70,45 +69,16 @@ static const char *state_name(uint64_t s) {
 }
 
 /* ---------------------------------------------------------------- logging
-   FMI 3.0's message is plain text (no printf format, no instance name): format it here. */
+   FMI 3.0's message is plain text (no printf format, no instance name): the Core's finished
+   text goes to the logger as it is. */
 
-static void vlog(Instance *s, fmi3Status status, int category, const char *fmt, va_list ap) {
-    /* Errors and warnings are always reported (an error status must come with its cause);
-       the other categories only when the importer switched them on. */
-    int always = category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning;
-    if (!s->logger || !(always || s->category_on[category])) return;
-    char msg[MSG_LEN];
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    s->logger(s->env, status, model_log_categories[category], msg);
+static void emit(void *owner, int status, const char *category, const char *message) {
+    Instance *s = (Instance *)owner;
+    if (s->logger) s->logger(s->env, (fmi3Status)status, category, message);
 }
 
-static void logf_(Instance *s, fmi3Status status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
-static void logf_(Instance *s, fmi3Status status, int category, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog(s, status, category, fmt, ap);
-    va_end(ap);
-}
-
-/* The error exit of every function: log the cause, move to the error state. */
-static fmi3Status fail(Instance *s, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
-static fmi3Status fail(Instance *s, const char *fn, const char *fmt, ...) {
-    char what[MSG_LEN];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
-    va_end(ap);
-    logf_(s, fmi3Error, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
-    if (s->core.state != ST_FATAL) s->core.state = ST_ERROR;
-    return fmi3Error;
-}
-
-static void host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    vlog((Instance *)ctx, (fmi3Status)status, category, fmt, ap);
-    va_end(ap);
-}
+/* The error exit of every function (core_fail): log the cause, move to the error state. */
+#define fail(s, ...) ((fmi3Status)core_fail(&(s)->core, __VA_ARGS__))
 
 static void *host_alloc(void *ctx, size_t n, size_t size) {
     (void)ctx;
@@ -127,8 +97,8 @@ static void host_dealloc(void *ctx, void *p) {
 #define ENTER(fn, mask)                                                                       \
     Instance *s = (Instance *)instance;                                                       \
     if (!s || s->magic != INSTANCE_MAGIC) return fmi3Error;                                   \
-    if (s->category_on[LOG_CATEGORY_logCalls])                                                \
-        logf_(s, fmi3OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name(s->core.state)); \
+    if (s->core.category_on[LOG_CATEGORY_logCalls])                                           \
+        core_log(&s->core, fmi3OK, LOG_CATEGORY_logCalls, "%s (state: %s)", fn, state_name(s->core.state)); \
     if (!((mask) & s->core.state))                                                            \
         return fail(s, fn, "not allowed in state '%s'", state_name(s->core.state))
 
@@ -215,10 +185,6 @@ static fmi3Status refresh_initial_outputs(Instance *s, const char *fn) {
     return st;
 }
 
-static unsigned char *field(Instance *s, size_t row) {
-    return (unsigned char *)&s->core.v + model_variables[row].offset;
-}
-
 /* ---------------------------------------------------------------- creation */
 
 const char *fmi3GetVersion(void) { return fmi3Version; }
@@ -277,10 +243,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     s->logger = lg;
     s->env = env;
     s->magic = INSTANCE_MAGIC;
-    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->category_on[i] = loggingOn ? 1 : 0;
+    s->core.emit = emit;
+    s->core.owner = s;
+    s->core.error_state = ST_ERROR;
+    s->core.fatal_state = ST_FATAL;
+    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->core.category_on[i] = loggingOn ? 1 : 0;
     core_reset(&s->core);
     s->core.state = ST_INSTANTIATED;
-    Host host = { s, host_log, host_alloc, host_dealloc };
+    Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
     s->core.model = model_new(&host);
     if (!s->core.model) {
         s->magic = 0;
@@ -326,7 +296,7 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
     ENTER("fmi3SetDebugLogging", ALL_BUT_FATAL);
     if (nCategories > 0 && !categories) return fail(s, "fmi3SetDebugLogging", "categories is NULL");
     char why[MSG_LEN];
-    if (!core_set_log_categories(s->category_on, loggingOn, nCategories, categories, why, sizeof why))
+    if (!core_set_log_categories(&s->core, loggingOn, nCategories, categories, why, sizeof why))
         return fail(s, "fmi3SetDebugLogging", "%s", why);
     return fmi3OK;
 }
@@ -393,7 +363,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
             continue;
         }
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
-            values[k++] = *(const double *)field(s, valueReferences[i] + j);
+            values[k++] = *(const double *)core_field(&s->core, valueReferences[i] + j);
     }
     return st;
 }
@@ -407,7 +377,7 @@ static fmi3Status get_int32(Instance *s, const char *fn, VarType t, const fmi3Va
     size_t k = 0;
     for (size_t i = 0; i < nvr; i++)
         for (uint32_t j = 0; j < model_fmi3_size[vr[i]]; j++, k++) {
-            int32_t x = *(const int32_t *)field(s, vr[i] + j);
+            int32_t x = *(const int32_t *)core_field(&s->core, vr[i] + j);
             if (ints) ints[k] = x;
             else bools[k] = x != 0;
         }
@@ -442,7 +412,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     k = 0;
     for (size_t i = 0; i < nValueReferences; i++)
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
-            *(double *)field(s, valueReferences[i] + j) = values[k++];
+            *(double *)core_field(&s->core, valueReferences[i] + j) = values[k++];
     if (nValueReferences) s->core.outputs_stale = 1;
     return fmi3OK;
 }
@@ -457,7 +427,7 @@ static fmi3Status set_int32(Instance *s, const char *fn, VarType t, const fmi3Va
     k = 0;
     for (size_t i = 0; i < nvr; i++)
         for (uint32_t j = 0; j < model_fmi3_size[vr[i]]; j++, k++)
-            *(int32_t *)field(s, vr[i] + j) = ints ? ints[k] : (int32_t)(bools[k] != 0);
+            *(int32_t *)core_field(&s->core, vr[i] + j) = ints ? ints[k] : (int32_t)(bools[k] != 0);
     if (nvr) s->core.outputs_stale = 1;
     return fmi3OK;
 }

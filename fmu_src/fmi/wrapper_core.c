@@ -9,6 +9,47 @@
 #define BLOB_GUID_LEN 40
 #define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
 
+/* ---------------------------------------------------------------- logging */
+
+void core_vlog(Core *c, int status, int category, const char *fmt, va_list ap) {
+    int always = category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning;
+    if (!(always || c->category_on[category])) return;
+    char msg[CORE_MSG_LEN];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    c->emit(c->owner, status, model_log_categories[category], msg);
+}
+
+void core_log(Core *c, int status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    core_vlog(c, status, category, fmt, ap);
+    va_end(ap);
+}
+
+int core_fail(Core *c, const char *fn, const char *fmt, ...) {
+    char what[CORE_MSG_LEN];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    core_log(c, MODEL_ERROR, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
+    if (c->state != c->fatal_state) c->state = c->error_state;
+    return MODEL_ERROR;
+}
+
+void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    core_vlog((Core *)ctx, (int)status, category, fmt, ap);
+    va_end(ap);
+}
+
+/* ---------------------------------------------------------------- variables */
+
+unsigned char *core_field(Core *c, size_t i) {
+    return (unsigned char *)&c->v + model_variables[i].offset;
+}
+
 void core_apply_start_values(ModelVariables *v) {
     for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
         const VariableInfo *info = &model_variables[i];
@@ -54,8 +95,7 @@ int core_check_write(const VariableInfo *info, double x, int fixed_settable, con
     return 1;
 }
 
-int core_set_log_categories(int category_on[MODEL_N_LOG_CATEGORIES], int on, size_t n,
-                            const char *const categories[], char *why, size_t len) {
+int core_set_log_categories(Core *c, int on, size_t n, const char *const categories[], char *why, size_t len) {
     for (size_t i = 0; i < n; i++) {
         int found = 0;
         for (int k = 0; categories[i] && k < MODEL_N_LOG_CATEGORIES; k++)
@@ -68,7 +108,7 @@ int core_set_log_categories(int category_on[MODEL_N_LOG_CATEGORIES], int on, siz
     for (int k = 0; k < MODEL_N_LOG_CATEGORIES; k++) {
         int named = n == 0;
         for (size_t i = 0; i < n; i++) named |= strcmp(categories[i], model_log_categories[k]) == 0;
-        if (named) category_on[k] = on ? 1 : 0;
+        if (named) c->category_on[k] = on ? 1 : 0;
     }
     return 1;
 }
@@ -138,7 +178,8 @@ int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_s
     memcpy(&magic, p, 4);
     memcpy(&version, p + 4, 4);
     if (magic != BLOB_MAGIC) REFUSE("not an FMU state of this project (bad magic number)");
-    if (version != BLOB_VERSION) REFUSE("FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
+    if (version != BLOB_VERSION)
+        REFUSE("FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
     char guid[BLOB_GUID_LEN] = { 0 };
     strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
     if (memcmp(p + 8, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */

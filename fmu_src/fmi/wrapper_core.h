@@ -5,14 +5,19 @@
 #ifndef WRAPPER_CORE_H
 #define WRAPPER_CORE_H
 
+#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include "model.h"
 
 #define CORE_MSG_LEN 1024
 
+/* How a wrapper hands a finished message to its importer's logger (owner: its instance). */
+typedef void (*CoreEmit)(void *owner, int status, const char *category, const char *message);
+
 /* The instance data that does not depend on the FMI version. `state` is the wrapper's
-   state machine state, a single bit of a mask the wrapper defines. */
+   state machine state, a single bit of a mask the wrapper defines; error_state and
+   fatal_state are the wrapper's bits for those two states. */
 typedef struct {
     uint64_t state;
     Experiment x;
@@ -20,7 +25,27 @@ typedef struct {
     int outputs_stale; /* an input or parameter changed in initialisation mode */
     ModelVariables v;
     ModelState *model;
+    int category_on[MODEL_N_LOG_CATEGORIES];
+    CoreEmit emit;
+    void *owner;
+    uint64_t error_state, fatal_state;
 } Core;
+
+/* Logging, the same for both versions: errors and warnings always (an error status must come
+   with its cause), the other categories only when the importer switched them on. */
+void core_vlog(Core *c, int status, int category, const char *fmt, va_list ap);
+void core_log(Core *c, int status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
+
+/* The error exit of every wrapper function: log "fn: cause" as an error and move to the
+   error state (a fatal instance stays fatal). Returns MODEL_ERROR, which is fmi2Error and
+   fmi3Error alike. */
+int core_fail(Core *c, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
+
+/* The model's Host.log: ctx is the Core. */
+void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
+
+/* Where row i of the variable table lives in c's variables. */
+unsigned char *core_field(Core *c, size_t i);
 
 void core_apply_start_values(ModelVariables *v);
 
@@ -37,9 +62,8 @@ int core_check_write(const VariableInfo *info, double x, int fixed_settable, con
                      const char *reset_function, char *why, size_t n);
 
 /* Switch the named log categories (every one for n = 0) to on, as fmi2/fmi3SetDebugLogging
-   ask. Returns 1; or 0, the unknown name in why, and category_on unchanged. */
-int core_set_log_categories(int category_on[MODEL_N_LOG_CATEGORIES], int on, size_t n,
-                            const char *const categories[], char *why, size_t len);
+   ask. Returns 1; or 0, the unknown name in why, and nothing changed. */
+int core_set_log_categories(Core *c, int on, size_t n, const char *const categories[], char *why, size_t len);
 
 /* Two times equal within 1e-9, relative above 1 s. */
 int core_time_matches(double a, double b);
