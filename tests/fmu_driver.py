@@ -1,11 +1,14 @@
 """Drive an FMI 2.0 co-simulation FMU sample by sample through fmpy's FMU2Slave, with a
-logger that keeps the FMU's messages. Test support only: the product's master is cosim."""
+logger that keeps the FMU's messages; and check that a call is refused with its cause (either
+FMI version). Test support only: the product's master is cosim."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
+import pytest
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy import calloc, free
@@ -132,3 +135,16 @@ def run_plant(unzipdir, md, u, h, strong=0.0, params=None, outputs=PLANT_OUTPUTS
         return result
     finally:
         s.free()
+
+
+def refused(s, call, *words):
+    """call() must raise an error status (fmi2Error / fmi3Error) and log a message containing
+    every word; s.messages holds (status, category, message) of the FMU's log."""
+    before = len(s.messages)
+    with pytest.raises(FMICallException) as info:
+        call()
+    assert info.value.status == 3
+    text = " | ".join(m for status, _, m in s.messages[before:] if status == 3)
+    for w in words:
+        assert w in text, (w, text)
+    return text

@@ -8,10 +8,10 @@ import math
 
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
+from fmu_driver import refused
 from vdsiflc.builder import build_all
 
 
@@ -23,23 +23,14 @@ class Slave3:
         self.messages = []
         self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=self.dir,
                              modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName="hostile")
-        self.fmu.instantiate(logMessage=lambda env, status, cat, msg: self.messages.append((status, msg.decode())))
+        self.fmu.instantiate(logMessage=lambda env, status, cat, msg:
+                             self.messages.append((status, cat.decode(), msg.decode())))
 
     def initialised(self, stop=10.0):
         self.fmu.reset()
         self.fmu.enterInitializationMode(startTime=0.0, stopTime=stop)
         self.fmu.exitInitializationMode()
         return self
-
-    def refused(self, call, *words):
-        before = len(self.messages)
-        with pytest.raises(FMICallException) as info:
-            call()
-        assert info.value.status == 3
-        text = " | ".join(m for status, m in self.messages[before:] if status == 3)
-        for w in words:
-            assert w in text, (w, text)
-        return text
 
 
 @pytest.fixture(params=["vdsiflc_controller", "vdsiflc_plant"])
@@ -58,30 +49,30 @@ def plant(tmp_path):
 
 def test_calls_out_of_sequence_are_refused(slave):
     f = slave.fmu
-    slave.refused(lambda: f.doStep(0.0, 0.01), "fmi3DoStep", "not allowed", "instantiated")
+    refused(slave, lambda: f.doStep(0.0, 0.01), "fmi3DoStep", "not allowed", "instantiated")
     f.reset()
-    slave.refused(lambda: f.exitInitializationMode(), "fmi3ExitInitializationMode", "instantiated")
+    refused(slave, lambda: f.exitInitializationMode(), "fmi3ExitInitializationMode", "instantiated")
     f.reset()
-    slave.refused(lambda: f.getFloat64([2]), "fmi3GetFloat64", "not allowed")
+    refused(slave, lambda: f.getFloat64([2]), "fmi3GetFloat64", "not allowed")
     f.reset()
-    slave.refused(lambda: f.terminate(), "fmi3Terminate")
+    refused(slave, lambda: f.terminate(), "fmi3Terminate")
     f.reset()
     f.enterInitializationMode()
-    slave.refused(lambda: f.enterInitializationMode(), "initialization mode")
+    refused(slave, lambda: f.enterInitializationMode(), "initialization mode")
     f.reset()
     slave.initialised()
-    slave.refused(lambda: f.enterStepMode(), "hasEventMode = false")  # already in step mode
+    refused(slave, lambda: f.enterStepMode(), "hasEventMode = false")  # already in step mode
     slave.initialised()
-    slave.refused(lambda: f.enterEventMode(), "hasEventMode = false")
+    refused(slave, lambda: f.enterEventMode(), "hasEventMode = false")
     slave.initialised()
     f.terminate()
-    slave.refused(lambda: f.doStep(0.0, 0.01), "terminated")
+    refused(slave, lambda: f.doStep(0.0, 0.01), "terminated")
 
 
 def test_an_error_state_holds_until_reset(slave):
     f = slave.initialised().fmu
-    slave.refused(lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")
-    slave.refused(lambda: f.doStep(0.0, 0.01), "state 'error'")
+    refused(slave, lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")
+    refused(slave, lambda: f.doStep(0.0, 0.01), "state 'error'")
     assert len(f.getFloat64([2])) == 1  # getters stay allowed in the error state
     slave.initialised()
     assert f.doStep(0.0, 0.01) == (False, False, False, 0.01)  # eventHandlingNeeded, terminate, early, last
@@ -90,25 +81,25 @@ def test_an_error_state_holds_until_reset(slave):
 def test_values_are_checked_against_type_domain_and_permission(plant):
     f, vr = plant.fmu, plant.vr
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["strong"]], [math.nan]), "'strong'", "not a finite number")
+    refused(plant, lambda: f.setFloat64([vr["strong"]], [math.nan]), "'strong'", "not a finite number")
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["strong"]], [1.5]), "'strong' = 1.5", "outside its domain [0, 1]")
+    refused(plant, lambda: f.setFloat64([vr["strong"]], [1.5]), "'strong' = 1.5", "outside its domain [0, 1]")
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["h_int"]], [math.inf]), "'h_int'")
+    refused(plant, lambda: f.setFloat64([vr["h_int"]], [math.inf]), "'h_int'")
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["z"]], [1.0]), "'z' is an output")
+    refused(plant, lambda: f.setFloat64([vr["z"]], [1.0]), "'z' is an output")
     f.reset()
-    plant.refused(lambda: f.setInt32([vr["u"]], [1]), "'u', a Float64, not a Int32")
+    refused(plant, lambda: f.setInt32([vr["u"]], [1]), "'u', a Float64, not a Int32")
     f.reset()
-    plant.refused(lambda: f.setFloat32([vr["u"]], [1.0]), "not a Float32")
+    refused(plant, lambda: f.setFloat32([vr["u"]], [1.0]), "not a Float32")
     f.reset()
-    plant.refused(lambda: f.setInt32([vr["seed"]], [-1]), "'seed' = -1")
+    refused(plant, lambda: f.setInt32([vr["seed"]], [-1]), "'seed' = -1")
     f.reset()
-    plant.refused(lambda: f.setFloat64([999], [1.0]), "unknown value reference 999")
+    refused(plant, lambda: f.setFloat64([999], [1.0]), "unknown value reference 999")
     plant.initialised()
-    plant.refused(lambda: f.setFloat64([vr["h_int"]], [0.01]), "fixed parameter", "fmi3Reset")
+    refused(plant, lambda: f.setFloat64([vr["h_int"]], [0.01]), "fixed parameter", "fmi3Reset")
     plant.initialised()
-    plant.refused(lambda: f.setFloat64([vr["time"]], [1.0]), "'time' is the independent variable")
+    refused(plant, lambda: f.setFloat64([vr["time"]], [1.0]), "'time' is the independent variable")
     plant.initialised()
     f.doStep(0.0, 0.25)
     assert f.getFloat64([vr["time"]]) == [0.25]
@@ -123,12 +114,12 @@ def test_arrays_are_read_and_written_whole(plant):
     assert f.getFloat64([vr["A"]], nValues=16) == a
     assert f.getFloat64([vr["B"], vr["u"]], nValues=5) == [1.0, 2.0, 3.0, 4.0, 0.0]
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["A"]], a[:15]), "nValues = 15", "address 16 values")
+    refused(plant, lambda: f.setFloat64([vr["A"]], a[:15]), "nValues = 15", "address 16 values")
     f.reset()
-    plant.refused(lambda: f.setFloat64([vr["A"] + 1], [1.0]), f"unknown value reference {vr['A'] + 1}")
+    refused(plant, lambda: f.setFloat64([vr["A"] + 1], [1.0]), f"unknown value reference {vr['A'] + 1}")
     f.reset()
     f.setFloat64([vr["A"]], a)
-    plant.refused(lambda: f.setFloat64([vr["A"]], [-1.0] * 15 + [math.nan]), "'A[4,4]'", "not a finite number")
+    refused(plant, lambda: f.setFloat64([vr["A"]], [-1.0] * 15 + [math.nan]), "'A[4,4]'", "not a finite number")
     assert f.getFloat64([vr["A"]], nValues=16) == a  # (in the error state) a refused call changed nothing
 
 
@@ -145,20 +136,20 @@ def test_null_and_bad_arguments(slave):
     f, lib, c = slave.fmu, slave.fmu.dll, ctypes.c_void_p(slave.fmu.component)
     f.reset()
     assert lib.fmi3SetFloat64(c, None, ctypes.c_size_t(1), None, ctypes.c_size_t(1)) == 3
-    assert "valueReferences is NULL" in slave.messages[-1][1]
+    assert "valueReferences is NULL" in slave.messages[-1][2]
     f.reset()
     assert lib.fmi3GetFMUState(c, None) == 3
     f.reset()
     assert lib.fmi3SetDebugLogging(c, ctypes.c_bool(True), ctypes.c_size_t(1), None) == 3
     f.reset()
-    slave.refused(lambda: f.setDebugLogging(True, ["logNothing"]), "unknown log category 'logNothing'")
+    refused(slave, lambda: f.setDebugLogging(True, ["logNothing"]), "unknown log category 'logNothing'")
     slave.initialised()
     t = ctypes.c_double(0.0)
     assert lib.fmi3DoStep(c, t, ctypes.c_double(0.01), ctypes.c_bool(True), None, None, None, None) == 3
-    assert "out-argument" in slave.messages[-1][1]
+    assert "out-argument" in slave.messages[-1][2]
     assert lib.fmi3DoStep(None, t, ctypes.c_double(0.01), ctypes.c_bool(True), None, None, None, None) == 3
     f.reset()
-    slave.refused(lambda: f.getDirectionalDerivative([2], [0], [1.0]), "providesDirectionalDerivatives = false")
+    refused(slave, lambda: f.getDirectionalDerivative([2], [0], [1.0]), "providesDirectionalDerivatives = false")
 
 
 def test_instantiation_refusals_are_logged(slave):
@@ -192,14 +183,14 @@ def test_a_state_of_the_fmi2_build_or_a_corrupt_one_is_refused(tmp_path):
         s2.exitInitializationMode()
         blob2 = s2.serializeFMUstate(s2.getFMUstate())
         s3.initialised()
-        s3.refused(lambda: s3.fmu.deserializeFMUState(blob2), "belongs to another FMU")
+        refused(s3, lambda: s3.fmu.deserializeFMUState(blob2), "belongs to another FMU")
         s3.initialised()
         for _ in range(10):
             s3.fmu.doStep(s3.fmu.getFloat64([s3.vr["time"]])[0], 0.01)
         good = s3.fmu.serializeFMUState(s3.fmu.getFMUState())
         bad = bytearray(good)
         bad[-3] ^= 0x40
-        s3.refused(lambda: s3.fmu.deserializeFMUState(bytes(bad)), "checksum")
+        refused(s3, lambda: s3.fmu.deserializeFMUState(bytes(bad)), "checksum")
         state = s3.fmu.deserializeFMUState(good)
         s3.fmu.setFMUState(state)  # recovers the error state
         assert s3.fmu.getFloat64([s3.vr["time"]]) == [pytest.approx(0.1)]
@@ -216,6 +207,6 @@ def test_log_categories_switch_what_is_logged_but_never_errors(slave):
     assert len(slave.messages) == before  # logging off: a good call says nothing
     f.setDebugLogging(True, ["logCalls"])
     f.doStep(0.01, 0.01)
-    assert slave.messages[-1] == (0, "fmi3DoStep (state: step mode)")
+    assert slave.messages[-1] == (0, "logCalls", "fmi3DoStep (state: step mode)")
     f.setDebugLogging(False, [])
-    slave.refused(lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")  # errors: always
+    refused(slave, lambda: f.doStep(5.0, 0.01), "currentCommunicationPoint")  # errors: always

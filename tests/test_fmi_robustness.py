@@ -10,7 +10,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2CoSimulation
 
-from fmu_driver import Slave, run_controller
+from fmu_driver import Slave, refused, run_controller
 
 
 @pytest.fixture
@@ -26,18 +26,6 @@ def initialised(s, stop=10.0, **params):
     s.fmu.enterInitializationMode()
     s.fmu.exitInitializationMode()
     return s
-
-
-def refused(s, call, *words):
-    """call() must raise fmi2Error and log a message containing every word."""
-    before = len(s.messages)
-    with pytest.raises(FMICallException) as info:
-        call()
-    assert info.value.status == 3
-    text = " | ".join(m for status, _, m in s.messages[before:] if status == 3)
-    for w in words:
-        assert w in text, (w, text)
-    return text
 
 
 def test_calls_out_of_sequence_are_refused(slave):
