@@ -162,16 +162,11 @@ class _Instance:
             raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
 
 
-def _new_logger(log: deque):
-    def logger(env, instance, status, category, message):
+def _recorder(log: deque):
+    """(status, category, message) -> log, the FMU's bytes decoded; both versions' loggers call it."""
+    def record(status, category, message):
         log.append((status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")))
-    return fmi2CallbackLoggerTYPE(logger)
-
-
-def _fmi3_logger(log: deque):
-    def logger(env, status, category, message):
-        log.append((status, (category or b"").decode(errors="replace"), (message or b"").decode(errors="replace")))
-    return logger
+    return record
 
 
 class Simulation:
@@ -238,14 +233,15 @@ class Simulation:
         try:
             if comp.fmi_version == 2:
                 callbacks = fmi2CallbackFunctions()
-                callbacks.logger = _new_logger(log)
+                record = _recorder(log)
+                callbacks.logger = fmi2CallbackLoggerTYPE(lambda env, instance, st, cat, msg: record(st, cat, msg))
                 callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
                 callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
                 fmu, keep = FMU2Slave(**kwargs), (callbacks,)
                 fmu.instantiate(callbacks=callbacks)
             elif comp.fmi_version == 3:
-                fmu, keep = FMU3Slave(**kwargs), ()
-                fmu.instantiate(logMessage=_fmi3_logger(log))  # fmpy keeps the callback
+                fmu, keep, record = FMU3Slave(**kwargs), (), _recorder(log)
+                fmu.instantiate(logMessage=lambda env, st, cat, msg: record(st, cat, msg))  # fmpy keeps it
             else:
                 raise SystemDescriptionError([f"component {name}: FMI {md.fmiVersion} is not supported (2.0, 3.0)"])
         except SystemDescriptionError:
@@ -348,7 +344,6 @@ class Simulation:
                 terminate = ctypes.c_bool()
                 outs = (ctypes.c_bool(), terminate, ctypes.c_bool(), ctypes.c_double())
                 step_args = (c, t_c, h_c, ctypes.c_bool(True), *map(ctypes.byref, outs))
-                inst.keep = inst.keep + outs
             plan.append((inst, dll[inst.fn("set")] if n_in else None, set_args, bufs[name], dll[inst.fn("step")],
                          step_args, terminate, dll[inst.fn("get")] if reads else None, get_args, out_ptr,
                          8 * (self._col[(name, reads[0])] if reads else 0), feeds))
