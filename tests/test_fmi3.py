@@ -173,3 +173,22 @@ def test_array_elements_are_set_by_their_fmi2_names_in_both_versions():
 def test_depth_loop_refuses_an_unknown_component_in_the_version_map():
     with pytest.raises(ValueError, match="fmi_version names"):
         DepthLoop(fmi_version={"pilot": 3})
+
+
+def test_an_fmi3_component_error_is_reported_as_for_fmi2():
+    """The same CosimError: component, the FMU's function name, time and the FMU's own log."""
+    from cosim.master import CosimError
+
+    sc = load_scenario("tuning")
+    errors = {}
+    for version in (2, 3):
+        with DepthLoop(fmi_version=version) as loop, pytest.raises(CosimError) as info:
+            loop.run(sc, parameters={"a1": 20.0})  # a1 > b: refused by the first output read
+        errors[version] = info.value
+    for version, error in errors.items():
+        assert error.component == "controller" and error.time == 0.0
+        assert error.function == {2: "fmi2GetReal", 3: "fmi3GetFloat64"}[version]
+        assert any("a1" in line and "logStatusError" in line for line in error.log), error.log
+    normalised = {v: [line.replace(f"fmi{v}", "fmiN").replace("GetReal", "Get").replace("GetFloat64", "Get")
+                      for line in e.log] for v, e in errors.items()}
+    assert normalised[2] == normalised[3]
