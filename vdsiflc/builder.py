@@ -5,13 +5,13 @@ C files, the wrapper of that FMI version and what the wrappers share, plus
 model_interface.h/.c generated from the declaration), writes modelDescription.xml (and, for
 FMI 3.0, sources/buildDescription.xml) and documentation/index.html, compiles sources/ with
 the system C compiler against the FMI headers that fmpy ships, and zips the lot
-deterministically. FMI 2.0 FMUs land in <out>/<id>.fmu, FMI 3.0 FMUs in <out>/fmi3/<id>.fmu. What is
-compiled is exactly what is shipped in sources/, so fmpy.build.build_platform_binary rebuilds
-it. Where the mingw-w64 cross compiler is installed, the same sources are also compiled to
-binaries/win64/<id>.dll (FMI 3.0: binaries/x86_64-windows/; statically linked, so the DLL needs nothing beside Windows' own
-DLLs); where it is not, the FMU is Linux-only and `vdsiflc build` says so. The .fmu's zip
-comment holds a hash of every input (sources, declaration, flags, compilers); a build whose
-hash matches is skipped.
+deterministically. FMI 2.0 FMUs land in <out>/<id>.fmu, FMI 3.0 FMUs in <out>/fmi3/<id>.fmu.
+What is compiled is exactly what is shipped in sources/, so fmpy.build.build_platform_binary
+rebuilds it. Where the mingw-w64 cross compiler is installed, the same sources are also
+compiled to binaries/win64/<id>.dll (FMI 3.0: binaries/x86_64-windows/; statically linked, so
+the DLL needs nothing beside Windows' own DLLs); where it is not, the FMU is Linux-only and
+`vdsiflc build` says so. The .fmu's zip comment holds a hash of every input (sources,
+declaration, flags, compilers); a build whose hash matches is skipped.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ FMU_SRC = PROJECT_ROOT / "fmu_src"
 DEFAULT_OUT = PROJECT_ROOT / "build" / "fmu"
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *WARNINGS)
-# Windows: only the functions marked FMI2_Export (__declspec(dllexport)) are exported;
+# Windows: only the functions marked FMI2_Export / FMI3_Export (__declspec(dllexport)) are exported;
 # mingw's C99 printf (its own %zu), the runtime linked in statically; no time stamp in the PE
 # header and a fixed image base (ld otherwise derives one from the output path), so that the
 # same sources give the same bytes.

@@ -33,8 +33,9 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
     versions = fmi_version if isinstance(fmi_version, dict) else dict.fromkeys(system.components, fmi_version)
     unknown = sorted(set(versions) - set(system.components))
     if unknown:
-        raise ValueError(f"fmi_version names {unknown}, but the depth loop's components are {sorted(system.components)}")
-    for version in sorted(set(versions.values()) | {2}):
+        raise ValueError(f"fmi_version names {unknown}, but the depth loop's components are "
+                         f"{sorted(system.components)}")
+    for version in sorted(set(versions.values())):  # only the versions asked for
         build_all(fmu_dir, fmi_version=version)
     for name, comp in list(system.components.items()):
         fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, versions.get(name, 2))
