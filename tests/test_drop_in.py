@@ -104,11 +104,22 @@ def loop_arguments(fmus, tmp_path, platform, ext, stop):
         d = extract(str(fmus[ident]), str(tmp_path / f"{ident}-{platform}"))
         mds[ident] = read_model_description(d)
         lib = os.path.join(d, "binaries", platform, ident + ext)
-        libs += [lib if platform == "linux64" else "Z:" + lib.replace("/", "\\"), mds[ident].guid]
+        libs += [lib if ext == ".so" else "Z:" + lib.replace("/", "\\"), mds[ident].guid]
     vr = lambda ident, n: str(next(v.valueReference for v in mds[ident].modelVariables if v.name == n))
     vrs = [vr("vdsiflc_controller", n) for n in ("z_ref", "z", "u")] + \
           [vr("vdsiflc_plant", n) for n in ("u", "strong", "z", "q", "theta", "d")]
     return [*libs, ",".join(vrs), str(stop), "0.01"]
+
+
+def closed_loop(tmp_path, fmi_version):
+    """closed_loop.c built for Linux and for Windows, against one FMI version's functions."""
+    harness, define = C_DIR / "closed_loop.c", f"-DFMI_VERSION={fmi_version}"
+    linux_exe, win_exe = tmp_path / f"closed_loop{fmi_version}", tmp_path / f"closed_loop{fmi_version}.exe"
+    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", define, f"-I{fmi_headers_dir()}",
+                    str(harness), "-ldl", "-o", str(linux_exe)], check=True)
+    subprocess.run([win64_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1",
+                    "-static", define, f"-I{fmi_headers_dir()}", str(harness), "-o", str(win_exe)], check=True)
+    return linux_exe, win_exe
 
 
 def decode(stdout):
@@ -125,23 +136,26 @@ def wine_prefix(tmp_path_factory):
 
 
 @needs_wine
-def test_win64_closed_loop_under_wine_matches_linux64(fmus, tmp_path, wine_prefix, capsys):
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_win64_closed_loop_under_wine_matches_linux64(tmp_path, wine_prefix, capsys, fmi_version):
     """120 s of the depth loop (dive, second step, an internal-wave window, waves on), once
-    through the linux64 .so files and once through the win64 .dll files under Wine, with the
-    x87 precision control at 53 bits (64-bit Windows' start-up value) and at 64 (mingw's)."""
-    harness = C_DIR / "closed_loop.c"
-    linux_exe = tmp_path / "closed_loop"
-    subprocess.run(["cc", "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{fmi_headers_dir()}", str(harness),
-                    "-ldl", "-o", str(linux_exe)], check=True)
-    win_exe = tmp_path / "closed_loop.exe"
-    subprocess.run([win64_compiler(), "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1",
-                    "-static", f"-I{fmi_headers_dir()}", str(harness), "-o", str(win_exe)], check=True)
+    through the Linux .so files and once through the Windows .dll files under Wine, with the
+    x87 precision control at 53 bits (64-bit Windows' start-up value) and at 64 (mingw's); for
+    FMI 3.0 also against the FMI 2.0 .so files, which must give the same bits."""
+    fmus = build_all(fmi_version=fmi_version)
+    linux_dir, win_dir = ("linux64", "win64") if fmi_version == 2 else ("x86_64-linux", "x86_64-windows")
+    linux_exe, win_exe = closed_loop(tmp_path, fmi_version)
     stop = 120.0
-    linux = subprocess.run([str(linux_exe), *loop_arguments(fmus, tmp_path, "linux64", ".so", stop), "default"],
+    linux = subprocess.run([str(linux_exe), *loop_arguments(fmus, tmp_path, linux_dir, ".so", stop), "default"],
                            capture_output=True, text=True, check=True, timeout=300)
     ref = decode(linux.stdout)
     assert ref.shape == (12000, 6) and abs(ref[-1, 2] - 30.0) < 1.0  # the loop really tracked 30 m
-    report, win_args = [], loop_arguments(fmus, tmp_path, "win64", ".dll", stop)
+    if fmi_version == 3:
+        fmi2_exe, _ = closed_loop(tmp_path, 2)
+        fmi2 = subprocess.run([str(fmi2_exe), *loop_arguments(build_all(), tmp_path, "linux64", ".so", stop),
+                               "default"], capture_output=True, text=True, check=True, timeout=300)
+        np.testing.assert_array_equal(ref, decode(fmi2.stdout))
+    report, win_args = [], loop_arguments(fmus, tmp_path, win_dir, ".dll", stop)
     for precision in ("53", "64"):
         win = subprocess.run(["wine", str(win_exe), *win_args, precision],
                              capture_output=True, text=True, env=wine_prefix, timeout=600)
@@ -154,7 +168,7 @@ def test_win64_closed_loop_under_wine_matches_linux64(fmus, tmp_path, wine_prefi
         rel = {n: float(np.max(np.abs(got[:, k] - ref[:, k]) / np.maximum(np.abs(ref[:, k]), 1e-300)))
                for k, n in enumerate(names)}
         first = {n: float(ref[np.argmax(got[:, k] != ref[:, k]), 0]) for k, n in enumerate(names) if differ[n]}
-        report.append(f"x87 {precision} bits ({win.stderr.strip()}): values that differ from linux64 {differ}, "
-                      f"first at t = {first}; max relative {rel}")
+        report.append(f"FMI {fmi_version}.0, x87 {precision} bits ({win.stderr.strip()}): values that differ from "
+                      f"Linux {differ}, first at t = {first}; max relative {rel}")
     with capsys.disabled():
         print("\n" + "\n".join(report))
