@@ -61,3 +61,18 @@ def test_bad_input_is_reported_without_a_traceback(tmp_path, args, words):
         return
     assert proc.returncode == 2 and words in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_simulate_with_the_fmi3_fmus_writes_the_same_results(tmp_path):
+    outs = {}
+    for version in ("2", "3"):
+        outs[version] = tmp_path / version
+        proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--scenario", "tuning", "--no-baseline",
+                               "--fmi", version, "--out", str(outs[version])], capture_output=True, text=True,
+                              timeout=600)
+        assert proc.returncode == 0, proc.stderr
+    for name in ("results.csv", "metrics.json"):
+        assert (outs["3"] / name).read_bytes() == (outs["2"] / name).read_bytes(), name
+    bad = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--fmi", "4"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr

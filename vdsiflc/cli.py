@@ -31,7 +31,8 @@ def _cmd_build(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from vdsiflc.simulate import simulate
 
-    simulate(args.scenario, args.params, args.set, args.step, Path(args.out), baseline=not args.no_baseline)
+    simulate(args.scenario, args.params, args.set, args.step, Path(args.out), baseline=not args.no_baseline,
+             fmi_version=args.fmi)
     return 0
 
 
@@ -85,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default 0.01)")
     p.add_argument("--out", default=str(DEFAULT_OUT.parent / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
+    p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
+                   help="run the FMI 2.0 (default) or the FMI 3.0 FMUs: the same numbers")
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
     p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file (default: paper)")

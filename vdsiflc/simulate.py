@@ -85,13 +85,13 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
 
 
 def simulate(scenario: str, param_files: list[str], sets: list[str], step: float, out: Path,
-             baseline: bool = True) -> dict:
+             baseline: bool = True, fmi_version: int = 2) -> dict:
     sc = load_scenario(scenario)
     params = {**default_parameters(), **parameter_values(param_files, sets)}
     out.mkdir(parents=True, exist_ok=True)
     n_steps = round(sc.stop_time / step)
     runs, metrics = {}, {}
-    with DepthLoop(step=step) as loop:
+    with DepthLoop(step=step, fmi_version=fmi_version) as loop:
         cases = [("VD-SIFLC", params)] + ([("SIFLC-B", baseline_of(params))] if baseline else [])
         for label, p in cases:
             progress = Progress(f"{label} on {sc.name} ({sc.stop_time:g} s, {n_steps} steps)")
