@@ -10,7 +10,6 @@
    fmi2Reset, fmi2SetFMUstate, the getters and fmi2FreeInstance are allowed. No global mutable
    state: everything is in Instance. */
 
-#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -179,20 +178,6 @@ static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *i
 
 /* ---------------------------------------------------------------- model glue */
 
-static fmi2Status model_status(Instance *s, const char *fn, ModelStatus st) {
-    if (st == MODEL_OK) return fmi2OK;
-    if (st == MODEL_WARNING) return fmi2Warning;
-    /* the model has logged the cause */
-    return fail(s, fn, "the model reported an error (see the message before this one)");
-}
-
-/* In initialisation mode the outputs follow the inputs and parameters as they are set. */
-static fmi2Status refresh_initial_outputs(Instance *s, const char *fn) {
-    if (s->core.state != ST_INIT || !s->core.outputs_stale) return fmi2OK;
-    fmi2Status st = model_status(s, fn, model_initialize(s->core.model, &s->core.v, &s->core.x));
-    if (st <= fmi2Warning) s->core.outputs_stale = 0;
-    return st;
-}
 
 /* ---------------------------------------------------------------- creation */
 
@@ -230,13 +215,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(s->name, instanceName, n);
     s->cb = cb;
     s->magic = INSTANCE_MAGIC;
-    s->core.emit = emit;
-    s->core.owner = s;
-    s->core.error_state = ST_ERROR;
-    s->core.fatal_state = ST_FATAL;
-    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->core.category_on[i] = loggingOn ? 1 : 0;
-    core_reset(&s->core);
-    s->core.state = ST_INSTANTIATED;
+    core_init(&s->core, emit, s, (CoreStates){ ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL }, loggingOn);
     Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
     s->core.model = model_new(&host);
     if (!s->core.model) {
@@ -276,15 +255,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     ENTER("fmi2SetupExperiment", MASK_SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance; /* fixed-step model: no tolerance to honour */
-    if (!isfinite(startTime)) return fail(s, "fmi2SetupExperiment", "startTime = %g is not finite", startTime);
-    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
-        return fail(s, "fmi2SetupExperiment", "stopTime = %g must be finite and >= startTime = %g",
-                    stopTime, startTime);
-    s->core.x.start_time = startTime;
-    s->core.x.stop_time_defined = stopTimeDefined ? 1 : 0;
-    s->core.x.stop_time = stopTimeDefined ? stopTime : INFINITY;
-    s->core.time = startTime;
-    return fmi2OK;
+    return (fmi2Status)core_set_experiment(&s->core, "fmi2SetupExperiment", startTime, stopTimeDefined, stopTime);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
@@ -297,7 +268,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ENTER("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi2Status st = model_status(s, "fmi2ExitInitializationMode",
+    fmi2Status st = (fmi2Status)core_model_status(&s->core, "fmi2ExitInitializationMode",
                                  model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi2Warning) return st;
     s->core.outputs_stale = 0;
@@ -330,7 +301,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     CHECK_ARRAYS("fmi2GetReal");
     for (size_t i = 0; i < nvr; i++)
         if (!lookup(s, "fmi2GetReal", vr[i], VT_REAL)) return fmi2Error;
-    fmi2Status st = refresh_initial_outputs(s, "fmi2GetReal");
+    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, "fmi2GetReal");
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
         value[i] = *(const double *)core_field(&s->core, vr[i]);
@@ -341,7 +312,7 @@ static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2Va
                             size_t nvr, int value[]) {
     for (size_t i = 0; i < nvr; i++)
         if (!lookup(s, fn, vr[i], t)) return fmi2Error;
-    fmi2Status st = refresh_initial_outputs(s, fn);
+    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
         value[i] = *(const int32_t *)core_field(&s->core, vr[i]);
@@ -526,17 +497,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     ENTER("fmi2DoStep", MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    double t = currentCommunicationPoint, h = communicationStepSize;
-    if (!isfinite(t) || !core_time_matches(t, s->core.time))
-        return fail(s, "fmi2DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->core.time);
-    if (!(isfinite(h) && h > 0.0))
-        return fail(s, "fmi2DoStep", "communicationStepSize = %g must be > 0", h);
-    if (s->core.x.stop_time_defined && t + h > s->core.x.stop_time && !core_time_matches(t + h, s->core.x.stop_time))
-        return fail(s, "fmi2DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->core.x.stop_time);
-    fmi2Status st = model_status(s, "fmi2DoStep", model_do_step(s->core.model, &s->core.v, t, h));
-    if (st > fmi2Warning) return st;
-    s->core.time = t + h;
-    return st;
+    return (fmi2Status)core_do_step(&s->core, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

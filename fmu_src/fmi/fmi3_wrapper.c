@@ -12,7 +12,6 @@
    state; from there fmi3Reset, fmi3SetFMUState, the getters and fmi3FreeInstance are allowed.
    FMI 3.0 passes no memory callbacks: the instance uses calloc and free. */
 
-#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -170,20 +169,6 @@ static int check_write(Instance *s, const char *fn, size_t row, double x) {
 
 /* ---------------------------------------------------------------- model glue */
 
-static fmi3Status model_status(Instance *s, const char *fn, ModelStatus st) {
-    if (st == MODEL_OK) return fmi3OK;
-    if (st == MODEL_WARNING) return fmi3Warning;
-    /* the model has logged the cause */
-    return fail(s, fn, "the model reported an error (see the message before this one)");
-}
-
-/* In initialisation mode the outputs follow the inputs and parameters as they are set. */
-static fmi3Status refresh_initial_outputs(Instance *s, const char *fn) {
-    if (s->core.state != ST_INIT || !s->core.outputs_stale) return fmi3OK;
-    fmi3Status st = model_status(s, fn, model_initialize(s->core.model, &s->core.v, &s->core.x));
-    if (st <= fmi3Warning) s->core.outputs_stale = 0;
-    return st;
-}
 
 /* ---------------------------------------------------------------- creation */
 
@@ -243,13 +228,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     s->logger = lg;
     s->env = env;
     s->magic = INSTANCE_MAGIC;
-    s->core.emit = emit;
-    s->core.owner = s;
-    s->core.error_state = ST_ERROR;
-    s->core.fatal_state = ST_FATAL;
-    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) s->core.category_on[i] = loggingOn ? 1 : 0;
-    core_reset(&s->core);
-    s->core.state = ST_INSTANTIATED;
+    core_init(&s->core, emit, s, (CoreStates){ ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL }, loggingOn);
     Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
     s->core.model = model_new(&host);
     if (!s->core.model) {
@@ -308,15 +287,9 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     ENTER("fmi3EnterInitializationMode", MASK_EnterInitializationMode);
     (void)toleranceDefined;
     (void)tolerance; /* fixed-step model: no tolerance to honour */
-    if (!isfinite(startTime))
-        return fail(s, "fmi3EnterInitializationMode", "startTime = %g is not finite", startTime);
-    if (stopTimeDefined && !(isfinite(stopTime) && stopTime >= startTime))
-        return fail(s, "fmi3EnterInitializationMode", "stopTime = %g must be finite and >= startTime = %g",
-                    stopTime, startTime);
-    s->core.x.start_time = startTime;
-    s->core.x.stop_time_defined = stopTimeDefined ? 1 : 0;
-    s->core.x.stop_time = stopTimeDefined ? stopTime : INFINITY;
-    s->core.time = startTime;
+    fmi3Status st = (fmi3Status)core_set_experiment(&s->core, "fmi3EnterInitializationMode", startTime,
+                                                     stopTimeDefined, stopTime);
+    if (st > fmi3Warning) return st;
     s->core.state = ST_INIT;
     s->core.outputs_stale = 1;
     return fmi3OK;
@@ -324,7 +297,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     ENTER("fmi3ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi3Status st = model_status(s, "fmi3ExitInitializationMode",
+    fmi3Status st = (fmi3Status)core_model_status(&s->core, "fmi3ExitInitializationMode",
                                  model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi3Warning) return st;
     s->core.outputs_stale = 0;
@@ -354,7 +327,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     CHECK_ARRAYS("fmi3GetFloat64");
     if (!count_values(s, "fmi3GetFloat64", valueReferences, nValueReferences, nValues, VT_REAL, 0))
         return fmi3Error;
-    fmi3Status st = refresh_initial_outputs(s, "fmi3GetFloat64");
+    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, "fmi3GetFloat64");
     if (st > fmi3Warning) return st;
     size_t k = 0;
     for (size_t i = 0; i < nValueReferences; i++) {
@@ -372,7 +345,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 static fmi3Status get_int32(Instance *s, const char *fn, VarType t, const fmi3ValueReference vr[], size_t nvr,
                             int32_t *ints, fmi3Boolean *bools, size_t nValues) {
     if (!count_values(s, fn, vr, nvr, nValues, t, 0)) return fmi3Error;
-    fmi3Status st = refresh_initial_outputs(s, fn);
+    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, fn);
     if (st > fmi3Warning) return st;
     size_t k = 0;
     for (size_t i = 0; i < nvr; i++)
@@ -594,17 +567,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *terminateSimulation = false;
     *earlyReturn = false;
     *lastSuccessfulTime = s->core.time;
-    double t = currentCommunicationPoint, h = communicationStepSize;
-    if (!isfinite(t) || !core_time_matches(t, s->core.time))
-        return fail(s, "fmi3DoStep", "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, s->core.time);
-    if (!(isfinite(h) && h > 0.0))
-        return fail(s, "fmi3DoStep", "communicationStepSize = %g must be > 0", h);
-    if (s->core.x.stop_time_defined && t + h > s->core.x.stop_time && !core_time_matches(t + h, s->core.x.stop_time))
-        return fail(s, "fmi3DoStep", "a step to %.17g goes past the stop time %.17g", t + h, s->core.x.stop_time);
-    fmi3Status st = model_status(s, "fmi3DoStep", model_do_step(s->core.model, &s->core.v, t, h));
-    if (st > fmi3Warning) return st;
-    s->core.time = t + h;
-    *lastSuccessfulTime = s->core.time;
+    fmi3Status st = (fmi3Status)core_do_step(&s->core, "fmi3DoStep", currentCommunicationPoint,
+                                             communicationStepSize);
+    if (st <= fmi3Warning) *lastSuccessfulTime = s->core.time;
     return st;
 }
 

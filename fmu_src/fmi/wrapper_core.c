@@ -33,7 +33,7 @@ int core_fail(Core *c, const char *fn, const char *fmt, ...) {
     vsnprintf(what, sizeof what, fmt, ap);
     va_end(ap);
     core_log(c, MODEL_ERROR, LOG_CATEGORY_logStatusError, "%s: %s", fn, what);
-    if (c->state != c->fatal_state) c->state = c->error_state;
+    if (c->state != c->states.fatal) c->state = c->states.error;
     return MODEL_ERROR;
 }
 
@@ -42,6 +42,52 @@ void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt,
     va_start(ap, fmt);
     core_vlog((Core *)ctx, (int)status, category, fmt, ap);
     va_end(ap);
+}
+
+/* ---------------------------------------------------------------- life cycle */
+
+void core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on) {
+    c->emit = emit;
+    c->owner = owner;
+    c->states = states;
+    for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) c->category_on[i] = logging_on ? 1 : 0;
+    core_reset(c);
+    c->state = states.instantiated;
+}
+
+int core_model_status(Core *c, const char *fn, ModelStatus st) {
+    if (st == MODEL_OK || st == MODEL_WARNING) return (int)st;
+    return core_fail(c, fn, "the model reported an error (see the message before this one)");
+}
+
+int core_set_experiment(Core *c, const char *fn, double start, int stop_defined, double stop) {
+    if (!isfinite(start)) return core_fail(c, fn, "startTime = %g is not finite", start);
+    if (stop_defined && !(isfinite(stop) && stop >= start))
+        return core_fail(c, fn, "stopTime = %g must be finite and >= startTime = %g", stop, start);
+    c->x.start_time = start;
+    c->x.stop_time_defined = stop_defined ? 1 : 0;
+    c->x.stop_time = stop_defined ? stop : INFINITY;
+    c->time = start;
+    return MODEL_OK;
+}
+
+int core_refresh_initial_outputs(Core *c, const char *fn) {
+    if (c->state != c->states.init || !c->outputs_stale) return MODEL_OK;
+    int st = core_model_status(c, fn, model_initialize(c->model, &c->v, &c->x));
+    if (st <= MODEL_WARNING) c->outputs_stale = 0;
+    return st;
+}
+
+int core_do_step(Core *c, const char *fn, double t, double h) {
+    if (!isfinite(t) || !core_time_matches(t, c->time))
+        return core_fail(c, fn, "currentCommunicationPoint = %.17g is not the FMU's time %.17g", t, c->time);
+    if (!(isfinite(h) && h > 0.0)) return core_fail(c, fn, "communicationStepSize = %g must be > 0", h);
+    if (c->x.stop_time_defined && t + h > c->x.stop_time && !core_time_matches(t + h, c->x.stop_time))
+        return core_fail(c, fn, "a step to %.17g goes past the stop time %.17g", t + h, c->x.stop_time);
+    int st = core_model_status(c, fn, model_do_step(c->model, &c->v, t, h));
+    if (st > MODEL_WARNING) return st;
+    c->time = t + h;
+    return st;
 }
 
 /* ---------------------------------------------------------------- variables */

@@ -15,9 +15,15 @@
 /* How a wrapper hands a finished message to its importer's logger (owner: its instance). */
 typedef void (*CoreEmit)(void *owner, int status, const char *category, const char *message);
 
+/* The wrapper's bits for the states the core acts on. */
+typedef struct {
+    uint64_t instantiated, init, error, fatal;
+} CoreStates;
+
 /* The instance data that does not depend on the FMI version. `state` is the wrapper's
-   state machine state, a single bit of a mask the wrapper defines; error_state and
-   fatal_state are the wrapper's bits for those two states. */
+   state machine state, a single bit of a mask the wrapper defines (see `states`).
+   The core's functions return a status as an int: 0 OK, 1 Warning, 3 Error, the values of
+   fmi2Status and fmi3Status alike, so each wrapper casts it to its own type. */
 typedef struct {
     uint64_t state;
     Experiment x;
@@ -28,8 +34,12 @@ typedef struct {
     int category_on[MODEL_N_LOG_CATEGORIES];
     CoreEmit emit;
     void *owner;
-    uint64_t error_state, fatal_state;
+    CoreStates states;
 } Core;
+
+/* A new instance's core: how it logs, its state bits, every log category on or off, start
+   values, in the instantiated state. The wrapper then creates the model (it lends the memory). */
+void core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on);
 
 /* Logging, the same for both versions: errors and warnings always (an error status must come
    with its cause), the other categories only when the importer switched them on. */
@@ -43,6 +53,20 @@ int core_fail(Core *c, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
 
 /* The model's Host.log: ctx is the Core. */
 void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
+
+/* A model status as the wrapper's: an error (which the model has logged) through core_fail. */
+int core_model_status(Core *c, const char *fn, ModelStatus st);
+
+/* The experiment from fmi2SetupExperiment / fmi3EnterInitializationMode: a finite start time,
+   a finite stop time >= start if defined; the time moves to the start. */
+int core_set_experiment(Core *c, const char *fn, double start, int stop_defined, double stop);
+
+/* In initialisation mode the outputs follow the inputs and parameters as they are set. */
+int core_refresh_initial_outputs(Core *c, const char *fn);
+
+/* One communication step [t, t + h]: t must be the FMU's time, h > 0, t + h not past the stop
+   time; then the model steps and the time advances. */
+int core_do_step(Core *c, const char *fn, double t, double h);
 
 /* Where row i of the variable table lives in c's variables. */
 unsigned char *core_field(Core *c, size_t i);
