@@ -2,10 +2,11 @@
 
    It turns the model API (model.h) into the fmi2 functions, and it is where the FMI 2.0 rules
    live: the call sequence (each function has a mask of the states that allow it), argument
-   checks, write permissions by causality and variability, the importer's callbacks, and the
-   FMU-state functions. What it shares with fmi3_wrapper.c is written once in wrapper_core.c:
-   start values, the NaN and range checks from the generated variable table, what is logged,
-   the move to the error state, and the blob format (magic, format version, GUID, checksum).
+   checks, write permissions by causality and variability, and the importer's callbacks. What
+   it shares with fmi3_wrapper.c is written once in wrapper_core.c: start values, the NaN and
+   range checks from the generated variable table, what is logged, the move to the error
+   state, the experiment and step checks, and the FMU-state functions with their blob (magic,
+   format version, GUID, checksum).
    Any fmi2Error moves the instance to the error state, as the standard says; from there
    fmi2Reset, fmi2SetFMUstate, the getters and fmi2FreeInstance are allowed. No global mutable
    state: everything is in Instance. */
@@ -125,7 +126,7 @@ static void emitf(const Callbacks *cb, const char *name, const char *fmt, ...) {
 /* The error exit of every function (core_fail): log the cause, move to the error state. */
 #define fail(s, ...) ((fmi2Status)core_fail(&(s)->core, __VA_ARGS__))
 
-/* The model's memory, from the importer's callbacks (ctx: the Core, as for logging). */
+/* The memory of the model and of FMU states: the importer's callbacks (ctx: the Core). */
 static void *host_alloc(void *ctx, size_t n, size_t size) {
     Instance *s = (Instance *)((Core *)ctx)->owner;
     return s->cb.allocateMemory(n, size);
@@ -215,10 +216,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(s->name, instanceName, n);
     s->cb = cb;
     s->magic = INSTANCE_MAGIC;
-    core_init(&s->core, emit, s, (CoreStates){ ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL }, loggingOn);
-    Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
-    s->core.model = model_new(&host);
-    if (!s->core.model) {
+    const CoreStates states = { ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL, ALL_BUT_FATAL };
+    if (!core_init(&s->core, emit, s, states, loggingOn, host_alloc, host_dealloc)) {
         core_log(&s->core, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
         functions->freeMemory(s->name);
         s->magic = 0;
@@ -388,83 +387,40 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* ---------------------------------------------------------------- FMU state
-   An FMUstate handle is a pointer to a blob (wrapper_core.h), allocated with the importer's
-   callbacks. Every blob is validated completely before anything changes. */
-
-static fmi2Status read_blob(Instance *s, const char *fn, const unsigned char *p, size_t len, int apply) {
-    char why[MSG_LEN];
-    if (!core_blob_read(&s->core, p, len, ALL_BUT_FATAL, apply, why, sizeof why)) return fail(s, fn, "%s", why);
-    return fmi2OK;
-}
+   The handle is a blob of wrapper_core.c, allocated with the importer's callbacks. */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2GetFMUstate", MASK_FMUstate);
-    if (!FMUstate) return fail(s, "fmi2GetFMUstate", "FMUstate is NULL");
-    if (*FMUstate && !core_is_blob((const unsigned char *)*FMUstate))
-        return fail(s, "fmi2GetFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
-    size_t size = core_blob_size(&s->core);
-    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(size, 1);
-    if (!blob) return fail(s, "fmi2GetFMUstate", "out of memory for %zu bytes", size);
-    core_blob_write(&s->core, blob);
-    if (*FMUstate) s->cb.freeMemory(*FMUstate); /* overwrite a previous state, as FMI asks */
-    *FMUstate = blob;
-    return fmi2OK;
+    return (fmi2Status)core_get_state(&s->core, "fmi2GetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER("fmi2SetFMUstate", MASK_FMUstate);
-    const unsigned char *p = (const unsigned char *)FMUstate;
-    if (!p) return fail(s, "fmi2SetFMUstate", "FMUstate is NULL");
-    if (!core_is_blob(p)) return fail(s, "fmi2SetFMUstate", "not an FMU state of this project (bad magic number)");
-    return read_blob(s, "fmi2SetFMUstate", p, core_blob_len(p), 1);
+    return (fmi2Status)core_set_state(&s->core, "fmi2SetFMUstate", FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER("fmi2FreeFMUstate", MASK_FMUstate);
-    if (!FMUstate) return fail(s, "fmi2FreeFMUstate", "FMUstate is NULL");
-    if (!*FMUstate) return fmi2OK;
-    if (!core_is_blob((const unsigned char *)*FMUstate))
-        return fail(s, "fmi2FreeFMUstate", "not an FMU state of this project (bad magic number)");
-    memset(*FMUstate, 0, 4); /* a second free of the same handle is then refused, not a double free */
-    s->cb.freeMemory(*FMUstate);
-    *FMUstate = NULL;
-    return fmi2OK;
+    return (fmi2Status)core_free_state(&s->core, "fmi2FreeFMUstate", FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     ENTER("fmi2SerializedFMUstateSize", MASK_FMUstate);
-    if (!FMUstate || !size) return fail(s, "fmi2SerializedFMUstateSize", "FMUstate or size is NULL");
-    if (!core_is_blob((const unsigned char *)FMUstate))
-        return fail(s, "fmi2SerializedFMUstateSize", "not an FMU state of this project (bad magic number)");
-    *size = core_blob_len((const unsigned char *)FMUstate);
-    return fmi2OK;
+    return (fmi2Status)core_state_size(&s->core, "fmi2SerializedFMUstateSize", FMUstate, size);
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                 size_t size) {
     ENTER("fmi2SerializeFMUstate", MASK_FMUstate);
-    if (!FMUstate || !serializedState) return fail(s, "fmi2SerializeFMUstate", "FMUstate or serializedState is NULL");
-    if (!core_is_blob((const unsigned char *)FMUstate))
-        return fail(s, "fmi2SerializeFMUstate", "not an FMU state of this project (bad magic number)");
-    size_t n = core_blob_len((const unsigned char *)FMUstate);
-    if (size < n) return fail(s, "fmi2SerializeFMUstate", "buffer of %zu bytes, the state needs %zu", size, n);
-    memcpy(serializedState, FMUstate, n);
-    return fmi2OK;
+    return (fmi2Status)core_serialize_state(&s->core, "fmi2SerializeFMUstate", FMUstate,
+                                             (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     ENTER("fmi2DeSerializeFMUstate", MASK_FMUstate);
-    if (!serializedState || !FMUstate) return fail(s, "fmi2DeSerializeFMUstate", "serializedState or FMUstate is NULL");
-    if (*FMUstate && !core_is_blob((const unsigned char *)*FMUstate))
-        return fail(s, "fmi2DeSerializeFMUstate", "*FMUstate is neither NULL nor a state of this FMU");
-    fmi2Status st = read_blob(s, "fmi2DeSerializeFMUstate", (const unsigned char *)serializedState, size, 0);
-    if (st != fmi2OK) return st;
-    unsigned char *blob = (unsigned char *)s->cb.allocateMemory(size, 1);
-    if (!blob) return fail(s, "fmi2DeSerializeFMUstate", "out of memory for %zu bytes", size);
-    memcpy(blob, serializedState, size);
-    if (*FMUstate) s->cb.freeMemory(*FMUstate);
-    *FMUstate = blob;
-    return fmi2OK;
+    return (fmi2Status)core_deserialize_state(&s->core, "fmi2DeSerializeFMUstate",
+                                             (const unsigned char *)serializedState, size, FMUstate);
 }
 
 /* ---------------------------------------------------------------- not provided */

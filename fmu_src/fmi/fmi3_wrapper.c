@@ -1,7 +1,8 @@
 /* FMI 3.0 co-simulation wrapper, shared by every model of the project.
 
    The FMI 3.0 face of the model API (model.h), beside fmi2_wrapper.c and over the same core
-   (wrapper_core.h: start values, value checks, the FMU-state blob). It refuses what the FMI
+   (wrapper_core.h: start values, value checks, logging, the experiment and step checks, the
+   FMU-state functions and their blob). It refuses what the FMI
    2.0 wrapper refuses, under FMI 3.0's rules: the call sequence (a mask of allowed states per
    function), NULL and bad arguments, NaN/inf and out-of-domain values, write permissions,
    foreign or corrupt FMU states. Co-simulation only, without event mode, clocks,
@@ -79,6 +80,7 @@ static void emit(void *owner, int status, const char *category, const char *mess
 /* The error exit of every function (core_fail): log the cause, move to the error state. */
 #define fail(s, ...) ((fmi3Status)core_fail(&(s)->core, __VA_ARGS__))
 
+/* The memory of the model and of FMU states: FMI 3.0 lends none, so the C library's. */
 static void *host_alloc(void *ctx, size_t n, size_t size) {
     (void)ctx;
     return calloc(n, size);
@@ -228,10 +230,8 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     s->logger = lg;
     s->env = env;
     s->magic = INSTANCE_MAGIC;
-    core_init(&s->core, emit, s, (CoreStates){ ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL }, loggingOn);
-    Host host = { &s->core, core_host_log, host_alloc, host_dealloc };
-    s->core.model = model_new(&host);
-    if (!s->core.model) {
+    const CoreStates states = { ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL, ALL_BUT_FATAL };
+    if (!core_init(&s->core, emit, s, states, loggingOn, host_alloc, host_dealloc)) {
         s->magic = 0;
         free(s->name);
         free(s);
@@ -470,85 +470,40 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
 }
 
 /* ---------------------------------------------------------------- FMU state
-   An FMUState handle is a pointer to a blob (wrapper_core.h), allocated with calloc. Every
-   blob is validated completely before anything changes. */
-
-static fmi3Status read_blob(Instance *s, const char *fn, const unsigned char *p, size_t len, int apply) {
-    char why[MSG_LEN];
-    if (!core_blob_read(&s->core, p, len, ALL_BUT_FATAL, apply, why, sizeof why)) return fail(s, fn, "%s", why);
-    return fmi3OK;
-}
+   The handle is a blob of wrapper_core.c, allocated with calloc. */
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER("fmi3GetFMUState", ALL_BUT_FATAL);
-    if (!FMUState) return fail(s, "fmi3GetFMUState", "FMUState is NULL");
-    if (*FMUState && !core_is_blob(*FMUState))
-        return fail(s, "fmi3GetFMUState", "*FMUState is neither NULL nor a state of this FMU");
-    size_t size = core_blob_size(&s->core);
-    unsigned char *blob = (unsigned char *)calloc(size, 1);
-    if (!blob) return fail(s, "fmi3GetFMUState", "out of memory for %zu bytes", size);
-    core_blob_write(&s->core, blob);
-    free(*FMUState); /* overwrite a previous state, as FMI asks */
-    *FMUState = blob;
-    return fmi3OK;
+    return (fmi3Status)core_get_state(&s->core, "fmi3GetFMUState", FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     ENTER("fmi3SetFMUState", ALL_BUT_FATAL);
-    const unsigned char *p = (const unsigned char *)FMUState;
-    if (!p) return fail(s, "fmi3SetFMUState", "FMUState is NULL");
-    if (!core_is_blob(p)) return fail(s, "fmi3SetFMUState", "not an FMU state of this project (bad magic number)");
-    return read_blob(s, "fmi3SetFMUState", p, core_blob_len(p), 1);
+    return (fmi3Status)core_set_state(&s->core, "fmi3SetFMUState", FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     ENTER("fmi3FreeFMUState", ALL_BUT_FATAL);
-    if (!FMUState) return fail(s, "fmi3FreeFMUState", "FMUState is NULL");
-    if (!*FMUState) return fmi3OK;
-    if (!core_is_blob(*FMUState))
-        return fail(s, "fmi3FreeFMUState", "not an FMU state of this project (bad magic number)");
-    memset(*FMUState, 0, 4); /* a second free of the same handle is then refused, not a double free */
-    free(*FMUState);
-    *FMUState = NULL;
-    return fmi3OK;
+    return (fmi3Status)core_free_state(&s->core, "fmi3FreeFMUState", FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     ENTER("fmi3SerializedFMUStateSize", ALL_BUT_FATAL);
-    if (!FMUState || !size) return fail(s, "fmi3SerializedFMUStateSize", "FMUState or size is NULL");
-    if (!core_is_blob(FMUState))
-        return fail(s, "fmi3SerializedFMUStateSize", "not an FMU state of this project (bad magic number)");
-    *size = core_blob_len(FMUState);
-    return fmi3OK;
+    return (fmi3Status)core_state_size(&s->core, "fmi3SerializedFMUStateSize", FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     ENTER("fmi3SerializeFMUState", ALL_BUT_FATAL);
-    if (!FMUState || !serializedState) return fail(s, "fmi3SerializeFMUState", "FMUState or serializedState is NULL");
-    if (!core_is_blob(FMUState))
-        return fail(s, "fmi3SerializeFMUState", "not an FMU state of this project (bad magic number)");
-    size_t n = core_blob_len(FMUState);
-    if (size < n) return fail(s, "fmi3SerializeFMUState", "buffer of %zu bytes, the state needs %zu", size, n);
-    memcpy(serializedState, FMUState, n);
-    return fmi3OK;
+    return (fmi3Status)core_serialize_state(&s->core, "fmi3SerializeFMUState", FMUState,
+                                             (unsigned char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     ENTER("fmi3DeserializeFMUState", ALL_BUT_FATAL);
-    if (!serializedState || !FMUState)
-        return fail(s, "fmi3DeserializeFMUState", "serializedState or FMUState is NULL");
-    if (*FMUState && !core_is_blob(*FMUState))
-        return fail(s, "fmi3DeserializeFMUState", "*FMUState is neither NULL nor a state of this FMU");
-    fmi3Status st = read_blob(s, "fmi3DeserializeFMUState", serializedState, size, 0);
-    if (st != fmi3OK) return st;
-    unsigned char *blob = (unsigned char *)malloc(size);
-    if (!blob) return fail(s, "fmi3DeserializeFMUState", "out of memory for %zu bytes", size);
-    memcpy(blob, serializedState, size);
-    free(*FMUState);
-    *FMUState = blob;
-    return fmi3OK;
+    return (fmi3Status)core_deserialize_state(&s->core, "fmi3DeserializeFMUState",
+                                             (const unsigned char *)serializedState, size, FMUState);
 }
 
 /* ---------------------------------------------------------------- stepping */

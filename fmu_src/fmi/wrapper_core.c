@@ -46,13 +46,18 @@ void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt,
 
 /* ---------------------------------------------------------------- life cycle */
 
-void core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on) {
+int core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on,
+              void *(*alloc)(void *ctx, size_t n, size_t size), void (*dealloc)(void *ctx, void *p)) {
     c->emit = emit;
     c->owner = owner;
     c->states = states;
     for (int i = 0; i < MODEL_N_LOG_CATEGORIES; i++) c->category_on[i] = logging_on ? 1 : 0;
     core_reset(c);
     c->state = states.instantiated;
+    Host host = { c, core_host_log, alloc, dealloc };
+    c->host = host;
+    c->model = model_new(&c->host);
+    return c->model != NULL;
 }
 
 int core_model_status(Core *c, const char *fn, ModelStatus st) {
@@ -169,7 +174,8 @@ double core_value(const ModelVariables *v, size_t i) {
     return info->type == VT_REAL ? *(const double *)field : (double)*(const int32_t *)field;
 }
 
-/* ---------------------------------------------------------------- FMU-state blob */
+/* ---------------------------------------------------------------- FMU-state blob
+   (the layout is in wrapper_core.h) */
 
 static size_t payload_size(const Core *c) {
     BlobWriter count = { NULL, 0 };
@@ -177,9 +183,9 @@ static size_t payload_size(const Core *c) {
     return 6 * 8 + sizeof(ModelVariables) + count.pos;
 }
 
-size_t core_blob_size(const Core *c) { return BLOB_HEADER_LEN + payload_size(c); }
+static size_t core_blob_size(const Core *c) { return BLOB_HEADER_LEN + payload_size(c); }
 
-void core_blob_write(const Core *c, unsigned char *out) {
+static void core_blob_write(const Core *c, unsigned char *out) {
     size_t payload_len = payload_size(c);
     BlobWriter w = { out, 0 };
     uint32_t magic = BLOB_MAGIC, version = BLOB_VERSION;
@@ -202,13 +208,13 @@ void core_blob_write(const Core *c, unsigned char *out) {
     memcpy(out + BLOB_HEADER_LEN - 8, &sum, 8);
 }
 
-int core_is_blob(const void *p) {
+static int core_is_blob(const void *p) {
     uint32_t magic;
     memcpy(&magic, p, 4);
     return magic == BLOB_MAGIC;
 }
 
-size_t core_blob_len(const void *p) {
+static size_t core_blob_len(const void *p) {
     uint64_t n;
     memcpy(&n, (const unsigned char *)p + 4 + 4 + BLOB_GUID_LEN, 8);
     return BLOB_HEADER_LEN + (size_t)n;
@@ -216,8 +222,8 @@ size_t core_blob_len(const void *p) {
 
 #define REFUSE(...) do { snprintf(why, n, __VA_ARGS__); return 0; } while (0)
 
-int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
-                   char *why, size_t n) {
+static int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
+                          char *why, size_t n) {
     uint32_t magic, version;
     uint64_t payload_len, sum;
     if (len < BLOB_HEADER_LEN) REFUSE("FMU state of %zu bytes is too short", len);
@@ -271,4 +277,78 @@ int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_s
     c->state = state;
     c->outputs_stale = 0;
     return 1;
+}
+
+/* ---------------------------------------------------------------- FMU-state functions */
+
+#define NOT_A_STATE "not an FMU state of this project (bad magic number)"
+/* the handle's argument name, as each standard spells it */
+#if MODEL_FMI_VERSION == 3
+#define ARG "FMUState"
+#else
+#define ARG "FMUstate"
+#endif
+
+/* Validate a blob; with apply, make it c's state. */
+static int read_state(Core *c, const char *fn, const unsigned char *p, size_t len, int apply) {
+    char why[CORE_MSG_LEN];
+    if (!core_blob_read(c, p, len, c->states.resumable, apply, why, sizeof why)) return core_fail(c, fn, "%s", why);
+    return MODEL_OK;
+}
+
+int core_get_state(Core *c, const char *fn, void **state) {
+    if (!state) return core_fail(c, fn, ARG " is NULL");
+    if (*state && !core_is_blob(*state)) return core_fail(c, fn, "*" ARG " is neither NULL nor a state of this FMU");
+    size_t size = core_blob_size(c);
+    unsigned char *blob = (unsigned char *)c->host.alloc(c, size, 1);
+    if (!blob) return core_fail(c, fn, "out of memory for %zu bytes", size);
+    core_blob_write(c, blob);
+    if (*state) c->host.dealloc(c, *state); /* overwrite a previous state, as FMI asks */
+    *state = blob;
+    return MODEL_OK;
+}
+
+int core_set_state(Core *c, const char *fn, const void *state) {
+    if (!state) return core_fail(c, fn, ARG " is NULL");
+    if (!core_is_blob(state)) return core_fail(c, fn, NOT_A_STATE);
+    return read_state(c, fn, (const unsigned char *)state, core_blob_len(state), 1);
+}
+
+int core_free_state(Core *c, const char *fn, void **state) {
+    if (!state) return core_fail(c, fn, ARG " is NULL");
+    if (!*state) return MODEL_OK;
+    if (!core_is_blob(*state)) return core_fail(c, fn, NOT_A_STATE);
+    memset(*state, 0, 4); /* a second free of the same handle is then refused, not a double free */
+    c->host.dealloc(c, *state);
+    *state = NULL;
+    return MODEL_OK;
+}
+
+int core_state_size(Core *c, const char *fn, const void *state, size_t *size) {
+    if (!state || !size) return core_fail(c, fn, ARG " or size is NULL");
+    if (!core_is_blob(state)) return core_fail(c, fn, NOT_A_STATE);
+    *size = core_blob_len(state);
+    return MODEL_OK;
+}
+
+int core_serialize_state(Core *c, const char *fn, const void *state, unsigned char *out, size_t size) {
+    if (!state || !out) return core_fail(c, fn, ARG " or serializedState is NULL");
+    if (!core_is_blob(state)) return core_fail(c, fn, NOT_A_STATE);
+    size_t n = core_blob_len(state);
+    if (size < n) return core_fail(c, fn, "buffer of %zu bytes, the state needs %zu", size, n);
+    memcpy(out, state, n);
+    return MODEL_OK;
+}
+
+int core_deserialize_state(Core *c, const char *fn, const unsigned char *in, size_t size, void **state) {
+    if (!in || !state) return core_fail(c, fn, "serializedState or " ARG " is NULL");
+    if (*state && !core_is_blob(*state)) return core_fail(c, fn, "*" ARG " is neither NULL nor a state of this FMU");
+    int st = read_state(c, fn, in, size, 0);
+    if (st != MODEL_OK) return st;
+    unsigned char *blob = (unsigned char *)c->host.alloc(c, size, 1);
+    if (!blob) return core_fail(c, fn, "out of memory for %zu bytes", size);
+    memcpy(blob, in, size);
+    if (*state) c->host.dealloc(c, *state);
+    *state = blob;
+    return MODEL_OK;
 }

@@ -18,6 +18,7 @@ typedef void (*CoreEmit)(void *owner, int status, const char *category, const ch
 /* The wrapper's bits for the states the core acts on. */
 typedef struct {
     uint64_t instantiated, init, error, fatal;
+    uint64_t resumable; /* the states an FMU state may hold: every one but fatal */
 } CoreStates;
 
 /* The instance data that does not depend on the FMI version. `state` is the wrapper's
@@ -35,11 +36,14 @@ typedef struct {
     CoreEmit emit;
     void *owner;
     CoreStates states;
+    Host host; /* what the model and the FMU states get: logging through the core, the wrapper's memory */
 } Core;
 
-/* A new instance's core: how it logs, its state bits, every log category on or off, start
-   values, in the instantiated state. The wrapper then creates the model (it lends the memory). */
-void core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on);
+/* A new instance's core: how it logs, its state bits, every log category on or off, the
+   memory functions (ctx: the Core), start values, in the instantiated state; then the model.
+   Returns 0 if the model could not be created (out of memory). */
+int core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int logging_on,
+              void *(*alloc)(void *ctx, size_t n, size_t size), void (*dealloc)(void *ctx, void *p));
 
 /* Logging, the same for both versions: errors and warnings always (an error status must come
    with its cause), the other categories only when the importer switched them on. */
@@ -95,22 +99,21 @@ int core_time_matches(double a, double b);
 /* The value of row i of the variable table in v, as a double (Integer and Boolean widened). */
 double core_value(const ModelVariables *v, size_t i);
 
-/* FMU-state blob:
+/* The FMU-state functions of both versions, named fn in their messages. A handle is a pointer
+   to a blob, allocated with the Host's memory:
      u32 magic | u32 format version | MODEL_GUID (40 bytes, zero-padded) | u64 payload length |
      u64 FNV-1a checksum of the payload | payload
    payload: u64 wrapper state | f64 time | f64 start | f64 stop | u64 stop defined |
             u64 sizeof(ModelVariables) | ModelVariables | the model's share.
-   MODEL_GUID differs between the FMI 2.0 and FMI 3.0 builds of a model, so a state of one is
-   refused by the other. */
-size_t core_blob_size(const Core *c);
-void core_blob_write(const Core *c, unsigned char *out); /* out holds core_blob_size(c) bytes */
-int core_is_blob(const void *p);                          /* p has at least 4 readable bytes */
-size_t core_blob_len(const void *p);                      /* of a blob that core_is_blob */
-
-/* Validate a blob of len bytes completely: header, checksum, a wrapper state inside
-   valid_states, every variable inside its domain, the model's share. With apply, then make
-   it c's state. Returns 1 on success; else 0, the cause in why, and c unchanged. */
-int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
-                   char *why, size_t n);
+   Every blob is validated completely (header, checksum, a wrapper state among
+   states.resumable, every variable inside its domain, the model's share) before anything
+   changes. MODEL_GUID differs between the FMI 2.0 and FMI 3.0 builds of a model, so a state
+   of one is refused by the other. */
+int core_get_state(Core *c, const char *fn, void **state);      /* *state: NULL, or one to overwrite */
+int core_set_state(Core *c, const char *fn, const void *state);
+int core_free_state(Core *c, const char *fn, void **state);
+int core_state_size(Core *c, const char *fn, const void *state, size_t *size);
+int core_serialize_state(Core *c, const char *fn, const void *state, unsigned char *out, size_t size);
+int core_deserialize_state(Core *c, const char *fn, const unsigned char *in, size_t size, void **state);
 
 #endif /* WRAPPER_CORE_H */
