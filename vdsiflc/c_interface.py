@@ -13,7 +13,6 @@ same for both.
 from __future__ import annotations
 
 import math
-import re
 
 from vdsiflc.fmu_declaration import ModelDeclaration, Variable
 
@@ -39,15 +38,12 @@ def _c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-_INDEXED = re.compile(r"^(\w+)\[([0-9,]+)\]$")
-
-
 def _member(v: Variable) -> str:
     """The C member that holds v: `k`, or `A[0][1]` for the structured name `A[1,2]`."""
-    m = _INDEXED.match(v.name)
-    if not m:
+    if not v.indexed:
         return v.name
-    return m.group(1) + "".join(f"[{int(i) - 1}]" for i in m.group(2).split(","))
+    base, index = v.indexed
+    return base + "".join(f"[{i - 1}]" for i in index)
 
 
 def _struct_fields(decl: ModelDeclaration) -> list[str]:
@@ -56,16 +52,15 @@ def _struct_fields(decl: ModelDeclaration) -> list[str]:
     fields, seen = [], set()
     for v in decl.variables:
         unit = f" [{v.unit}]" if v.unit else ""
-        m = _INDEXED.match(v.name)
-        if not m:
+        if not v.indexed:
             fields.append(f"    {_C_TYPES[v.type]} {v.name}; /* {v.causality}{unit}: {v.description} */")
             continue
-        base = m.group(1)
+        base = v.indexed[0]
         if base in seen:
             continue
         seen.add(base)
-        group = [w for w in decl.variables if (g := _INDEXED.match(w.name)) and g.group(1) == base]
-        indices = [tuple(int(i) for i in _INDEXED.match(w.name).group(2).split(",")) for w in group]
+        group = [w for w in decl.variables if w.indexed and w.indexed[0] == base]
+        indices = [w.indexed[1] for w in group]
         dims = [max(ix[d] for ix in indices) for d in range(len(indices[0]))]
         if len(set(indices)) != math.prod(dims) or len({w.type for w in group}) != 1 \
                 or any(len(ix) != len(dims) or min(ix) < 1 for ix in indices):

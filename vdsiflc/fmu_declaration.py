@@ -40,6 +40,7 @@ _TYPES = ("Real", "Integer", "Boolean")
 _CAUSALITIES = ("parameter", "input", "output", "local")
 _VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
+_INDEXED = re.compile(r"^(\w+)\[([0-9,]+)\]$")
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,12 @@ class Variable:
                 raise ValueError(f"{self.name}: start value {self.start} is not finite")
             if not self.in_range(start):
                 raise ValueError(f"{self.name}: start value {self.start} is outside {self.domain_text()}")
+
+    @property
+    def indexed(self) -> tuple[str, tuple[int, ...]] | None:
+        """("A", (1, 2)) for the structured name A[1,2] (1-based indices); None for a plain name."""
+        m = _INDEXED.match(self.name)
+        return (m.group(1), tuple(int(i) for i in m.group(2).split(","))) if m else None
 
     @property
     def c_name(self) -> str:
@@ -162,10 +169,10 @@ class ModelDeclaration:
         variability, unit, display unit and range."""
         layout = {}
         for base, description in self.arrays:
-            members = [(i, v) for i, v in enumerate(self.variables) if v.name.startswith(base + "[")]
+            members = [(i, v) for i, v in enumerate(self.variables) if v.indexed and v.indexed[0] == base]
             if not members:
                 raise ValueError(f"{self.model_identifier}: array {base!r} has no elements")
-            indices = [tuple(int(k) for k in v.name[len(base) + 1:-1].split(",")) for _, v in members]
+            indices = [v.indexed[1] for _, v in members]
             shape = tuple(max(ix[d] for ix in indices) for d in range(len(indices[0])))
             expected = sorted(indices)  # row-major: lexicographic order of the index tuples
             first = members[0][0]
