@@ -148,3 +148,23 @@ def refused(s, call, *words):
     for w in words:
         assert w in text, (w, text)
     return text
+
+
+def run_mission(unzipdir, md, n, h, params=None, start=0.0):
+    """Step the mission source n times by h; entry k of each returned array is the output at
+    t_k = start + k h (entry 0: after initialisation)."""
+    s = Slave(str(unzipdir), md)
+    try:
+        s.set(**(params or {}))
+        s.fmu.setupExperiment(startTime=start)
+        s.fmu.enterInitializationMode()
+        s.fmu.exitInitializationMode()
+        vrs = [s.vr["z_ref"], s.vr["strong"]]
+        rec = np.empty((n + 1, 2))
+        rec[0] = s.fmu.getReal(vrs)
+        for i in range(n):
+            s.fmu.doStep(currentCommunicationPoint=start + i * h, communicationStepSize=h)
+            rec[i + 1] = s.fmu.getReal(vrs)
+        return {"z_ref": rec[:, 0], "strong": rec[:, 1], "t": start + h * np.arange(n + 1)}
+    finally:
+        s.free()

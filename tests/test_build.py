@@ -14,7 +14,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
-from fmu_driver import run_controller, run_plant
+from fmu_driver import run_controller, run_plant, run_mission
 from vdsiflc import c_interface
 from vdsiflc.builder import build_fmu, win64_compiler
 from vdsiflc.declarations import ALL, CONTROLLER
@@ -57,6 +57,8 @@ def _signature_run(ident, unzipdir, md):
     if ident == "vdsiflc_controller":
         z = 20 * (1 - np.exp(-0.1 * np.arange(500) * 0.01))
         return run_controller(unzipdir, md, 20.0, z)
+    if ident == "vdsiflc_mission":  # the paper mission's breakpoints, stepped across all of them
+        return run_mission(unzipdir, md, 1440, 1.0)
     return run_plant(unzipdir, md, np.sin(0.01 * np.arange(500)), 0.01, strong=1.0)
 
 

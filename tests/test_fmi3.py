@@ -13,12 +13,13 @@ from fmpy import extract, read_model_description
 from fmpy.validation import validate_fmu
 
 from vdsiflc.builder import build_all, fmu_path, fmu_platforms, win64_compiler
+from vdsiflc.declarations import ALL
 from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV, B_DSRV, PLANT
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.scenario import load_scenario
 
-MODELS = ("vdsiflc_controller", "vdsiflc_plant")
+MODELS = ("vdsiflc_controller", "vdsiflc_plant", "vdsiflc_mission")
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +36,8 @@ def test_fmpy_validates_the_fmi3_fmu_and_simulates_it_with_its_defaults(fmus, fm
     assert fmpy.platform_tuple in platforms
     if win64_compiler():
         assert "x86_64-windows" in platforms
-    result = fmpy.simulate_fmu(str(fmu))  # DefaultExperiment: 120 s; fmpy picks its output interval
-    assert result["time"][-1] == 120.0 and np.all(np.isfinite(result[result.dtype.names[1]]))
+    result = fmpy.simulate_fmu(str(fmu))  # its DefaultExperiment; fmpy picks its output interval
+    assert result["time"][-1] == ALL[model].default_stop and np.all(np.isfinite(result[result.dtype.names[1]]))
     reference = fmpy.simulate_fmu(str(fmus[model]))
     for name in reference.dtype.names:
         np.testing.assert_array_equal(result[name], reference[name], err_msg=name)
@@ -105,23 +106,26 @@ def loop_signals():
     out = {}
     for name in ("tuning", "paper_mission"):
         sc = load_scenario(name)
-        with DepthLoop(record=["z_ref", "strong", "plant.z", "controller.u"]) as loop:
+        with DepthLoop(record=["mission.z_ref", "mission.strong", "plant.z", "controller.u"]) as loop:
             out[name] = (sc, loop.run(sc))
     return out
 
 
-@pytest.mark.parametrize("scenario", ["tuning", "paper_mission"])
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model,scenario", [
+    (m, s) for m in MODELS for s in ("tuning", "paper_mission")
+    if not (m == "vdsiflc_mission" and s == "tuning")])  # the mission's first change is at 200 s
 def test_alone_in_fmpy_fmi3_and_fmi2_give_the_same_bits(fmus, fmus3, loop_signals, scenario, model):
     sc, loop = loop_signals[scenario]
     if model == "vdsiflc_controller":
-        signals, outputs = _signals(loop, {"z_ref": "z_ref", "plant.z": "z"}), ["u", "e", "alpha", "scale", "y_flc"]
+        signals, outputs = _signals(loop, {"mission.z_ref": "z_ref", "plant.z": "z"}), ["u", "e", "alpha", "scale", "y_flc"]
         start = {"z_initial": sc.z_initial}
         intervals = (0.01, 0.05)  # H = h, and H = 5 h: five samples per step
-    else:
-        signals, outputs = _signals(loop, {"controller.u": "u", "strong": "strong"}), ["z", "w", "q", "theta", "d"]
+    elif model == "vdsiflc_plant":
+        signals, outputs = _signals(loop, {"controller.u": "u", "mission.strong": "strong"}), ["z", "w", "q", "theta", "d"]
         start = {"seed": sc.seed}
         intervals = (0.01,)
+    else:  # the mission source has no inputs; its defaults are the paper mission
+        signals, outputs, start, intervals = None, ["z_ref", "strong"], {}, (0.01, 0.3)
     for interval in intervals:
         runs = [fmpy.simulate_fmu(str(f[model]), stop_time=sc.stop_time, output_interval=interval, input=signals,
                                   output=outputs, start_values=start) for f in (fmus, fmus3)]
@@ -144,7 +148,7 @@ def test_closed_loop_fmi3_fmi2_and_mixed_give_the_same_bits(scenario, method):
         for name in run.dtype.names:
             np.testing.assert_array_equal(run[name], runs["2"][name], err_msg=f"{label} {name}")
     # a loop that does its job: the last reference is reached
-    assert abs(runs["2"]["plant.z"][-1] - runs["2"]["z_ref"][-1]) < 0.5
+    assert abs(runs["2"]["plant.z"][-1] - runs["2"]["mission.z_ref"][-1]) < 0.5
 
 
 def test_closed_loop_with_a_master_step_of_five_samples_is_the_same_in_both_versions():

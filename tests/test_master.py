@@ -113,18 +113,26 @@ def test_runs_repeat_exactly_on_reused_instances(fmus):
 
 
 def test_ssd_file_means_the_same_as_the_python_system(fmus):
+    """models/uuv_depth_loop.ssd (the mission FMU inside) against the Python system whose
+    system inputs carry the same signals as master-side Timelines (REF, GATE)."""
     from_file = read_ssd(SSD, fmu_dir=fmus["vdsiflc_controller"].parent)
-    assert set(from_file.components) == {"controller", "plant"}
+    assert list(from_file.components) == ["controller", "plant", "mission"] and from_file.inputs == {}
     assert {(c.source, c.target) for c in from_file.connections} == {
-        (("controller", "u"), ("plant", "u")), (("plant", "z"), ("controller", "z"))}
-    assert from_file.inputs == {"z_ref": [("controller", "z_ref")], "strong": [("plant", "strong")]}
+        (("controller", "u"), ("plant", "u")), (("plant", "z"), ("controller", "z")),
+        (("mission", "z_ref"), ("controller", "z_ref")), (("mission", "strong"), ("plant", "strong"))}
     assert from_file.components["controller"].start_values["k"] == 1.5124
     from_file.components["controller"].start_values["h"] = 0.01
     from_file.components["plant"].start_values["seed"] = 4
-    kw = dict(inputs={"z_ref": REF, "strong": GATE}, record=RECORD)
-    np.testing.assert_array_equal(simulate(from_file, 20.0, 0.01, **kw)["plant.z"],
-                                  simulate(depth_loop(fmus, **read_ssv(SSD.parent / "parameters/pareto1_vdsiflc.ssv")),
-                                           20.0, 0.01, **kw)["plant.z"])
+    from_file.components["mission"].start_values.update({
+        "n_ref": 2, "ref_time[1]": 0.0, "ref_depth[1]": 20.0, "ref_time[2]": 30.0, "ref_depth[2]": 35.0,
+        "n_windows": 1, "window_start[1]": 40.0, "window_end[1]": 50.0})
+    ours = simulate(from_file, 60.0, 0.01, record=["mission.z_ref", "mission.strong", *RECORD])
+    python = simulate(depth_loop(fmus, **read_ssv(SSD.parent / "parameters/pareto1_vdsiflc.ssv")), 60.0, 0.01,
+                      inputs={"z_ref": REF, "strong": GATE}, record=["z_ref", "strong", *RECORD])
+    np.testing.assert_array_equal(ours["mission.z_ref"], python["z_ref"])
+    np.testing.assert_array_equal(ours["mission.strong"], python["strong"])
+    for name in RECORD:
+        np.testing.assert_array_equal(ours[name], python[name], err_msg=name)
 
 
 def test_ssv_round_trip_and_schema(tmp_path):

@@ -43,8 +43,8 @@ def test_mission_metrics_per_block_and_window():
     z = np.where(t < 100, 20 * (1 - np.exp(-t / 4)), 20 + 20 * (1 - np.exp(-(t - 100) / 8)))
     z = z + np.where((t > 60) & (t < 70), 3.0, 0.0)  # internal wave pushes the depth
     q = np.where((t > 60) & (t < 70), 0.2, 0.0) + np.where(np.abs(t - 100.5) < 0.5, -0.7, 0.0)
-    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "z_ref", "plant.z", "plant.q", "plant.theta")])
-    r["time"], r["z_ref"], r["plant.z"], r["plant.q"] = t, np.where(t < 100, 20.0, 40.0), z, q
+    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "mission.z_ref", "plant.z", "plant.q", "plant.theta")])
+    r["time"], r["mission.z_ref"], r["plant.z"], r["plant.q"] = t, np.where(t < 100, 20.0, 40.0), z, q
     m = mission_metrics(r, sc)
     # block 1: the step response ends where the internal wave begins (60 s)
     assert m["blocks"][0]["settling_time"] == pytest.approx(4 * math.log(50), abs=2 * DT)

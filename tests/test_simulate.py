@@ -23,7 +23,7 @@ def test_writes_results_figure_and_metrics(paper_run):
     out, proc = paper_run
     result = read_csv(str(out / "results.csv"))
     assert result.dtype.names[0] == "time" and len(result) == 144001
-    assert {"z_ref", "plant.z", "plant.q", "plant.theta", "controller.u"} <= set(result.dtype.names)
+    assert {"mission.z_ref", "plant.z", "plant.q", "plant.theta", "controller.u"} <= set(result.dtype.names)
     assert (out / "mission.png").stat().st_size > 50_000
     assert str(out / "metrics.json") in proc.stdout
     assert "38.01" in proc.stdout  # the paper's settling time printed next to ours

@@ -1,7 +1,8 @@
 """The UUV depth loop (models/uuv_depth_loop.ssd) run through cosim on a scenario.
 
 `DepthLoop` keeps one `cosim.Simulation` (instances made once) and runs it with per-run start
-values: the controller's parameters and the scenario's plant values. The communication step
+values: the controller's parameters and the scenario's mission breakpoints and plant values
+(`scenario_start_values`). The communication step
 is the master's choice; the controller keeps its own sample period `h` (default 0.01 s) and
 takes every sample due within a step (docs/fmus.md). Each FMU can be run as FMI 2.0 (the
 default) or FMI 3.0: the same model, the same numbers.
@@ -19,11 +20,11 @@ from vdsiflc.scenario import MODELS, Scenario
 
 SSD = MODELS / "uuv_depth_loop.ssd"
 PARAMETERS = MODELS / "parameters"
-RECORD = ["z_ref", "strong", "plant.z", "plant.w", "plant.q", "plant.theta", "plant.d",
+RECORD = ["mission.z_ref", "mission.strong", "plant.z", "plant.w", "plant.q", "plant.theta", "plant.d",
           "controller.u", "controller.alpha", "controller.scale"]
 
 
-FmiVersions = int | dict[str, int]  # one FMI version for both FMUs, or {"controller": 3, "plant": 2}
+FmiVersions = int | dict[str, int]  # one FMI version for every FMU, or {"controller": 3, "plant": 2, ...}
 
 
 def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2) -> System:
@@ -40,7 +41,7 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
     for name, comp in list(system.components.items()):
         fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, versions.get(name, 2))
         system.components[name] = Component(name, fmu, comp.start_values)
-    system.order = ["controller", "plant"]  # controller first: zero delay (README, Timing)
+    system.order = ["controller", "plant", "mission"]  # the file's order (docs/fmus.md, Timing)
     return system
 
 
@@ -67,7 +68,18 @@ def default_parameters() -> dict:
 
 def qualified(values: dict) -> dict:
     """{'k': 1} -> {'controller.k': 1}; names with a component prefix stay as they are."""
-    return {k if k.startswith(("controller.", "plant.")) else f"controller.{k}": v for k, v in values.items()}
+    return {k if k.startswith(("controller.", "plant.", "mission.")) else f"controller.{k}": v
+            for k, v in values.items()}
+
+
+def scenario_start_values(scenario: Scenario, parameters: dict | None = None, plant: dict | None = None) -> dict:
+    """'component.name' -> value: the scenario's mission, plant and z_initial, then the plant
+    values and the controller parameters given."""
+    return {"controller.z_initial": scenario.z_initial,
+            **{f"mission.{k}": v for k, v in scenario.mission_start_values().items()},
+            **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
+            **{f"plant.{k}": v for k, v in (plant or {}).items()},
+            **qualified(parameters or {})}
 
 
 class DepthLoop:
@@ -78,11 +90,8 @@ class DepthLoop:
                               record_every=record_every)
 
     def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None):
-        values = {"controller.z_initial": scenario.z_initial,
-                  **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
-                  **{f"plant.{k}": v for k, v in (plant or {}).items()},
-                  **qualified(parameters or {})}
-        return self.sim.run(scenario.stop_time, inputs=scenario.inputs, start_values=values, progress=progress)
+        return self.sim.run(scenario.stop_time, start_values=scenario_start_values(scenario, parameters, plant),
+                            progress=progress)
 
     def close(self) -> None:
         self.sim.close()

@@ -51,9 +51,9 @@ def extremum(t, x, a: float, b: float) -> float:
 
 def mission_metrics(result, scenario) -> dict:
     """Per-block settling time and extrema, mission ITAE, ISE of q per internal-wave window,
-    from a result with columns time, z_ref, plant.z, plant.q, plant.theta."""
+    from a result with columns time, mission.z_ref, plant.z, plant.q, plant.theta."""
     t = result["time"]
-    e = result["z_ref"] - result["plant.z"]
+    e = result["mission.z_ref"] - result["plant.z"]
     theta_deg = np.degrees(result["plant.theta"])
     blocks = []
     for b in scenario.blocks:

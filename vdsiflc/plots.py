@@ -16,7 +16,7 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
     pitch rate), with the order and the scale factor in the lowest panels; one line per run."""
     fig, axes = plt.subplots(6, 1, figsize=(11, 14), sharex=True)
     first = next(iter(runs.values()))
-    axes[0].plot(first["time"], first["z_ref"], "k--", lw=1, label="reference")
+    axes[0].plot(first["time"], first["mission.z_ref"], "k--", lw=1, label="reference")
     for label, r in runs.items():
         t = r["time"]
         axes[0].plot(t, r["plant.z"], lw=1, label=label)
@@ -45,9 +45,9 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
 
 
 def _windows(r: np.ndarray) -> list[tuple[float, float]]:
-    if "strong" not in r.dtype.names:
+    if "mission.strong" not in r.dtype.names:
         return []
-    on = r["strong"] > 0
+    on = r["mission.strong"] > 0
     edges = np.flatnonzero(np.diff(on.astype(int)))
     t = r["time"]
     starts = [t[i + 1] for i in edges if not on[i]]

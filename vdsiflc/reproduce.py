@@ -61,7 +61,7 @@ def _wave_figure(r, path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     axes[0].plot(r["time"], r["plant.d_wave"], lw=0.6)
     axes[0].set_ylabel("conventional wave [m/s]")
-    axes[1].plot(r["time"], r["strong"] * r["plant.d_strong"], lw=0.6, color="tab:red")
+    axes[1].plot(r["time"], r["mission.strong"] * r["plant.d_strong"], lw=0.6, color="tab:red")
     axes[1].set_ylabel("internal wave (gated) [m/s]")
     axes[1].set_xlabel("time [s]")
     for ax in axes:
@@ -280,4 +280,4 @@ def _step_summary(r, scenario) -> dict:
     early = (r["time"] > 0.015) & (r["time"] < 2.0)  # after the first command, for 2 s
     return {"settling_time": m["settling_time"], "q_extremum": m["q_extremum"],
             "reverses": bool(np.min(r["controller.u"][early]) < 0),
-            "final_error": float(r["z_ref"][-1] - r["plant.z"][-1])}
+            "final_error": float(r["mission.z_ref"][-1] - r["plant.z"][-1])}

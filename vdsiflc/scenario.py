@@ -1,6 +1,6 @@
 """Mission scenarios (models/scenarios/*.toml): the reference profile, the internal-wave
-windows, the sea's seed and plant start values. The scenario drives the master's system
-inputs z_ref and strong."""
+windows, the sea's seed and plant start values. A scenario is start values: the mission
+FMU's breakpoints (`mission_start_values`), the plant's and the controller's z_initial."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.signals import Timeline
+from vdsiflc.declarations.mission import CAPACITY
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SCENARIOS = MODELS / "scenarios"
@@ -45,22 +46,34 @@ class Scenario:
         for a, b in self.windows:
             if not 0 <= a < b <= self.stop_time:
                 raise ValueError(f"scenario {self.name}: internal-wave window [{a}, {b}] is outside the mission")
+        if any(before[1] > after[0] for before, after in zip(self.windows, self.windows[1:])):
+            raise ValueError(f"scenario {self.name}: internal-wave windows must be in order and must not overlap")
+        for what, n in (("reference breakpoints", len(self.times)), ("internal-wave windows", len(self.windows))):
+            if n > CAPACITY:
+                raise ValueError(f"scenario {self.name}: {n} {what}; the mission FMU holds at most {CAPACITY}")
 
     @property
     def reference(self) -> Timeline:
+        """z_ref as a master's signal (what the mission FMU outputs; for tests and benchmarks
+        that drive the FMUs without it)."""
         return Timeline(self.times, self.depths)
 
     @property
     def strong(self) -> Timeline:
         times, values = [0.0], [0.0]
-        for a, b in sorted(self.windows):
+        for a, b in self.windows:
             times += [a, b]
             values += [1.0, 0.0]
         return Timeline(tuple(times), tuple(values))
 
-    @property
-    def inputs(self) -> dict[str, Timeline]:
-        return {"z_ref": self.reference, "strong": self.strong}
+    def mission_start_values(self) -> dict:
+        """The mission FMU's parameters for this scenario (entries beyond the counts are unused)."""
+        values: dict = {"n_ref": len(self.times), "n_windows": len(self.windows)}
+        for k, (t, z) in enumerate(zip(self.times, self.depths), start=1):
+            values[f"ref_time[{k}]"], values[f"ref_depth[{k}]"] = t, z
+        for k, (a, b) in enumerate(self.windows, start=1):
+            values[f"window_start[{k}]"], values[f"window_end[{k}]"] = a, b
+        return values
 
     @property
     def blocks(self) -> list[Block]:
@@ -88,7 +101,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             stop_time=float(data["stop_time"]), seed=int(data.get("seed", 1)),
             times=tuple(map(float, data["reference"]["times"])),
             depths=tuple(map(float, data["reference"]["depths"])),
-            windows=tuple(tuple(map(float, w)) for w in data.get("internal_waves", {}).get("windows", [])),
+            windows=tuple(sorted(tuple(map(float, w)) for w in data.get("internal_waves", {}).get("windows", []))),
             plant=dict(data.get("plant", {})), z_initial=float(data.get("z_initial", 0.0)))
     except KeyError as exc:
         raise ValueError(f"{path}: missing {exc}") from exc

@@ -22,7 +22,7 @@ from vdsiflc.scenario import load_scenario
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
 
-RECORD = ["z_ref", "plant.z", "plant.q", "plant.theta"]
+RECORD = ["mission.z_ref", "plant.z", "plant.q", "plant.theta"]
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,7 @@ class CandidateEvaluator:
             # the FMU's own first error message says why; the master's line says where
             cause = next((line for line in exc.log if line.startswith("[Error]")), "")
             return self.penalised(f"run failed: {str(exc).splitlines()[0]}" + (f": {cause}" if cause else ""))
-        error = result["z_ref"] - result["plant.z"]
+        error = result["mission.z_ref"] - result["plant.z"]
         bound = self.config.penalty_for("max_depth_error")
         if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
             return self.penalised(f"diverged: |z_ref - z| reached {np.max(np.abs(error)):.3g} m (bound {bound:g} m)")
