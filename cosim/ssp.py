@@ -1,4 +1,4 @@
-"""SSP 1.0 files: system structure (.ssd) and parameter values (.ssv).
+"""SSP 1.0 files: system structure (.ssd), parameter values (.ssv) and .ssp archives.
 
 Parsed with lxml (what fmpy itself uses) and validated against the SSP 1.0 schemas that
 fmpy ships, so a file another SSP tool wrote (OMSimulator, the SSP examples) reads the same,
@@ -8,23 +8,40 @@ ParameterBindings (an external .ssv via `source`, or inline ParameterValues) on 
 and on the system (there, names are 'component.parameter', as OMSimulator writes them).
 Anything else that would change the meaning (transformations, nested systems, system outputs
 or parameters) is reported as unsupported rather than ignored.
+
+The DefaultExperiment gives the start and stop time; the fixed communication step is read
+from the vendor annotations that the fixed-step masters use (and `write_ssd` writes both):
+libcosim's `osp:FixedStepAlgorithm baseStepSize` in the DefaultExperiment and OMSimulator's
+`oms:FixedStepMaster stepSize` on the system. An .ssp archive (`read_ssp`, `write_ssp`) is a
+zip of SystemStructure.ssd and resources/ (the FMUs and one .ssv per component).
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
+import os
+import tempfile
+import zipfile
+from pathlib import Path, PurePosixPath
 
 import fmpy.ssp.ssd as fmpy_ssd
 from lxml import etree
 
-from cosim.system import Component, Connection, System, SystemDescriptionError
+from cosim.system import Component, Connection, Experiment, System, SystemDescriptionError, kind
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
 }
+# The vendor annotations of the two fixed-step SSP masters we write for (their own namespaces).
+OSP = "com.opensimulationplatform"
+OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OMS = "org.openmodelica"
+OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+SSD_NAME = "SystemStructure.ssd"
+FILE_PROBLEM = "the system file cannot be used"
+_ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # fixed, so that the same system gives the same archive
 _SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 _TYPES = ("Real", "Integer", "Boolean")
 
@@ -33,11 +50,12 @@ def _parse(path: Path, schema: str, validate: bool) -> etree._Element:
     try:
         tree = etree.parse(str(path))
     except (OSError, etree.XMLSyntaxError) as exc:
-        raise SystemDescriptionError([f"{path}: cannot be read as XML ({exc})"]) from exc
+        raise SystemDescriptionError([f"{path}: cannot be read as XML ({exc})"], FILE_PROBLEM) from exc
     if validate:
         xsd = etree.XMLSchema(file=str(_SCHEMA_DIR / schema))
         if not xsd.validate(tree):
-            raise SystemDescriptionError([f"{path}:{e.line}: {e.message}" for e in xsd.error_log])
+            raise SystemDescriptionError([f"{path}:{e.line}: {e.message}" for e in xsd.error_log],
+                                         "the file is not valid SSP 1.0")
     return tree.getroot()
 
 
@@ -51,7 +69,7 @@ def _value(type_: str, text: str, where: str) -> float | int | bool:
             raise ValueError(text)
         return text in ("true", "1")
     except (TypeError, ValueError) as exc:
-        raise SystemDescriptionError([f"{where}: {text!r} is not a valid {type_}"]) from exc
+        raise SystemDescriptionError([f"{where}: {text!r} is not a valid {type_}"], FILE_PROBLEM) from exc
 
 
 def _parameter_set(element: etree._Element, where: str) -> dict[str, float | int | bool]:
@@ -64,7 +82,8 @@ def _parameter_set(element: etree._Element, where: str) -> dict[str, float | int
                 values[name] = _value(type_, typed.get("value"), f"{where}: parameter {name}")
                 break
         else:
-            raise SystemDescriptionError([f"{where}: parameter {name} has no Real, Integer or Boolean value"])
+            raise SystemDescriptionError([f"{where}: parameter {name} has no Real, Integer or Boolean value"],
+                                         FILE_PROBLEM)
     return values
 
 
@@ -77,6 +96,12 @@ def read_ssv(path: str | Path, validate: bool = True) -> dict[str, float | int |
 def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str = "parameters",
               description: str | None = None) -> Path:
     """Write values as an SSP 1.0 parameter set (bool -> Boolean, int -> Integer, else Real)."""
+    path = Path(path)
+    path.write_bytes(_ssv_xml(values, name, description))
+    return path
+
+
+def _ssv_xml(values: dict[str, float | int | bool], name: str, description: str | None = None) -> bytes:
     root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version="1.0", name=name)
     if description:
         root.set("description", description)
@@ -91,9 +116,7 @@ def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str
             if not math.isfinite(float(value)):
                 raise ValueError(f"parameter {key} = {value} is not finite")
             etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=repr(float(value)))
-    path = Path(path)
-    path.write_bytes(etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True))
-    return path
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
 def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool = True) -> System:
@@ -160,6 +183,210 @@ def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool
         else:
             system.connections.append(Connection((start_el, start), (end_el, end)))
 
+    system.experiment = _experiment(root, sys_el, path, problems)
     if problems:
-        raise SystemDescriptionError(problems)
+        raise SystemDescriptionError(problems, FILE_PROBLEM)
     return system
+
+
+def _annotation(parent: etree._Element, type_: str) -> etree._Element | None:
+    for a in parent.findall("ssd:Annotations/ssc:Annotation", NS):
+        if a.get("type") == type_:
+            return a
+    return None
+
+
+def _number(text: str | None, where: str, problems: list[str], positive: bool = False) -> float | None:
+    if text is None:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or (positive and value <= 0):
+        problems.append(f"{where} = {text!r} is not a {'positive ' if positive else ''}number")
+        return None
+    return value
+
+
+def _experiment(root, sys_el, path: Path, problems: list[str]) -> Experiment:
+    """DefaultExperiment's times and the fixed step of the OSP and OpenModelica annotations."""
+    de = root.find("ssd:DefaultExperiment", NS)
+    start = stop = None
+    steps = {}
+    if de is not None:
+        start = _number(de.get("startTime"), f"{path}: DefaultExperiment startTime", problems)
+        stop = _number(de.get("stopTime"), f"{path}: DefaultExperiment stopTime", problems)
+        osp = _annotation(de, OSP)
+        algorithm = osp.find(f"{{{OSP_NS}}}Algorithm/{{{OSP_NS}}}FixedStepAlgorithm") if osp is not None else None
+        if algorithm is not None:
+            steps["osp:FixedStepAlgorithm baseStepSize"] = _number(
+                algorithm.get("baseStepSize"), f"{path}: osp:FixedStepAlgorithm baseStepSize", problems, True)
+    oms = _annotation(sys_el, OMS)
+    master = oms.find(f"{{{OMS_NS}}}Annotations/{{{OMS_NS}}}SimulationInformation/{{{OMS_NS}}}FixedStepMaster") \
+        if oms is not None else None
+    if master is not None:
+        steps["oms:FixedStepMaster stepSize"] = _number(
+            master.get("stepSize"), f"{path}: oms:FixedStepMaster stepSize", problems, True)
+    found = {v for v in steps.values() if v is not None}
+    if len(found) > 1:
+        problems.append(f"{path}: the annotations give different steps: " +
+                        ", ".join(f"{k} = {v!r}" for k, v in steps.items()))
+    start = 0.0 if start is None else start
+    if stop is not None and stop <= start:
+        problems.append(f"{path}: DefaultExperiment stopTime {stop!r} is not after startTime {start!r}")
+    return Experiment(start, stop, found.pop() if len(found) == 1 else None)
+
+
+# ------------------------------------------------------------------ writing
+
+
+def _el(parent, ns: str, tag: str, **attrs) -> etree._Element:
+    return etree.SubElement(parent, f"{{{NS.get(ns, ns)}}}{tag}", {k: v for k, v in attrs.items() if v is not None})
+
+
+def _connectors(parent, comp: Component) -> None:
+    """The FMU's scalar inputs and outputs as the component's connectors (with their units)."""
+    connectors = _el(parent, "ssd", "Connectors")
+    for v in comp.model_description.modelVariables:
+        if v.causality in ("input", "output") and not v.dimensions and kind(v) in ("Real", "Integer", "Boolean"):
+            c = _el(connectors, "ssd", "Connector", name=v.name, kind=v.causality)
+            _el(c, "ssc", kind(v), unit=getattr(v, "unit", None) if kind(v) == "Real" else None)
+    if not len(connectors):
+        parent.remove(connectors)
+
+
+def _ssd_xml(system: System, sources: dict[str, str], bindings: dict[str, str | None],
+             experiment: Experiment) -> bytes:
+    """The .ssd of system: component c's FMU at sources[c], its start values in the .ssv at
+    bindings[c] (a relative path), or inline where bindings[c] is None."""
+    nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "oms": OMS_NS}
+    root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=nsmap, version="1.0",
+                         name=system.name)
+    sys_el = _el(root, "ssd", "System", name=system.name)
+    if system.inputs:
+        connectors = _el(sys_el, "ssd", "Connectors")
+        for name in system.inputs:
+            _el(_el(connectors, "ssd", "Connector", name=name, kind="input"), "ssc", "Real")
+    elements = _el(sys_el, "ssd", "Elements")
+    for name in system.order or system.components:  # the order is the Gauss-Seidel order read back
+        comp = system.components[name]
+        c = _el(elements, "ssd", "Component", name=name, type="application/x-fmu-sharedlibrary",
+                source=sources[name])
+        _connectors(c, comp)
+        if comp.start_values:
+            pb = _el(_el(c, "ssd", "ParameterBindings"), "ssd", "ParameterBinding", source=bindings.get(name))
+            if bindings.get(name) is None:
+                pb.append(_parameter_set_element(comp.start_values, name))
+    connections = _el(sys_el, "ssd", "Connections")
+    for conn in system.connections:
+        _el(connections, "ssd", "Connection", startElement=conn.source[0], startConnector=conn.source[1],
+            endElement=conn.target[0], endConnector=conn.target[1])
+    for name, ports in system.inputs.items():
+        for comp, var in ports:
+            _el(connections, "ssd", "Connection", startConnector=name, endElement=comp, endConnector=var)
+    if not len(connections):
+        sys_el.remove(connections)
+    step = repr(float(experiment.step)) if experiment.step else None
+    if step:  # OMSimulator takes the system's type (a fixed-step master) from this annotation only
+        oms = _el(_el(_el(sys_el, "ssd", "Annotations"), "ssc", "Annotation", type=OMS), OMS_NS, "Annotations")
+        _el(_el(oms, OMS_NS, "SimulationInformation"), OMS_NS, "FixedStepMaster", description="oms-ma",
+            stepSize=step, relativeTolerance="0.0001")
+    de = _el(root, "ssd", "DefaultExperiment", startTime=repr(float(experiment.start_time)),
+             stopTime=None if experiment.stop_time is None else repr(float(experiment.stop_time)))
+    if step:  # libcosim: its fixed-step algorithm at this step, stepping in the calling thread
+        annotations = _el(de, "ssd", "Annotations")
+        _el(_el(_el(annotations, "ssc", "Annotation", type=OSP), OSP_NS, "Algorithm"), OSP_NS,
+            "FixedStepAlgorithm", baseStepSize=step, numWorkerThreads="0")
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+def _parameter_set_element(values: dict, name: str) -> etree._Element:
+    wrapper = etree.Element(f"{{{NS['ssd']}}}ParameterValues")
+    wrapper.append(etree.fromstring(_ssv_xml(values, name)))
+    return wrapper
+
+
+def write_ssd(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
+    """Write system as an .ssd: FMU sources relative to the file's folder, start values inline.
+    experiment: default system.experiment."""
+    path = Path(path)
+    base = path.parent.resolve()
+    sources = {name: Path(os.path.relpath(Path(comp.fmu).resolve(), base)).as_posix()
+               for name, comp in system.components.items()}
+    path.write_bytes(_ssd_xml(system, sources, {}, experiment or system.experiment))
+    return path
+
+
+def _zip_bytes(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
+    info = zipfile.ZipInfo(name, _ZIP_TIME)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o644 << 16
+    zf.writestr(info, data)
+
+
+def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
+    """Write system as a self-contained SSP 1.0 archive: SystemStructure.ssd, the FMUs in
+    resources/ (by file name) and each component's start values as resources/<component>.ssv.
+    The same system gives the same bytes."""
+    path = Path(path)
+    sources, bindings, files = {}, {}, {}
+    for name, comp in system.components.items():
+        fmu = Path(comp.fmu)
+        member = f"resources/{fmu.name}"
+        if member in files and files[member] != fmu.resolve():
+            raise SystemDescriptionError([f"components share the FMU file name {fmu.name} but not the FMU"],
+                                         "the system cannot be written as an .ssp")
+        files[member] = fmu.resolve()
+        sources[name] = member
+        if comp.start_values:
+            bindings[name] = f"resources/{name}.ssv"
+    tmp = path.with_name(path.name + ".partial")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        _zip_bytes(zf, SSD_NAME, _ssd_xml(system, sources, bindings, experiment or system.experiment))
+        for member, fmu in sorted(files.items()):
+            _zip_bytes(zf, member, fmu.read_bytes())
+        for name, member in sorted(bindings.items(), key=lambda kv: kv[1]):
+            _zip_bytes(zf, member, _ssv_xml(system.components[name].start_values, name))
+    os.replace(tmp, path)  # never a half-written archive under the final name
+    return path
+
+
+def read_ssp(path: str | Path, validate: bool = True) -> System:
+    """A System from an SSP archive, unpacked into a temporary folder that lives as long as
+    the System (system.resources)."""
+    path = Path(path)
+    try:
+        zf = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise SystemDescriptionError([f"{path}: not a readable SSP archive ({exc})"], FILE_PROBLEM) from exc
+    with zf:
+        names = zf.namelist()
+        unsafe = [n for n in names if PurePosixPath(n).is_absolute() or ".." in PurePosixPath(n).parts]
+        if unsafe:
+            raise SystemDescriptionError([f"{path}: member {unsafe[0]!r} would be unpacked outside the archive's "
+                                          "folder"], FILE_PROBLEM)
+        if SSD_NAME not in names:
+            raise SystemDescriptionError([f"{path}: no {SSD_NAME} at the archive's root"], FILE_PROBLEM)
+        folder = tempfile.TemporaryDirectory(prefix="cosim-ssp-")
+        try:
+            zf.extractall(folder.name)
+        except (OSError, zipfile.BadZipFile) as exc:
+            folder.cleanup()
+            raise SystemDescriptionError([f"{path}: cannot be unpacked ({exc})"], FILE_PROBLEM) from exc
+    try:
+        system = read_ssd(Path(folder.name) / SSD_NAME, validate=validate)
+    except SystemDescriptionError as exc:
+        folder.cleanup()
+        raise SystemDescriptionError([p.replace(folder.name, f"{path}!") for p in exc.problems],
+                                     exc.headline) from None
+    system.resources = folder
+    return system
+
+
+def read_system(path: str | Path, validate: bool = True) -> System:
+    """An .ssp archive or an .ssd file, by its suffix."""
+    path = Path(path)
+    if not path.is_file():
+        raise SystemDescriptionError([f"{path}: no such file"], FILE_PROBLEM)
+    return read_ssp(path, validate) if path.suffix.lower() == ".ssp" else read_ssd(path, validate=validate)

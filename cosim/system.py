@@ -20,9 +20,9 @@ from fmpy import read_model_description
 class SystemDescriptionError(ValueError):
     """The system is inconsistent with its FMUs or its file; `problems` lists every finding."""
 
-    def __init__(self, problems: list[str]):
-        self.problems = problems
-        super().__init__("the system is not consistent with its FMUs:\n  " + "\n  ".join(problems))
+    def __init__(self, problems: list[str], headline: str = "the system is not consistent with its FMUs"):
+        self.problems, self.headline = problems, headline
+        super().__init__(f"{headline}:\n  " + "\n  ".join(problems))
 
 Port = tuple[str, str]  # (component name, variable name)
 
@@ -93,6 +93,15 @@ class Connection:
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
 
 
+@dataclass(frozen=True)
+class Experiment:
+    """A system's default experiment: times in seconds; step = the fixed communication step."""
+
+    start_time: float = 0.0
+    stop_time: float | None = None
+    step: float | None = None
+
+
 @dataclass
 class System:
     name: str = "system"
@@ -100,6 +109,9 @@ class System:
     connections: list[Connection] = field(default_factory=list)
     inputs: dict[str, list[Port]] = field(default_factory=dict)  # system input -> the ports it feeds
     order: list[str] | None = None  # Gauss-Seidel order; None: derived (see cosim.master)
+    experiment: Experiment = field(default_factory=Experiment)
+    # what must live as long as the system: the folder an .ssp archive was unpacked into
+    resources: object = field(default=None, repr=False, compare=False)
 
     def add_component(self, name: str, fmu: str | Path, **start_values) -> Component:
         if name in self.components:

@@ -1,0 +1,154 @@
+"""`cosim`: run any SSP system (.ssd or .ssp) of FMI 2.0 / 3.0 co-simulation FMUs, in the
+style of `fmpy simulate`. Start, stop and step default to the file's DefaultExperiment and
+fixed-step annotation; results go to a CSV file (fmpy's format: 'time', then one column per
+recorded variable)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation
+from cosim.results import load_csv, save_csv
+from cosim.signals import Timeline
+from cosim.ssp import read_system
+from cosim.system import System, SystemDescriptionError, kind, parse_port
+
+
+class UsageError(ValueError):
+    """A command-line value that cannot be used; the message names the option."""
+
+
+def typed_value(system: System, key: str, text: str, option: str = "--start"):
+    """'comp.var=TEXT' -> the value in the variable's own type; a value the type cannot hold
+    exactly (1.5 for an Integer, 'yes' for a Boolean) is refused, never rounded."""
+    comp, var = parse_port(key)
+    if comp not in system.components:
+        raise UsageError(f"{option} {key}={text}: no component {comp!r} (components: {', '.join(system.components)})")
+    found = system.components[comp].element(var)
+    if found is None:
+        raise UsageError(f"{option} {key}={text}: {comp} has no variable {var!r}")
+    variable, _ = found
+    k = kind(variable)
+    try:
+        if k == "Real":
+            value = float(text)
+            if not math.isfinite(value):
+                raise ValueError
+            return value
+        if k == "Integer":
+            return int(text, 10)
+        if k == "Boolean":
+            return {"true": True, "false": False, "1": True, "0": False}[text.strip().lower()]
+    except (ValueError, KeyError):
+        raise UsageError(f"{option} {key}={text}: {key} is a{'n' if k == 'Integer' else ''} {k}, "
+                         f"and {text!r} is not one") from None
+    raise UsageError(f"{option} {key}: variables of type {variable.type} cannot be set")
+
+
+def _start_values(system: System, items: list[str]) -> dict:
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise UsageError(f"--start {item!r}: expected component.variable=value")
+        values[key.strip()] = typed_value(system, key.strip(), text.strip())
+    return values
+
+
+def _inputs(system: System, path: str | None) -> dict[str, Timeline]:
+    """Signals from a CSV file (time first): a column names a system input, or an input
+    'comp.var' that no connection feeds, which then becomes a system input. Values hold from
+    their row's time until the next row (two rows with one time: a step there)."""
+    if path is None:
+        return {}
+    try:
+        table = load_csv(path)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--input-file {path}: cannot be read as CSV ({exc})") from exc
+    names = table.dtype.names or ()
+    if len(names) < 2 or table.size < 1:
+        raise UsageError(f"--input-file {path}: needs a time column and at least one signal column, and one row")
+    fed = {c.target for c in system.connections} | {p for ports in system.inputs.values() for p in ports}
+    signals = {}
+    for name in names[1:]:
+        if name not in system.inputs:
+            try:
+                port = parse_port(name)
+            except ValueError:
+                raise UsageError(f"--input-file {path}: column {name!r} is neither a system input "
+                                 f"({', '.join(system.inputs) or 'none'}) nor component.variable") from None
+            if port in fed:
+                raise UsageError(f"--input-file {path}: column {name!r}: {name} is fed by a connection already")
+            system.add_input(name, name)
+        try:
+            signals[name] = Timeline(tuple(np.atleast_1d(table[names[0]]).tolist()),
+                                     tuple(np.atleast_1d(table[name]).tolist()))
+        except ValueError as exc:
+            raise UsageError(f"--input-file {path}: column {name!r}: {exc}") from exc
+    return signals
+
+
+def run(args: argparse.Namespace) -> Path:
+    system = read_system(args.file)
+    x = system.experiment
+    start = x.start_time if args.start_time is None else args.start_time
+    stop = args.stop_time if args.stop_time is not None else x.stop_time
+    step = args.step if args.step is not None else x.step
+    if stop is None:
+        raise UsageError(f"{args.file} has no DefaultExperiment stopTime: give --stop-time")
+    if step is None:
+        raise UsageError(f"{args.file} has no fixed-step annotation (osp:FixedStepAlgorithm or "
+                         "oms:FixedStepMaster): give --step")
+    for option, value in (("--stop-time", stop), ("--step", step), ("--start-time", start)):
+        if not math.isfinite(value):
+            raise UsageError(f"{option} {value} is not a finite number")
+    if step <= 0:
+        raise UsageError(f"--step {step}: must be positive")
+    if stop <= start:
+        raise UsageError(f"--stop-time {stop} is not after the start time {start}")
+    start_values = _start_values(system, args.start)
+    inputs = _inputs(system, args.input_file)
+    out = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
+    with Simulation(system, step, method=args.method, record=args.record or None) as sim:
+        result = sim.run(stop, start_time=start, inputs=inputs, start_values=start_values)
+    tmp = out.with_name(out.name + ".partial")
+    save_csv(result, tmp)
+    tmp.replace(out)  # a complete file or none
+    return out
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cosim", description=__doc__)
+    p.add_argument("file", help="the system: an SSP archive (.ssp) or a system structure file (.ssd)")
+    p.add_argument("--start-time", type=float, help="start time [s] (default: the file's DefaultExperiment, else 0)")
+    p.add_argument("--stop-time", type=float, help="stop time [s] (default: the file's DefaultExperiment)")
+    p.add_argument("--step", type=float, help="communication step [s] (default: the file's fixed-step annotation)")
+    p.add_argument("--method", choices=(GAUSS_SEIDEL, JACOBI), default=GAUSS_SEIDEL,
+                   help="Gauss-Seidel in the file's component order (default), or Jacobi")
+    p.add_argument("--start", action="extend", nargs="+", default=[], metavar="COMP.VAR=VALUE",
+                   help="start values, over the file's parameter bindings")
+    p.add_argument("--record", action="extend", nargs="+", default=[], metavar="COMP.VAR",
+                   help="variables to record (default: every scalar Real output, and the system inputs)")
+    p.add_argument("--input-file", help="CSV of input signals: time, then a column per system input or "
+                   "unconnected component input (comp.var)")
+    p.add_argument("--output-file", help="result CSV (default: <file stem>_out.csv in this folder)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        out = run(args)
+    except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError) as exc:
+        print(f"cosim: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cosim: interrupted; no result written", file=sys.stderr)
+        return 130
+    print(out)
+    return 0
