@@ -36,6 +36,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from vdsiflc.export import export
+
+    out = Path(args.out)
+    files = export(out, args.scenario, args.params, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    print(f"{out}: {len(files)} files; read {out / 'README.md'}")
+    return 0
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     from vdsiflc.tuning.command import tune
 
@@ -89,6 +98,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
                    help="run the FMI 2.0 (default) or the FMI 3.0 FMUs: the same numbers")
     p.set_defaults(func=_cmd_simulate)
+    p = sub.add_parser("export", help="write the supplier handoff: the FMUs, uuv_depth_loop.ssp, cross-check "
+                       "results, SHA256SUMS and a README")
+    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "export"), help="output folder (default: build/export; "
+                   "an earlier export there is replaced)")
+    p.add_argument("--scenario", default="paper_mission", help="scenario name in models/scenarios/ or a .toml file")
+    p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
+                   help="controller parameter set(s) over Pareto solution 1, applied in order")
+    p.set_defaults(func=_cmd_export)
     p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
     p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file (default: paper)")
     p.add_argument("--pop", type=int, help="population size (default 100)")

@@ -26,6 +26,13 @@ class Bullets:
 
 
 @dataclass
+class Code:
+    """Preformatted text: commands and snippets, shown as they must be typed."""
+
+    text: str
+
+
+@dataclass
 class Table:
     header: list[str]
     rows: list[list[str]]
@@ -55,6 +62,8 @@ class Document:
                 out += [b.text, ""]
             elif isinstance(b, Bullets):
                 out += [f"- {item}" for item in b.items] + [""]
+            elif isinstance(b, Code):
+                out += ["```", b.text.rstrip("\n"), "```", ""]
             elif isinstance(b, Table):
                 if b.caption:
                     out += [f"*{b.caption}*", ""]
@@ -74,6 +83,8 @@ class Document:
                 body.append(f"<p>{html.escape(b.text)}</p>")
             elif isinstance(b, Bullets):
                 body.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in b.items) + "</ul>")
+            elif isinstance(b, Code):
+                body.append(f"<pre><code>{html.escape(b.text.rstrip(chr(10)))}</code></pre>")
             elif isinstance(b, Table):
                 cap = f"<caption>{html.escape(b.caption)}</caption>" if b.caption else ""
                 head = "".join(f"<th>{html.escape(h)}</th>" for h in b.header)
@@ -86,7 +97,7 @@ class Document:
         style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
                  "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:3px 8px;"
                  "text-align:right}caption{font-style:italic;margin-bottom:.3em}img{max-width:100%}"
-                 "figcaption{font-style:italic}")
+                 "figcaption{font-style:italic}pre{background:#f4f4f4;padding:.6em;overflow-x:auto}")
         return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
                 f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")
 

@@ -1,0 +1,181 @@
+"""`vdsiflc export`: the handoff folder runs unmodified in libcosim (a peer master) with the
+results of cosim's Jacobi mode; cosim on it gives `vdsiflc simulate`'s results; its
+cross-check files pass fmpy's validation and fmpy recomputes every _ref.csv; the same
+inputs give the same bytes."""
+
+from __future__ import annotations
+
+import hashlib
+import zipfile
+from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.cross_check.validate_vendor_repo import validate_repo
+from lxml import etree
+
+from cosim.cli import main as cosim_main
+from cosim.results import load_csv
+from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
+from vdsiflc.cli import main as vdsiflc_main
+from vdsiflc.cross_check import read_case, validate
+from vdsiflc.export import SSP_NAME, export
+
+SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
+
+
+@pytest.fixture(scope="module")
+def tuning_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("handoff") / "tuning"
+    export(out, "tuning")
+    return out
+
+
+@pytest.fixture(scope="module")
+def mission_export(tmp_path_factory):
+    out = tmp_path_factory.mktemp("handoff") / "mission"
+    assert vdsiflc_main(["export", "--out", str(out)]) == 0  # the default scenario: the paper mission
+    return out
+
+
+def libcosim_run(ssp: Path, stop: float, step: float) -> dict[str, np.ndarray]:
+    """The archive in libcosim exactly as it is: its algorithm, step and thread count come from
+    the file's OSP annotation. Every communication point of SIGNALS, by 'component.variable'."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy._internal import libcosimc, wrap_function
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(ssp))
+    n = int(round(stop / step)) + 1
+    observer = CosimObserver.create_time_series(buffer_size=n + 10)
+    execution.add_observer(observer)
+    index = {info.name.decode(): info.index for info in execution.slave_infos()}
+    refs = {}
+    for comp, var in SIGNALS:
+        refs[comp, var] = next(v.reference for v in execution.slave_variables(index[comp]) if v.name.decode() == var)
+        observer.start_time_series(index[comp], refs[comp, var], CosimVariableType.REAL)
+    assert execution.simulate_until(int(round(stop * 1e9)))
+    # libcosimpy's own reader drops samples whose step number is 0; read through the C API
+    samples = wrap_function(lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples",
+                            argtypes=[POINTER(CosimObserver), c_int, c_uint32, c_int64, c_size_t, c_double * n,
+                                      c_int64 * n, c_int64 * n], restype=c_int64)
+    out = {}
+    for comp, var in SIGNALS:
+        values, steps, times = (c_double * n)(), (c_int64 * n)(), (c_int64 * n)()
+        got = samples(observer._CosimObserver__ptr, index[comp], refs[comp, var], 0, n, values, steps, times)
+        assert got == n, f"libcosim returned {got} samples of {comp}.{var}, expected {n}"
+        out[f"{comp}.{var}"] = np.array(values[:])
+        out["time"] = np.array(times[:]) * 1e-9
+    return out
+
+
+@pytest.mark.parametrize("which,stop", [("tuning", 120.0), ("mission", 1440.0)])
+def test_libcosim_runs_the_archive_unmodified_as_cosim_jacobi_does(tuning_export, mission_export, tmp_path,
+                                                                   which, stop):
+    ssp = (tuning_export if which == "tuning" else mission_export) / SSP_NAME
+    out = tmp_path / "jacobi.csv"
+    record = [".".join(s) for s in SIGNALS]
+    assert cosim_main([str(ssp), "--method", "jacobi", "--record", *record, "--output-file", str(out)]) == 0
+    ours = load_csv(out)
+    theirs = libcosim_run(ssp, stop, 0.01)
+    assert len(ours) == len(theirs["time"]) == round(stop / 0.01) + 1
+    np.testing.assert_allclose(theirs["time"], ours["time"], rtol=0, atol=1e-9)  # libcosim counts in ns
+    for name in record:
+        np.testing.assert_allclose(theirs[name], ours[name], rtol=0, atol=1e-12, err_msg=name)
+    assert np.ptp(ours["plant.z"]) > 15  # the loop dives: a run that does something
+
+
+def test_cosim_on_the_archive_gives_vdsiflc_simulates_results(tuning_export, tmp_path):
+    out = tmp_path / "cosim.csv"
+    assert cosim_main([str(tuning_export / SSP_NAME), "--output-file", str(out)]) == 0
+    assert vdsiflc_main(["simulate", "--scenario", "tuning", "--no-baseline", "--out", str(tmp_path / "sim")]) == 0
+    ours, simulate = load_csv(out), load_csv(tmp_path / "sim" / "results.csv")
+    assert len(ours) == len(simulate) == 12001
+    for name in simulate.dtype.names:
+        np.testing.assert_array_equal(ours[name], simulate[name], err_msg=name)
+
+
+def test_the_system_file_is_valid_ssp_and_tells_each_master_its_step(tuning_export):
+    with zipfile.ZipFile(tuning_export / SSP_NAME) as zf:
+        names = sorted(zf.namelist())
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    assert names == ["SystemStructure.ssd", "resources/controller.ssv", "resources/mission.ssv", "resources/plant.ssv",
+                     "resources/vdsiflc_controller.fmu", "resources/vdsiflc_mission.fmu", "resources/vdsiflc_plant.fmu"]
+    system = read_ssp(tuning_export / SSP_NAME)  # validates SystemStructure.ssd and each .ssv (SSP 1.0 schemas)
+    assert (system.experiment.start_time, system.experiment.stop_time, system.experiment.step) == (0.0, 120.0, 0.01)
+    assert system.inputs == {} and len(system.connections) == 4  # FMU to FMU only
+    assert system.components["mission"].start_values == {"n_ref": 1, "n_windows": 0, "ref_time[1]": 0.0,
+                                                          "ref_depth[1]": 20.0}
+    assert system.components["controller"].start_values["k"] == 1.5124
+    osp = root.find(f"ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']"
+                    f"/{{{OSP_NS}}}Algorithm/{{{OSP_NS}}}FixedStepAlgorithm", NS)
+    assert osp.attrib == {"baseStepSize": "0.01", "numWorkerThreads": "0"}
+    oms = root.find(f"ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/{{{OMS_NS}}}Annotations/"
+                    f"{{{OMS_NS}}}SimulationInformation/{{{OMS_NS}}}FixedStepMaster", NS)
+    assert oms.get("stepSize") == "0.01"
+
+
+def test_cross_check_files_pass_fmpy_validation_and_fmpy_recomputes_each_reference(tuning_export):
+    fmu_count, _, problems = validate_repo(str(tuning_export))  # FMI 2.0 (all fmpy's tool checks)
+    assert problems == [] and fmu_count == 6
+    folders = sorted((tuning_export / "fmus").glob("*/cs/*/vdsiflc/*/*"))
+    assert [f.parts[-6] for f in folders] == ["2.0"] * 3 + ["3.0"] * 3
+    for folder in folders:
+        assert validate(folder) == [], folder  # the same checks, called per folder: FMI 3.0 too
+        fmu, ref, inputs, opt = read_case(folder)
+        assert (inputs is None) == (folder.name == "vdsiflc_mission")
+        # an independent importer: fmpy, with the options and inputs of the files only
+        result = fmpy.simulate_fmu(str(fmu), start_time=opt["StartTime"], stop_time=opt["StopTime"],
+                                   output_interval=opt["StepSize"], input=inputs, output=list(ref.dtype.names[1:]))
+        assert len(result) == len(ref) == round(opt["StopTime"] / opt["StepSize"]) + 1
+        for name in ref.dtype.names[1:]:
+            np.testing.assert_allclose(result[name], ref[name], rtol=0, atol=1e-12, err_msg=f"{folder} {name}")
+        assert any(np.ptp(ref[n]) > 0 for n in ref.dtype.names[1:])
+
+
+def test_the_plant_reference_sees_its_internal_wave_gate(tuning_export):
+    folder = next((tuning_export / "fmus").glob("2.0/cs/*/vdsiflc/*/vdsiflc_plant"))
+    _, ref, inputs, _ = read_case(folder)
+    t = ref["time"]
+    gate = inputs["strong"][np.searchsorted(inputs["time"], t + 1e-9, side="right") - 1]  # at each point
+    assert gate.sum() == 1000 and np.all(gate[(t >= 10.0 - 1e-9) & (t < 20.0 - 1e-9)] == 1.0)
+    # outputs at t are after the step from t - h, which held the gate of t - h:
+    # d = d_wave + strong d_strong with that gate
+    inside = np.r_[False, gate[:-1] == 1.0]
+    np.testing.assert_allclose(ref["d"], ref["d_wave"] + np.where(inside, ref["d_strong"], 0.0), rtol=1e-12, atol=1e-15)
+
+
+def test_same_inputs_same_bytes_and_checksums_hold(tuning_export, tmp_path):
+    again = tmp_path / "again"
+    export(again, "tuning")
+    first = {p.relative_to(tuning_export): p.read_bytes() for p in tuning_export.rglob("*") if p.is_file()}
+    second = {p.relative_to(again): p.read_bytes() for p in again.rglob("*") if p.is_file()}
+    assert first.keys() == second.keys() and all(first[k] == second[k] for k in first)
+    listed = {}
+    for line in (tuning_export / "SHA256SUMS").read_text().splitlines():
+        digest, name = line.split("  ", 1)
+        listed[name] = digest
+    assert set(listed) == {k.as_posix() for k in first} - {"SHA256SUMS"}
+    for name, digest in listed.items():
+        assert hashlib.sha256((tuning_export / name).read_bytes()).hexdigest() == digest
+
+
+def test_the_readme_names_every_file_and_how_to_run_the_archive(tuning_export):
+    md, page = (tuning_export / "README.md").read_text(), (tuning_export / "README.html").read_text()
+    for text in (md, page):
+        for needle in (SSP_NAME, "SHA256SUMS", "cosim uuv_depth_loop.ssp", "from_ssp_file", "OMSimulator",
+                       "simulate_ssp", "vdsiflc_mission", "z_ref", "Jacobi"):
+            assert needle in text, needle
+    assert str(tuning_export) not in md  # nothing in it depends on where it was written
+
+
+def test_export_refuses_to_replace_a_folder_that_is_not_an_export(tmp_path):
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "thesis.tex").write_text("precious")
+    assert vdsiflc_main(["export", "--out", str(tmp_path / "mine"), "--scenario", "tuning"]) == 2
+    assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
