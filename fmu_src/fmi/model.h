@@ -48,6 +48,23 @@ void model_free(ModelState *m);
 /* Back to the state after model_new: buffers freed, history gone. */
 void model_reset(ModelState *m);
 
+/* model_new, model_free and model_reset for a model whose whole state is one ModelState
+   block with the Host as its member `host` and nothing else on the heap (include <string.h>). */
+#define MODEL_SINGLE_BLOCK_LIFECYCLE                                                   \
+    ModelState *model_new(const Host *host) {                                          \
+        ModelState *m = (ModelState *)host->alloc(host->ctx, 1, sizeof(ModelState));   \
+        if (m) m->host = *host;                                                        \
+        return m;                                                                      \
+    }                                                                                  \
+    void model_free(ModelState *m) {                                                   \
+        if (m) m->host.dealloc(m->host.ctx, m);                                        \
+    }                                                                                  \
+    void model_reset(ModelState *m) {                                                  \
+        Host host = m->host;                                                           \
+        memset(m, 0, sizeof *m);                                                       \
+        m->host = host;                                                                \
+    }
+
 /* Check the parameters together, allocate what the run needs and compute the outputs at the
    start time from the current inputs. Called at exitInitializationMode and whenever outputs
    are read in initialisation mode; it may be called more than once. */

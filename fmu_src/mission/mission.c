@@ -50,21 +50,7 @@ static const char *check(const ModelVariables *v, int *at) {
     return NULL;
 }
 
-ModelState *model_new(const Host *host) {
-    ModelState *m = (ModelState *)host->alloc(host->ctx, 1, sizeof(ModelState));
-    if (m) m->host = *host;
-    return m;
-}
-
-void model_free(ModelState *m) {
-    if (m) m->host.dealloc(m->host.ctx, m);
-}
-
-void model_reset(ModelState *m) {
-    Host host = m->host;
-    memset(m, 0, sizeof *m);
-    m->host = host;
-}
+MODEL_SINGLE_BLOCK_LIFECYCLE
 
 ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
     int at = 0;
