@@ -116,10 +116,7 @@ def run(args: argparse.Namespace) -> Path:
     out = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
     with Simulation(system, step, method=args.method, record=args.record or None) as sim:
         result = sim.run(stop, start_time=start, inputs=inputs, start_values=start_values)
-    tmp = out.with_name(out.name + ".partial")
-    save_csv(result, tmp)
-    tmp.replace(out)  # a complete file or none
-    return out
+    return save_csv(result, out)  # a complete file or none
 
 
 def parser() -> argparse.ArgumentParser:
@@ -144,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         out = run(args)
-    except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError) as exc:
+    except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError, RuntimeError) as exc:
         print(f"cosim: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -4,16 +4,17 @@
 called many times (each run resets the instances with fmi2Reset / fmi3Reset), which is what
 an optimiser needs. Stepping is Gauss-Seidel in a given or derived order (default) or Jacobi.
 A component's FMI version comes from its model description; the step loop calls
-fmi2SetReal/fmi2DoStep/fmi2GetReal or fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64 with argument
-tuples built once per run, so both versions take the same path.
+fmi2SetReal/fmi2DoStep/fmi2GetReal or fmi3SetFloat64/fmi3DoStep/fmi3GetFloat64.
 
-The per-step path is built for speed (see PERFORMANCE.md: a foreign call costs ~0.7 us,
-fmpy's checks and per-call lists ~11 us): it calls the FMI functions of fmpy's loaded
-libraries through function pointers without argtypes, with value-reference and value
-arrays allocated once. Each component's fmi2GetReal writes straight into the row of the
-preallocated result array (two scratch rows when a step is not recorded), and connection
-values are read from that array through a ctypes view: no Python objects are made per step
-beyond the floats that cross connections.
+Python plans (what is connected, recorded, where inputs change, every check and error) and a
+loop steps. Two loops do the same thing call for call (docs/performance.md):
+- kernel="native" (default): cosim/_kernel.c, compiled when the package is installed, steps
+  between input events through the function pointers of the libraries fmpy loaded, ~1 us per
+  step of the depth loop, within 1.4 x of a bare C loop over the same FMUs;
+- kernel="python": the readable reference, the same calls through ctypes (~6 us per step).
+Each component's get writes straight into the row of the preallocated result array (two
+scratch rows when a step is not recorded), and connection values are read from that array.
+Both give the same bits and raise the same CosimError (tests/test_kernel.py).
 
 Time convention: row i of the result holds the outputs after the step that ends at
 t_i = start + i h (row 0: after initialisation), as FMI defines them.
@@ -37,11 +38,15 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 
+from cosim import kernel as native
 from cosim.signals import Timeline
 from cosim.system import Component, Port, System, SystemDescriptionError, kind, parse_port
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
+NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the readable reference loop
+_KERNEL_STRETCH = 100_000
+_TERMINATE = " (terminateSimulation = true: the FMU asks to end the simulation before the stop time)"
 
 
 class CosimError(RuntimeError):
@@ -162,6 +167,21 @@ class _Instance:
             raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
 
 
+@dataclass(frozen=True)
+class _StepSpec:
+    """One component's share of the step loop: its inputs (value references, buffer), the
+    outputs read into the frame from column col0, and its connections (slot, column, fresh)."""
+
+    inst: _Instance
+    n_in: int
+    in_vr: object  # ctypes array of value references
+    buf: object  # ctypes array of input values
+    n_out: int
+    out_vr: object
+    col0: int
+    feeds: tuple
+
+
 def _recorder(log: deque):
     """(status, category, message) -> log, the FMU's bytes decoded; both versions' loggers call it."""
     def record(status, category, message):
@@ -175,19 +195,23 @@ class Simulation:
 
     def __init__(self, system: System, step: float, *, method: str = GAUSS_SEIDEL,
                  order: list[str] | None = None, record: list[str] | None = None,
-                 record_every: int = 1, check_finite: bool = True):
+                 record_every: int = 1, check_finite: bool = True, kernel: str = NATIVE):
         if not (math.isfinite(step) and step > 0):
             raise ValueError(f"step = {step} must be a positive number")
         if method not in (GAUSS_SEIDEL, JACOBI):
             raise ValueError(f"method {method!r} is neither {GAUSS_SEIDEL!r} nor {JACOBI!r}")
         if record_every < 1:
             raise ValueError("record_every must be at least 1")
+        if kernel not in (NATIVE, PYTHON):
+            raise ValueError(f"kernel {kernel!r} is neither {NATIVE!r} nor {PYTHON!r}")
+        if kernel == NATIVE:
+            native.load()  # a missing build is reported here, before anything is loaded
         system.check()
         self.system, self.step, self.method = system, float(step), method
         self.order = list(order or system.order or derive_order(system))
         if sorted(self.order) != sorted(system.components):
             raise SystemDescriptionError([f"order {self.order} does not list each component exactly once"])
-        self.record_every, self.check_finite = record_every, check_finite
+        self.record_every, self.check_finite, self.kernel = record_every, check_finite, kernel
         wanted = list(record if record is not None else [*system.inputs, *self._all_outputs()])
         self.record_inputs = [r for r in wanted if r in system.inputs]  # system inputs by name
         self.record = [parse_port(r) for r in wanted if r not in system.inputs]
@@ -317,36 +341,60 @@ class Simulation:
         self._initialise(start_time, stop_time, overrides, events, bufs, frame)
         self._runs += 1
 
-        frame_ct = (ctypes.c_double * frame.size).from_buffer(frame)
-        base = frame.ctypes.data
-        t_c, h_c = ctypes.c_double(start_time), ctypes.c_double(h)
-        plan = []
+        specs = self._step_specs(bufs)
+        if self.kernel == NATIVE:
+            self._run_native(specs, frame, times, events, n_steps, every, scratch, progress)
+        else:
+            self._run_python(specs, frame, times, events, n_steps, every, scratch, progress)
+        for inst in self._instances.values():  # the run is over (the next one resets)
+            self._call(inst, inst.fn("terminate"), float(times[-1]), inst.fmu.terminate)
+        return self._result(frame[:n_rows], times[::every][:n_rows], inputs)
+
+    def _step_specs(self, bufs) -> list[_StepSpec]:
+        """What each component's step needs, in stepping order (both loops use it)."""
+        specs = []
         position = {n: k for k, n in enumerate(self.order)}
         for k, name in enumerate(self.order):
             inst = self._instances[name]
+            n_in = len(self._inputs[name])
+            reads = self._reads[name]
+            specs.append(_StepSpec(
+                inst, n_in, (ctypes.c_uint * max(1, n_in))(*[inst.variables[v].valueReference
+                                                             for _, v in self._inputs[name]]),
+                bufs[name], len(reads),
+                (ctypes.c_uint * max(1, len(reads)))(*[inst.variables[v].valueReference for v in reads]),
+                self._col[(name, reads[0])] if reads else 0,
+                tuple((slot, self._col[src], self.method == GAUSS_SEIDEL and position[src[0]] < k)
+                      for slot, src in self._feeds[name])))
+        return specs
+
+    def _run_python(self, specs, frame, times, events, n_steps, every, scratch, progress) -> None:
+        """The reference loop: the FMI functions through ctypes, one call at a time."""
+        frame_ct = (ctypes.c_double * frame.size).from_buffer(frame)
+        base = frame.ctypes.data
+        ncols = frame.shape[1]
+        h = self.step
+        t_c, h_c = ctypes.c_double(times[0]), ctypes.c_double(h)
+        plan = []
+        for sp in specs:
+            inst = sp.inst
             dll = inst.fmu.dll
             c = ctypes.c_void_p(inst.fmu.component)
-            n_in = len(self._inputs[name])
-            in_vr = (ctypes.c_uint * max(1, n_in))(*[inst.variables[v].valueReference for _, v in self._inputs[name]])
-            reads = self._reads[name]
-            n_out = ctypes.c_size_t(len(reads))
-            out_vr = (ctypes.c_uint * max(1, len(reads)))(*[inst.variables[v].valueReference for v in reads])
+            n_out = ctypes.c_size_t(sp.n_out)
             out_ptr = ctypes.c_void_p()
-            feeds = tuple((slot, self._col[src], self.method == GAUSS_SEIDEL and position[src[0]] < k)
-                          for slot, src in self._feeds[name])
             # The arguments of each call, built once: only t_c and out_ptr change, in place.
-            set_args = (c, in_vr, ctypes.c_size_t(n_in), bufs[name])
-            get_args = (c, out_vr, n_out, out_ptr)
+            set_args = (c, sp.in_vr, ctypes.c_size_t(sp.n_in), sp.buf)
+            get_args = (c, sp.out_vr, n_out, out_ptr)
             if inst.version == 2:
                 step_args, terminate = (c, t_c, h_c, 1), None
             else:  # FMI 3.0: nValues after the values; fmi3DoStep's four out-arguments
-                set_args, get_args = set_args + (ctypes.c_size_t(n_in),), get_args + (n_out,)
+                set_args, get_args = set_args + (ctypes.c_size_t(sp.n_in),), get_args + (n_out,)
                 terminate = ctypes.c_bool()
                 outs = (ctypes.c_bool(), terminate, ctypes.c_bool(), ctypes.c_double())
                 step_args = (c, t_c, h_c, ctypes.c_bool(True), *map(ctypes.byref, outs))
-            plan.append((inst, dll[inst.fn("set")] if n_in else None, set_args, bufs[name], dll[inst.fn("step")],
-                         step_args, terminate, dll[inst.fn("get")] if reads else None, get_args, out_ptr,
-                         8 * (self._col[(name, reads[0])] if reads else 0), feeds))
+            plan.append((inst, dll[inst.fn("set")] if sp.n_in else None, set_args, sp.buf, dll[inst.fn("step")],
+                         step_args, terminate, dll[inst.fn("get")] if sp.n_out else None, get_args, out_ptr,
+                         8 * sp.col0, sp.feeds))
         check = self.check_finite
         prev_row = 0
         chunk = max(1, n_steps // 100) if progress else n_steps
@@ -374,18 +422,14 @@ class Simulation:
                         for slot, col, fresh in feeds:
                             v = frame_ct[(new_off if fresh else prev_off) + col]
                             if check and v - v != 0.0:  # NaN and inf, not 0: the cheapest test
-                                raise CosimError(
-                                    f"{inst.name}: non-finite value {v} arrives at "
-                                    f"{'.'.join(self._inputs[inst.name][slot])} at t = {t:.17g}",
-                                    inst.name, "connection", t, inst.log_lines())
+                                raise self._nonfinite(inst, slot, v, t)
                             buf[slot] = v
                         if fset and (st := fset(*set_args)) > 1:
                             raise self._fail(inst, inst.fn("set"), t, st)
                         if (st := fstep(*step_args)) > 1:
                             raise self._fail(inst, inst.fn("step"), t, st)
                         if terminate is not None and terminate.value:
-                            raise self._fail(inst, inst.fn("step"), t, detail=" (terminateSimulation = true: the "
-                                             "FMU asks to end the simulation before the stop time)")
+                            raise self._fail(inst, inst.fn("step"), t, detail=_TERMINATE)
                         if fget:
                             out_ptr.value = row_addr + col0
                             if (st := fget(*get_args)) > 1:
@@ -395,9 +439,64 @@ class Simulation:
                     progress(i / n_steps)
         finally:
             del frame_ct  # release the export of frame's buffer
-        for inst in self._instances.values():  # the run is over (the next one resets)
-            self._call(inst, inst.fn("terminate"), time_list[-1], inst.fmu.terminate)
-        return self._result(frame[:n_rows], times[::every][:n_rows], inputs)
+
+    def _run_native(self, specs, frame, times, events, n_steps, every, scratch, progress) -> None:
+        """The same loop in the compiled kernel (cosim/_kernel.c), called once per stretch
+        between input events (and progress reports); its failures raised as the Python loop
+        raises them."""
+        run = native.load()
+        keep = []  # the arrays the structs point into, alive for the run
+
+        def array(ctype, values):
+            a = (ctype * max(1, len(values)))(*values)
+            keep.append(a)
+            return a
+
+        comps = (native.Component * len(specs))()
+        for c, sp in zip(comps, specs):
+            inst, dll = sp.inst, sp.inst.fmu.dll
+            c.version, c.instance = inst.version, inst.fmu.component
+            v = inst.version
+            for role in ("set", "step", "get"):
+                setattr(c, f"{role}{v}", ctypes.cast(dll[inst.fn(role)], ctypes.c_void_p).value)
+            c.n_in, c.in_vr, c.in_buf = sp.n_in, ctypes.cast(sp.in_vr, native.P_U32), sp.buf
+            c.n_feeds = len(sp.feeds)
+            c.feed_slot = array(ctypes.c_int64, [f[0] for f in sp.feeds])
+            c.feed_col = array(ctypes.c_int64, [f[1] for f in sp.feeds])
+            c.feed_fresh = array(ctypes.c_int64, [int(f[2]) for f in sp.feeds])
+            c.n_out, c.out_vr, c.col0 = sp.n_out, ctypes.cast(sp.out_vr, native.P_U32), sp.col0
+        plan = native.Plan(len(specs), comps, frame.ctypes.data_as(native.P_DOUBLE), frame.shape[1],
+                           scratch[0], scratch[1], times.ctypes.data_as(native.P_DOUBLE), self.step, every,
+                           int(self.check_finite))
+        state = native.State(0, 0)
+        chunk = max(1, n_steps // 100) if progress else n_steps
+        # at most _KERNEL_STRETCH steps per call (~0.1 s): Ctrl-C is seen between calls
+        stops = sorted({*events, *range(chunk, n_steps, chunk), *range(_KERNEL_STRETCH, n_steps, _KERNEL_STRETCH),
+                        n_steps} - {0})
+        i = 0
+        for end in stops:
+            for buf, slot, value in events.get(i, ()):
+                buf[slot] = value
+            state.i = i
+            if run(ctypes.byref(plan), ctypes.byref(state), end) != native.OK:
+                raise self._kernel_failure(specs[state.component].inst, state)
+            i = end
+            if progress and (i % chunk == 0 or i == n_steps):
+                progress(i / n_steps)
+
+    def _kernel_failure(self, inst: _Instance, state) -> CosimError:
+        t = state.time
+        if state.what == native.CONNECTION:
+            return self._nonfinite(inst, state.slot, state.value, t)
+        if state.what == native.TERMINATE:
+            return self._fail(inst, inst.fn("step"), t, detail=_TERMINATE)
+        role = {native.SET: "set", native.STEP: "step", native.GET: "get"}[state.what]
+        return self._fail(inst, inst.fn(role), t + self.step if role == "get" else t, state.status)
+
+    def _nonfinite(self, inst: _Instance, slot: int, value: float, t: float) -> CosimError:
+        return CosimError(f"{inst.name}: non-finite value {value} arrives at "
+                          f"{'.'.join(self._inputs[inst.name][slot])} at t = {t:.17g}",
+                          inst.name, "connection", t, inst.log_lines())
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
         merged = {n: dict(c.start_values) for n, c in self.system.components.items()}

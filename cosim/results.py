@@ -1,18 +1,45 @@
-"""Results of a run: a numpy structured array with a 'time' column. CSV through fmpy's own
-helpers, so files read back with fmpy.util.read_csv and compare with FMI cross-check tools;
-plots with matplotlib (fmpy's plot_result needs plotly)."""
+"""Results of a run: a numpy structured array with a 'time' column. CSV in fmpy's format (the
+text of fmpy.util.write_csv: quoted names, then every value as Python's shortest repr), so files
+read back with fmpy.util.read_csv and compare with FMI cross-check tools; plots with matplotlib
+(fmpy's plot_result needs plotly)."""
 
 from __future__ import annotations
 
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
 from fmpy.util import read_csv, write_csv
 
 
+def csv_bytes(result: np.ndarray) -> bytes:
+    """The text fmpy.util.write_csv writes for a result of float64 columns, formatted in C
+    (cosim/_csv.c: Python's shortest round-trip repr of each value, which is what str() of a
+    numpy float64 gives), without a Python object per value."""
+    from cosim import _csv
+
+    names = result.dtype.names
+    header = (",".join(f'"{n}"' for n in names) + "\n").encode()
+    rows = np.ascontiguousarray(np.column_stack([result[n] for n in names]), dtype=np.float64)
+    return header + _csv.format_rows(rows, len(names))
+
+
 def save_csv(result: np.ndarray, path: str | Path) -> Path:
-    write_csv(str(path), result)
-    return Path(path)
+    """results as CSV, written to a temporary name and renamed (a complete file or none).
+    Float64 columns take the compiled formatter; anything else, or a package installed without
+    its extensions, fmpy's own writer (the same text, slower)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".partial")
+    try:
+        fast = all(result.dtype[n] == np.float64 for n in result.dtype.names) and find_spec("cosim._csv")
+    except ImportError:
+        fast = False
+    if fast:
+        tmp.write_bytes(csv_bytes(result))
+    else:
+        write_csv(str(tmp), result)
+    tmp.replace(path)
+    return path
 
 
 def load_csv(path: str | Path) -> np.ndarray:

@@ -13,7 +13,7 @@ from fmpy.util import read_csv
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("simulate")
-    proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--out", str(out)],
+    proc = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--out", str(out), "--format", "mat"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     return out, proc
@@ -25,6 +25,13 @@ def test_writes_results_figure_and_metrics(paper_run):
     assert result.dtype.names[0] == "time" and len(result) == 144001
     assert {"mission.z_ref", "plant.z", "plant.q", "plant.theta", "controller.u"} <= set(result.dtype.names)
     assert (out / "mission.png").stat().st_size > 50_000
+    # --format mat: the same runs for MATLAB, beside the CSV files
+    import scipy.io
+    for stem in ("results", "results_siflc_b"):
+        csv, mat = read_csv(str(out / f"{stem}.csv")), scipy.io.loadmat(str(out / f"{stem}.mat"))
+        assert [str(x[0]) for x in mat["names"].ravel()] == list(csv.dtype.names)
+        for name in csv.dtype.names:
+            np.testing.assert_array_equal(mat[name.replace(".", "_")].ravel(), csv[name])
     assert str(out / "metrics.json") in proc.stdout
     assert "38.01" in proc.stdout  # the paper's settling time printed next to ours
     assert "x real time" in proc.stderr  # progress

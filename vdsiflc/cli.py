@@ -32,7 +32,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from vdsiflc.simulate import simulate
 
     simulate(args.scenario, args.params, args.set, args.step, Path(args.out), baseline=not args.no_baseline,
-             fmi_version=args.fmi)
+             fmi_version=args.fmi, formats=("csv", "mat") if args.format == "mat" else ("csv",))
     return 0
 
 
@@ -97,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
                    help="run the FMI 2.0 (default) or the FMI 3.0 FMUs: the same numbers")
+    p.add_argument("--format", choices=("csv", "mat"), default="csv",
+                   help="mat: also write the results as MATLAB .mat files (results.mat, results_siflc_b.mat)")
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("export", help="write the supplier handoff: the FMUs, uuv_depth_loop.ssp, cross-check "
                        "results, SHA256SUMS and a README")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from cosim.master import GAUSS_SEIDEL, Simulation
+from cosim.master import GAUSS_SEIDEL, NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
 from cosim.system import Component, System
 from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
@@ -84,10 +84,11 @@ def scenario_start_values(scenario: Scenario, parameters: dict | None = None, pl
 
 class DepthLoop:
     def __init__(self, step: float = 0.01, record: list[str] = RECORD, record_every: int = 1,
-                 method: str = GAUSS_SEIDEL, fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2):
+                 method: str = GAUSS_SEIDEL, fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2,
+                 kernel: str = NATIVE):
         self.step = step
         self.sim = Simulation(depth_loop_system(fmu_dir, fmi_version), step, method=method, record=record,
-                              record_every=record_every)
+                              record_every=record_every, kernel=kernel)
 
     def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None):
         return self.sim.run(scenario.stop_time, start_values=scenario_start_values(scenario, parameters, plant),

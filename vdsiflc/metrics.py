@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import trapezoid
 
 
 def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> np.ndarray:
@@ -35,12 +34,12 @@ def settling_time(t, e, t_step: float, t_end: float, step_size: float, band: flo
 
 def itae(t, e, t0: float = 0.0, t1: float | None = None) -> float:
     m = _window(t, t0, t[-1] if t1 is None else t1, closed_end=True)
-    return float(trapezoid((t[m] - t0) * np.abs(e[m]), t[m]))
+    return float(np.trapezoid((t[m] - t0) * np.abs(e[m]), t[m]))
 
 
 def ise(t, x, a: float, b: float) -> float:
     m = _window(t, a, b, closed_end=True)
-    return float(trapezoid(x[m] ** 2, t[m]))
+    return float(np.trapezoid(x[m] ** 2, t[m]))
 
 
 def extremum(t, x, a: float, b: float) -> float:

@@ -3,11 +3,15 @@ write results.csv, a figure and the metrics (printed next to the paper's numbers
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import multiprocessing
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from cosim.results import save_csv
 
@@ -84,8 +88,42 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
     return "\n".join(lines)
 
 
+@contextlib.contextmanager
+def in_background(task):
+    """task() in a forked child process while the body runs (where fork exists; else first,
+    here); a failure of the child is raised after the body."""
+    ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
+    if ctx is None:
+        task()
+        yield
+        return
+    child = ctx.Process(target=task)
+    child.start()
+    try:
+        yield
+    finally:
+        child.join()
+    if child.exitcode != 0:
+        raise RuntimeError(f"writing the baseline's results failed in a child process (exit code {child.exitcode})")
+
+
+def save_mat(result, path: Path) -> Path:
+    """A result for MATLAB (scipy.io.savemat, format 5): one column vector per variable, named
+    as in the CSV with '.' as '_' (MATLAB names), and `names`, the CSV names in that order."""
+    from scipy.io import savemat
+
+    names = list(result.dtype.names)
+    data = {n.replace(".", "_"): result[n].reshape(-1, 1) for n in names}
+    data["names"] = np.array(names, dtype=object)
+    tmp = path.with_name(path.name + ".partial")
+    with open(tmp, "wb") as f:
+        savemat(f, data, do_compression=False, oned_as="column")
+    tmp.replace(path)
+    return path
+
+
 def simulate(scenario: str, param_files: list[str], sets: list[str], step: float, out: Path,
-             baseline: bool = True, fmi_version: int = 2) -> dict:
+             baseline: bool = True, fmi_version: int = 2, formats: tuple[str, ...] = ("csv",)) -> dict:
     sc = load_scenario(scenario)
     params = {**default_parameters(), **parameter_values(param_files, sets)}
     out.mkdir(parents=True, exist_ok=True)
@@ -101,16 +139,23 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
             metrics[label] = mission_metrics(runs[label], sc)
             calm = loop.run(sc, p, plant={"waves": False})
             metrics[label + " calm"] = mission_metrics(calm, sc)
-    progress = Progress("writing results.csv and mission.png")
-    save_csv(runs["VD-SIFLC"], out / "results.csv")
-    if baseline:
-        save_csv(runs["SIFLC-B"], out / "results_siflc_b.csv")
-    mission_figure(runs, out / "mission.png", title=f"{sc.name}: {sc.description}")
+    progress = Progress("writing results and mission.png")
+    files = [(label, out / f"{stem}.{fmt}") for label, stem in (("VD-SIFLC", "results"), ("SIFLC-B", "results_siflc_b"))
+             if label in runs for fmt in ("csv", "mat") if fmt in formats]
+    writer = {"csv": save_csv, "mat": save_mat}
+    # the baseline's files in a second process, the rest here: the two cores work at once
+    background = [(runs[label], path) for label, path in files if label == "SIFLC-B"]
+    with in_background(lambda: [writer[path.suffix[1:]](r, path) for r, path in background]):
+        for label, path in files:
+            if label != "SIFLC-B":
+                writer[path.suffix[1:]](runs[label], path)
+        mission_figure(runs, out / "mission.png", title=f"{sc.name}: {sc.description}")
+    written = [path for _, path in files]
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
     progress.done()
     paper = paper_tables() if sc.name == "paper_mission" else None
     print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
                  paper))
-    for name in ("results.csv", "mission.png", "metrics.json"):
-        print(out / name)
+    for path in [*written, out / "mission.png", out / "metrics.json"]:
+        print(path)
     return metrics

@@ -1,6 +1,7 @@
-"""Benchmark: candidate evaluations per second, serially and with the local pool, in one
-run; optionally (--full) the wall time of a paper-sized NSGA-II run (population 100,
-100 generations: 10,000 evaluations of the 120 s tuning scenario).
+"""Benchmark: candidate evaluations per second, serially and with a pool of one process per
+core, with cosim's compiled kernel (the default) and with its Python loop (what the tuning ran
+on before the kernel), in one run; optionally (--full) the wall time of a paper-sized NSGA-II
+run (population 100, 100 generations: 10,000 evaluations of the 120 s tuning scenario).
 Usage: python tests/benchmarks/bench_tuning.py [--n 200] [--full] [--profile]"""
 
 from __future__ import annotations
@@ -27,6 +28,27 @@ def candidates(config, n, seed=0):
     return [dict(zip(config.names, map(float, lo + rng.random(len(lo)) * (hi - lo)))) for _ in range(n)]
 
 
+_PYTHON_LOOP = {}
+
+
+def _python_loop_batch(config, cands):
+    """A pool worker's batch with the Python loop (the product's pool always runs native)."""
+    if "backend" not in _PYTHON_LOOP:
+        _PYTHON_LOOP["backend"] = SerialBackend(config, kernel="python")
+    return _PYTHON_LOOP["backend"].evaluate(cands)
+
+
+def python_loop_pool_rate(config, cands, workers) -> float:
+    import concurrent.futures as cf
+
+    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_python_loop_batch, [config] * workers, [cands[:2]] * workers))  # warm-up
+        chunks = [cands[i::4 * workers] for i in range(4 * workers)]
+        start = time.perf_counter()
+        list(pool.map(_python_loop_batch, [config] * len(chunks), chunks))
+        return len(cands) / (time.perf_counter() - start)
+
+
 def rate(backend, cands) -> float:
     backend.evaluate(cands[:4])  # warm-up: workers build their evaluators
     start = time.perf_counter()
@@ -43,6 +65,11 @@ def main() -> None:
     build_all()
     config = load_config("paper")
     cands = candidates(config, args.n)
+    python_serial = SerialBackend(config, kernel="python")
+    try:
+        python_serial_rate = rate(python_serial, cands)
+    finally:
+        python_serial.close()
     serial = SerialBackend(config)
     try:
         serial_rate = rate(serial, cands)
@@ -59,10 +86,14 @@ def main() -> None:
         pool_rate = rate(pool, cands)
     finally:
         pool.close()
+    python_pool_rate = python_loop_pool_rate(config, cands, os.cpu_count())
     print(f"evaluations of the 120 s tuning scenario ({args.n} candidates):")
-    print(f"  serial:               {serial_rate:7.1f} evaluations/s ({1000 / serial_rate:.1f} ms each)")
-    print(f"  pool of {os.cpu_count()} processes:   {pool_rate:7.1f} evaluations/s")
-    print(f"  ratio pool / serial:  {pool_rate / serial_rate:.2f}")
+    print(f"  {'':24s} {'Python loop (before)':>22s} {'native kernel':>15s} {'ratio':>6s}")
+    print(f"  {'serial':24s} {python_serial_rate:14.1f} eval/s {serial_rate:8.1f} eval/s "
+          f"{serial_rate / python_serial_rate:6.2f}")
+    print(f"  {f'pool of {os.cpu_count()} processes':24s} {python_pool_rate:14.1f} eval/s {pool_rate:8.1f} eval/s "
+          f"{pool_rate / python_pool_rate:6.2f}")
+    print(f"  native: {1000 / serial_rate:.1f} ms per evaluation; ratio pool / serial {pool_rate / serial_rate:.2f}")
     print(f"  a 10,000-evaluation run would take about {10000 / pool_rate / 60:.1f} min on the pool")
     if args.full:
         out = tempfile.mkdtemp(prefix="vdsiflc-full-tune-")

@@ -71,8 +71,8 @@ class SerialBackend:
 
     workers = 1
 
-    def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT):
-        self.evaluator = CandidateEvaluator(config, fmu_dir)
+    def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT, kernel: str = "native"):
+        self.evaluator = CandidateEvaluator(config, fmu_dir, kernel)
 
     def evaluate(self, candidates: list[dict]) -> list[Evaluation]:
         return [self.evaluator(c) for c in candidates]

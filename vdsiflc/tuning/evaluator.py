@@ -16,6 +16,7 @@ import numpy as np
 
 from cosim.master import CosimError
 from vdsiflc.builder import DEFAULT_OUT
+from cosim.master import NATIVE
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
@@ -46,11 +47,11 @@ def candidate_metrics(result, scenario) -> dict[str, float]:
 
 
 class CandidateEvaluator:
-    def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT):
+    def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT, kernel: str = NATIVE):
         self.config = config
         self.scenario = load_scenario(config.scenario)
         self.base = {**default_parameters(), **config.fixed}
-        self.loop = DepthLoop(step=config.step, record=RECORD, fmu_dir=fmu_dir)
+        self.loop = DepthLoop(step=config.step, record=RECORD, fmu_dir=fmu_dir, kernel=kernel)
 
     def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:
         c = self.config
