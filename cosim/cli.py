@@ -19,6 +19,15 @@ from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vdsiflc")
+    except PackageNotFoundError:
+        return "not installed"
+
+
 class UsageError(ValueError):
     """A command-line value that cannot be used; the message names the option."""
 
@@ -121,6 +130,7 @@ def run(args: argparse.Namespace) -> Path:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description=__doc__)
+    p.add_argument("--version", action="version", version=f"cosim (vdsiflc {_version()})")
     p.add_argument("file", help="the system: an SSP archive (.ssp) or a system structure file (.ssd)")
     p.add_argument("--start-time", type=float, help="start time [s] (default: the file's DefaultExperiment, else 0)")
     p.add_argument("--stop-time", type=float, help="stop time [s] (default: the file's DefaultExperiment)")

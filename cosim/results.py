@@ -48,10 +48,7 @@ def load_csv(path: str | Path) -> np.ndarray:
 
 def save_plot(result: np.ndarray, path: str | Path, names: list[str] | None = None) -> Path:
     """One panel per column (default: all) against time, as a PNG."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # the backend is the caller's choice
 
     names = names or [n for n in result.dtype.names if n != "time"]
     fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 0.6), sharex=True, squeeze=False)

@@ -112,7 +112,7 @@ def test_fmpy_simulate_fmu_runs_at_any_output_interval(controller_fmu, controlle
 
 def test_tunable_b_takes_effect_at_the_next_sample(controller_dir, controller_md):
     """b changed to 12 at t = 30 s in step mode: nothing before changes; from the sample at 30 s
-    on, scale follows SPEC 2.5's r_c with the new b (computed here from e and the reference),
+    on, scale follows docs/models.md section 2.5's r_c with the new b (computed here from e and the reference),
     and u = scale * y_flc."""
     stop, n_switch = 40.0, 3000
     z = 20.0 - 19.0 * np.exp(-np.arange(4000) * H_SAMPLE / 8.0)  # settles towards 20 m
@@ -125,7 +125,7 @@ def test_tunable_b_takes_effect_at_the_next_sample(controller_dir, controller_md
         np.testing.assert_array_equal(out[o][:n_switch], base[o][:n_switch])
     d = {v.name: float(v.start) for v in CONTROLLER.variables if v.causality == "parameter"}
     d["b"] = 12.0
-    x = np.abs(out["e"][n_switch:]) / 20.0  # z_before = 0, z_now = 20
+    x = np.abs(out["e"][n_switch:]) / 20.0  # ref_before = 0, ref_now = 20
     softsign = lambda v: v / (1 + np.abs(v))
     rc = np.where(x > d["x_p"], 0.5 * (d["b"] - d["a1"]) * softsign(-d["k1"] * x + d["m1"]) + 0.5 * (d["b"] + d["a1"]),
                   np.where(x > d["x_e"], 0.5 * (d["b"] - d["a2"]) * softsign(-d["k2"] * x + d["m2"])

@@ -41,7 +41,7 @@ def test_simulate_fmu_runs_the_plant(fmus):
     signal = np.array([(0.0, 1.0, 0.0), (60.0, 1.0, 0.0)], dtype=[("time", float), ("u", float), ("strong", float)])
     result = simulate_fmu(str(fmus["vdsiflc_plant"]), stop_time=60.0, output_interval=0.01, input=signal,
                           start_values={"waves": False}, output=["z", "theta_deg"])
-    assert result["theta_deg"][-1] == pytest.approx(-2.109, abs=1e-3)  # SPEC 1's open-loop dive
+    assert result["theta_deg"][-1] == pytest.approx(-2.109, abs=1e-3)  # docs/models.md section 1's open-loop dive
 
 
 def test_simulate_fmu_runs_it(controller_fmu):
@@ -97,7 +97,8 @@ def test_c_interface_agrees_with_the_model_description(fmus, ident):
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
     for v in md.modelVariables:
         assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
-        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), ([^,]+), ([^,]+), ([^,}]+) \},'
+        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), '
+                        r'([^,]+), ([^,]+), ([^,}]+) \},'
                         % re.escape(v.name), source)
         assert row, v.name
         assert row.group(1) == f"VT_{v.type.upper()}"
@@ -159,6 +160,7 @@ def test_declarations_reject_inconsistent_variables(kwargs, words):
         Variable(**kwargs)
 
 
+@pytest.mark.slow  # builds every FMU afresh
 def test_build_command_prints_the_fmu_paths(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "build", "--out", str(tmp_path)],
                          capture_output=True, text=True, check=True).stdout.splitlines()

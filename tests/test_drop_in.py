@@ -136,6 +136,7 @@ def wine_prefix(tmp_path_factory):
 
 
 @needs_wine
+@pytest.mark.slow  # Wine: ~8 s each
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_win64_closed_loop_under_wine_matches_linux64(tmp_path, wine_prefix, capsys, fmi_version):
     """120 s of the depth loop (dive, second step, an internal-wave window, waves on), once

@@ -112,16 +112,19 @@ def loop_signals():
 
 
 @pytest.mark.parametrize("model,scenario", [
-    (m, s) for m in MODELS for s in ("tuning", "paper_mission")
+    pytest.param(m, s, marks=[pytest.mark.slow] if s == "paper_mission" else [])  # fmpy over 144,000 steps
+    for m in MODELS for s in ("tuning", "paper_mission")
     if not (m == "vdsiflc_mission" and s == "tuning")])  # the mission's first change is at 200 s
 def test_alone_in_fmpy_fmi3_and_fmi2_give_the_same_bits(fmus, fmus3, loop_signals, scenario, model):
     sc, loop = loop_signals[scenario]
     if model == "vdsiflc_controller":
-        signals, outputs = _signals(loop, {"mission.z_ref": "z_ref", "plant.z": "z"}), ["u", "e", "alpha", "scale", "y_flc"]
+        signals = _signals(loop, {"mission.z_ref": "z_ref", "plant.z": "z"})
+        outputs = ["u", "e", "alpha", "scale", "y_flc"]
         start = {"z_initial": sc.z_initial}
         intervals = (0.01, 0.05)  # H = h, and H = 5 h: five samples per step
     elif model == "vdsiflc_plant":
-        signals, outputs = _signals(loop, {"controller.u": "u", "mission.strong": "strong"}), ["z", "w", "q", "theta", "d"]
+        signals = _signals(loop, {"controller.u": "u", "mission.strong": "strong"})
+        outputs = ["z", "w", "q", "theta", "d"]
         start = {"seed": sc.seed}
         intervals = (0.01,)
     else:  # the mission source has no inputs; its defaults are the paper mission

@@ -48,7 +48,8 @@ def test_an_error_state_holds_until_reset_and_reset_restores_a_clean_instance(sl
     initialised(slave)
     refused(slave, lambda: slave.fmu.doStep(5.0, 0.01), "currentCommunicationPoint")
     refused(slave, lambda: slave.fmu.doStep(0.0, 0.01), "state 'error'")
-    assert slave.get("u")  # getters stay allowed in the error state
+    (u,) = slave.get("u")  # getters stay allowed in the error state, and answer a number
+    assert np.isfinite(u) and slave.fmu.getReal([slave.vr["u"]])[0] == u
     slave.fmu.reset()
     initialised(slave, stop=1.0)
     z = np.linspace(0, 3, 100)

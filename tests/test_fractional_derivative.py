@@ -1,6 +1,6 @@
-"""The Grunwald-Letnikov derivative of the controller FMU against closed forms (SPEC 2.2).
+"""The Grunwald-Letnikov derivative of the controller FMU against closed forms (docs/models.md 2.2).
 
-The error signal is made through the inputs: e = z_now - z. With a fixed order (SIFLC mode,
+The error signal is made through the inputs: e = ref_now - z. With a fixed order (SIFLC mode,
 alpha_siflc = alpha), `frac_derivative` after doStep(t_n) is D^alpha e(t_n)."""
 
 import numpy as np
@@ -62,7 +62,7 @@ def test_ramp_matches_closed_form_with_first_order_convergence(controller_dir, c
 
 
 def test_the_step_reverses_sign_for_orders_above_one(controller_dir, controller_md):
-    """SPEC 2.2: the RL derivative of a step is negative for 1 < alpha < 2 (the 'propeller reversal')."""
+    """docs/models.md 2.2: the RL derivative of a step is negative for 1 < alpha < 2 (the 'propeller reversal')."""
     t, d, _ = frac(controller_dir, controller_md, 1.3, 1.0, np.zeros(200), 0.01)
     assert np.all(d[1:] < 0) and d[0] > 0
 

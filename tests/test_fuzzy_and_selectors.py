@@ -1,5 +1,5 @@
-"""The fuzzy controller (SPEC 2.3) against scikit-fuzzy, and the order selector (2.4) and the
-scale-factor selector (2.5) against direct evaluations of SPEC's formulas and its numbers."""
+"""The fuzzy controller (docs/models.md 2.3) against scikit-fuzzy, and the order selector (2.4) and the
+scale-factor selector (2.5) against direct evaluations of the formulas of docs/models.md and its numbers."""
 
 import numpy as np
 import skfuzzy as fuzz
@@ -10,7 +10,7 @@ SOL1 = dict(k=1.5124, b=10.1324, a1=4.0732, a2=1.1467, alpha3=1.0973, T_PWM=0.2,
 
 
 def skfuzzy_flc(xi):
-    """SPEC 2.3 built from scikit-fuzzy's membership functions; weighted average of singletons."""
+    """docs/models.md 2.3 built from scikit-fuzzy's membership functions; weighted average of singletons."""
     third = 1.0 / 3.0
     with np.errstate(over="ignore"):  # sigmf's exp overflows to a membership of 0, as it should
         mu = _memberships(xi, third)
@@ -53,7 +53,7 @@ def spec_scale(x, b, a1, a2, k1=10.0, m1=5.0, k2=100.0, m2=0.3, x_p=0.02, x_e=0.
 
 def scale_at(controller_dir, controller_md, x, params=None):
     """The scale factor for relative errors x: a step from z_initial = -1 to z_ref = 0 gives
-    |z_now - z_before| = 1 and e = -z exactly, so x = |z|."""
+    |ref_now - ref_before| = 1 and e = -z exactly, so x = |z|."""
     x = np.asarray(x, float)
     r = run_controller(controller_dir, controller_md, 0.0, x,
                        params={"z_initial": -1.0, **SOL1, **(params or {})},
@@ -63,7 +63,8 @@ def scale_at(controller_dir, controller_md, x, params=None):
 
 
 def test_scale_factor_jumps_where_spec_says(controller_dir, controller_md):
-    # SPEC 2.5, Pareto solution 1: r_c(0.0201) = 9.61, r_c(0.02) = 2.81, r_c(0.0031) = 5.60, r_c(0.003) = 10.13
+    # docs/models.md 2.5, Pareto solution 1: r_c(0.0201) = 9.61, r_c(0.02) = 2.81, r_c(0.0031) = 5.60,
+    # r_c(0.003) = 10.13
     r = scale_at(controller_dir, controller_md, [0.0201, 0.02, 0.0031, 0.003])
     np.testing.assert_allclose(r["scale"], [9.61, 2.81, 5.60, 10.13], atol=0.005)
     np.testing.assert_allclose(r["u"], r["scale"] * r["y_flc"], rtol=1e-15)
@@ -85,7 +86,7 @@ def test_scale_lag_is_a_first_order_lag(controller_dir, controller_md):
 
 
 def spec_order(t, t_c, tau=1.0, T=0.2, D=33.3214, a=(1.0, 1.3, 1.0973)):
-    """SPEC 2.4: alpha and y_PWM at times t for a single t_c."""
+    """docs/models.md 2.4: alpha and y_PWM at times t for a single t_c."""
     since = t - t_c
     pwm = (np.mod(since, T) < D / 100 * T).astype(float)
     inside = (since >= 0) & (since <= tau + 1e-9)
@@ -110,7 +111,7 @@ def test_order_selector_after_reference_steps(controller_dir, controller_md):
 
 
 def test_a_large_disturbance_opens_a_new_window(controller_dir, controller_md):
-    """r = ||e(t)| - |e(t - tau)|| / |z_now - z_before| rising above r_min more than tau after
+    """r = ||e(t)| - |e(t - tau)|| / |ref_now - ref_before| rising above r_min more than tau after
     t_c is a new t_c; the same jump within tau of t_c is not."""
     h, n = 0.01, 800
     t = h * np.arange(n)

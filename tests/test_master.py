@@ -120,14 +120,14 @@ def test_ssd_file_means_the_same_as_the_python_system(fmus):
     assert {(c.source, c.target) for c in from_file.connections} == {
         (("controller", "u"), ("plant", "u")), (("plant", "z"), ("controller", "z")),
         (("mission", "z_ref"), ("controller", "z_ref")), (("mission", "strong"), ("plant", "strong"))}
-    assert from_file.components["controller"].start_values["k"] == 1.5124
+    assert from_file.components["controller"].start_values == {}  # the FMU's defaults: Pareto solution 1
     from_file.components["controller"].start_values["h"] = 0.01
     from_file.components["plant"].start_values["seed"] = 4
     from_file.components["mission"].start_values.update({
         "n_ref": 2, "ref_time[1]": 0.0, "ref_depth[1]": 20.0, "ref_time[2]": 30.0, "ref_depth[2]": 35.0,
         "n_windows": 1, "window_start[1]": 40.0, "window_end[1]": 50.0})
     ours = simulate(from_file, 60.0, 0.01, record=["mission.z_ref", "mission.strong", *RECORD])
-    python = simulate(depth_loop(fmus, **read_ssv(SSD.parent / "parameters/pareto1_vdsiflc.ssv")), 60.0, 0.01,
+    python = simulate(depth_loop(fmus), 60.0, 0.01,
                       inputs={"z_ref": REF, "strong": GATE}, record=["z_ref", "strong", *RECORD])
     np.testing.assert_array_equal(ours["mission.z_ref"], python["z_ref"])
     np.testing.assert_array_equal(ours["mission.strong"], python["strong"])
@@ -221,7 +221,8 @@ def test_bad_run_arguments(fmus):
 
 def test_a_corrupt_system_file_is_reported_with_its_line(tmp_path):
     bad = tmp_path / "bad.ssd"
-    bad.write_text(SSD.read_text().replace('<ssd:Connection startElement="controller"', '<ssd:Wire startElement="controller"', 1)
+    bad.write_text(SSD.read_text().replace('<ssd:Connection startElement="controller"',
+                                           '<ssd:Wire startElement="controller"', 1)
                    .replace('endConnector="u"/>', 'endConnector="u"/>', 1))
     with pytest.raises(SystemDescriptionError) as info:
         read_ssd(bad)

@@ -9,8 +9,11 @@ import subprocess
 
 import pytest
 
+
 from c_harness import compile_with_fmu, fmu_sources as extract_sources
 from vdsiflc.builder import build_all
+
+pytestmark = pytest.mark.slow  # the whole module: reproduce --quick / valgrind and sanitizers
 
 # FMI 3.0 passes no memory callbacks: the harness counts the FMU's own allocator calls.
 WRAP_ALLOCATOR = ["-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free"]

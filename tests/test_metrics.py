@@ -1,4 +1,4 @@
-"""SPEC 3 metrics on synthetic signals with known answers."""
+"""docs/models.md 3 metrics on synthetic signals with known answers."""
 
 import math
 
@@ -51,13 +51,18 @@ def test_mission_metrics_per_block_and_window():
     assert m["blocks"][1]["settling_time"] == pytest.approx(8 * math.log(50), abs=2 * DT)
     assert m["blocks"][1]["q_extremum"] == -0.7
     assert m["ise_q"][0]["ise"] == pytest.approx(0.04 * 10, rel=1e-3)
-    assert m["log_itae"] == pytest.approx(math.log(m["itae"]))
+    # ITAE = int t |e| dt in closed form: block 1, 20 e^(-t/4): 20 * 4^2 (the tail past 100 s
+    # is e^-25); the wave's -3 m over [60, 70]: 3 (70^2 - 60^2) / 2; block 2, 20 e^(-(t-100)/8)
+    # from 100 s: 20 (100 * 8 + 8^2)
+    expected = 20 * 16 + 3 * (70**2 - 60**2) / 2 + 20 * (100 * 8 + 64)
+    assert m["itae"] == pytest.approx(expected, rel=1e-3)
+    assert math.exp(m["log_itae"]) == pytest.approx(expected, rel=1e-3)
 
 
 def test_scenarios_load():
     paper = load_scenario("paper_mission")
     assert [b.z_ref for b in paper.blocks] == [20, 40, 20, 40] and paper.stop_time == 1440
-    assert [b.z_before for b in paper.blocks] == [0, 20, 40, 20]
+    assert [b.ref_before for b in paper.blocks] == [0, 20, 40, 20]
     assert paper.strong.sample(np.array([199.0, 200.0, 259.0, 260.0, 560.0])).tolist() == [0, 1, 1, 0, 1]
     assert load_scenario("tuning").stop_time == 120
     with pytest.raises(FileNotFoundError, match="known: paper_mission, tuning"):

@@ -1,6 +1,6 @@
-"""The plant-and-wave FMU (SPEC 1) against independent references: scipy's exact ZOH solver
+"""The plant-and-wave FMU (docs/models.md 1) against independent references: scipy's exact ZOH solver
 for the vehicle, the closed-form variance and spectrum of the wave filter, and the open-loop
-checks of SPEC 1; plus determinism of its seeded sea across runs, instances and saved states."""
+checks of docs/models.md 1; plus determinism of its seeded sea across runs, instances and saved states."""
 
 import numpy as np
 import pytest
@@ -65,11 +65,11 @@ def test_internal_step_does_not_change_the_exact_solution(plant_dir, plant_md):
 
 
 def test_open_loop_dive_of_spec_1(plant_dir, plant_md):
-    """SPEC 1: a constant u = +1 dives at about +0.78 m/s with theta about -2.1 deg."""
-    w, q, theta = np.linalg.solve(A[:3, :3], -B[:3])
+    """docs/models.md 1: a constant u = +1 dives at about +0.78 m/s with theta about -2.1 deg."""
+    w, q, theta = np.linalg.solve(A[:3, :3], -B[:3])  # the steady state of A's first three rows
     dz = w - 4.11 * theta
     r = run_plant(plant_dir, plant_md, np.ones(6000), 0.01, params=CALM)
-    assert q == pytest.approx(0.0, abs=1e-12)
+    assert r["q"][-1] == pytest.approx(q, abs=1e-9) and r["w"][-1] == pytest.approx(w, rel=1e-6)
     assert r["theta_deg"][-1] == pytest.approx(np.degrees(theta), rel=1e-6)
     assert (r["z"][-1] - r["z"][-101]) / 1.0 == pytest.approx(dz, rel=1e-6)
     assert dz == pytest.approx(0.78, abs=0.01) and np.degrees(theta) == pytest.approx(-2.1, abs=0.05)

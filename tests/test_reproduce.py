@@ -6,12 +6,14 @@ import re
 import subprocess
 import sys
 
-import numpy as np
 import pytest
+
 from fmpy.util import read_csv
 
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
+
+pytestmark = pytest.mark.slow  # the whole module: reproduce --quick / valgrind and sanitizers
 
 FIGURES = ("fig05_06_orders.png", "fig08_09_scales.png", "fig11_waves.png", "fig12_mission.png")
 
@@ -28,12 +30,12 @@ def report(tmp_path_factory):
 def table(md: str, heading: str) -> list[list[str]]:
     """The rows of the first table after a heading."""
     lines = md.split(f"## {heading}", 1)[1].splitlines()
-    start = next(i for i, l in enumerate(lines) if l.startswith("| "))
+    start = next(i for i, line in enumerate(lines) if line.startswith("| "))
     rows = []
-    for l in lines[start + 2:]:  # after the header and the separator
-        if not l.startswith("| "):
+    for line in lines[start + 2:]:  # after the header and the separator
+        if not line.startswith("| "):
             break
-        rows.append([c.strip() for c in re.split(r"(?<!\\)\|", l)[1:-1]])
+        rows.append([c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]])
     return rows
 
 
@@ -77,15 +79,32 @@ def test_table_numbers_are_the_metrics_of_the_kept_runs(report):
     assert rows5[7][0] == "t_s" and rows5[7][1] == f"{min(ts):.4f}" and rows5[7][2] == f"{max(ts):.4f}"
 
 
-def test_claims_are_checked_statements(report):
-    _, md, data = report
+def test_claims_get_quantitative_verdicts_computed_from_the_runs(report):
+    """Each verdict follows from the kept runs' metrics and the claim as models/paper/tables.toml
+    states it (read here with tomllib, not through vdsiflc.paper)."""
+    import tomllib
+
+    from vdsiflc.paths import MODELS
+
+    claimed = tomllib.loads((MODELS / "paper" / "tables.toml").read_text())["claims"]
+    out, md, data = report
     rows = table(md, "Headline claims")
-    assert len(rows) == len(data["claims"]) >= 5
-    assert all(r[3] in ("yes", "no") for r in rows)
-    m = data["metrics"]
-    ratio = max(abs(v["q_extremum"]) / abs(a["q_extremum"]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"]))
-    assert rows[0][2].startswith(f"{ratio:.0%}"[:2])
-    assert np.isfinite(data["real_time_factor"]) and data["real_time_factor"] > 100
+    assert len(rows) == len(data["claims"]) == 7
+    mission = load_scenario("paper_mission")
+    m = {n: mission_metrics(read_csv(str(out / "runs" / f"{n}.csv")), mission) for n in ("vdsiflc", "siflc_a")}
+    for row, key, claim in ((rows[0], "q_extremum", "q_extremum_ratio"), (rows[1], "theta_extremum_deg",
+                                                                           "theta_extremum_ratio")):
+        ratios = [abs(v[key]) / abs(a[key]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"])]
+        smaller = "yes" if max(ratios) < 1 else "no"
+        near = "yes" if all(abs(r - claimed[claim]) <= claimed["about"] * claimed[claim] for r in ratios) else "no"
+        assert row[3].startswith(f"smaller: {smaller}; about {round(100 * claimed[claim])}%: {near} (")
+        assert f"{round(100 * min(ratios))}%" in row[2]
+    ise_vd = [v["ise"] for v in data["metrics"]["vdsiflc"]["ise_q"]]
+    ise_b = [b["ise"] for b in data["metrics"]["siflc_b"]["ise_q"]]
+    below = sum(v < b for v, b in zip(ise_vd, ise_b))
+    assert rows[2][2] == f"{below} of 4" and rows[2][3].startswith(
+        f"{below} of 4: {'yes' if below >= claimed['ise_windows_lower'] else 'no'}")
+    assert rows[6][3].startswith("faster: yes; about 6 x: no (")  # thousands of times real time, not 6
 
 
 def test_paper_table5_is_kept_as_data():

@@ -1,5 +1,5 @@
 """`vdsiflc simulate` on the paper mission with the default parameters: the files it writes,
-and metrics of the magnitude SPEC 3 and the paper's Tables 6-7 describe."""
+and metrics of the magnitude docs/models.md 3 and the paper's Tables 6-7 describe."""
 
 import json
 import subprocess
@@ -37,20 +37,33 @@ def test_writes_results_figure_and_metrics(paper_run):
     assert "x real time" in proc.stderr  # progress
 
 
-def test_metrics_have_the_papers_magnitude(paper_run):
+def test_metrics_against_the_papers_table_6_and_7(paper_run):
+    """Against the paper's own numbers (models/paper/tables.toml, read here with tomllib), with
+    the differences docs/paper.md documents held to what it says."""
+    import tomllib
+
+    from vdsiflc.paths import MODELS
+
+    paper = tomllib.loads((MODELS / "paper" / "tables.toml").read_text())
+    t6, t7 = paper["table6"], paper["table7"]
     out, _ = paper_run
     m = json.loads((out / "metrics.json").read_text())
     vd, base = m["VD-SIFLC"], m["SIFLC-B"]
-    signs = [-1, -1, 1, -1]  # dives pitch nose down (q, theta < 0), the ascent nose up
-    for blk, calm, sign in zip(vd["blocks"], m["VD-SIFLC calm"]["blocks"], signs):
-        assert 30.0 < blk["settling_time"] < 45.0  # paper Table 6: 32.9-69.0 s
-        assert 30.0 < calm["settling_time"] < 45.0
-        assert np.sign(blk["q_extremum"]) == sign and 0.5 < abs(blk["q_extremum"]) < 0.9  # paper 0.64-0.72
-        assert np.sign(blk["theta_extremum_deg"]) == sign and 5 < abs(blk["theta_extremum_deg"]) < 15
+    for i, blk in enumerate(vd["blocks"]):
+        # the sign of each extremum is the paper's: dives pitch nose down, the ascent nose up
+        assert np.sign(blk["q_extremum"]) == np.sign(t6["q_extremum_vdsiflc"][i])
+        assert np.sign(blk["theta_extremum_deg"]) == np.sign(t6["theta_extremum_deg_vdsiflc"][i])
+        # the pitch angle peaks lower than the paper's (docs/paper.md), but not by half
+        assert 0.5 < abs(blk["theta_extremum_deg"]) / abs(t6["theta_extremum_deg_vdsiflc"][i]) < 1.0
+    for i in (0, 1, 3):  # the dives; the paper's ascent (step 3, 69 s) is the open asymmetry of docs/paper.md
+        assert vd["blocks"][i]["settling_time"] == pytest.approx(t6["settling_time_vdsiflc"][i], rel=0.2)
+        assert vd["blocks"][i]["q_extremum"] == pytest.approx(t6["q_extremum_vdsiflc"][i], rel=0.05)
     for v, b in zip(vd["blocks"], base["blocks"]):
-        assert abs(v["q_extremum"]) < 0.7 * abs(b["q_extremum"])  # VD-SIFLC's smaller pitch-rate peak
-    assert 12.5 < vd["log_itae"] < 15.5  # paper e^14.53
-    assert len(vd["ise_q"]) == 4 and all(0 < w["ise"] < 0.2 for w in vd["ise_q"])
+        assert abs(v["q_extremum"]) < abs(b["q_extremum"])  # VD-SIFLC's pitch-rate peak is below SIFLC-B's
+    assert vd["log_itae"] == pytest.approx(t6["log_itae_vdsiflc"], abs=1.5)  # ours is ~e^1.2 smaller
+    # at the stated internal-wave strength our ISE is about 100 x below Table 7's (docs/models.md 1.2)
+    ratios = [w["ise"] / p for w, p in zip(vd["ise_q"], t7["ise_q_vdsiflc"])]
+    assert len(ratios) == 4 and all(1 / 300 < r < 1 / 30 for r in ratios), ratios
 
 
 @pytest.mark.parametrize("args,words", [

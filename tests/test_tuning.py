@@ -71,6 +71,7 @@ def test_pareto_objectives_are_what_simulate_gives(small_run, tmp_path, pick):
     assert abs(m["blocks"][0]["q_extremum"]) == float(row["q_max"])
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_to_the_same_result(tmp_path):
     args = ["--pop", "10", "--gens", "5", "--seed", "9", "--workers", "1"]
     whole = tmp_path / "whole"
@@ -91,6 +92,7 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     assert (cut / "pareto.csv").read_text() == (whole / "pareto.csv").read_text()
 
 
+@pytest.mark.slow
 def test_pool_serial_and_dask_give_the_same_pareto_set(small_run, tmp_path):
     out, _ = small_run
     serial = tmp_path / "serial"
@@ -132,7 +134,8 @@ def test_pick(small_run, tmp_path):
     run = lambda *a: subprocess.run([sys.executable, "-m", "vdsiflc.cli", "pick", str(out), *a, "--out",
                                      str(tmp_path / "p.ssv")], capture_output=True, text=True)
     first = run("--index", "1")
-    assert first.returncode == 0 and (tmp_path / "p.ssv").read_bytes() == (out / "solutions/solution_01.ssv").read_bytes()
+    assert first.returncode == 0
+    assert (tmp_path / "p.ssv").read_bytes() == (out / "solutions/solution_01.ssv").read_bytes()
     fastest = min(front, key=lambda r: float(r["t_s"]))
     assert f"# = {fastest['#']}," in run("--weights", "ts=1").stdout
     gentlest = min(front, key=lambda r: float(r["q_max"]))
@@ -149,3 +152,24 @@ def test_bad_configurations_are_refused(tmp_path):
         load_config(config)
     text = str(info.value)
     assert "no parameter 'kk'" in text and "alpha3: range [0.0, 2.5]" in text and "constraint foo" in text
+
+
+def test_a_checkpoint_of_other_library_versions_is_refused_before_it_is_unpickled(tmp_path):
+    import pickle
+
+    from vdsiflc.tuning.nsga2 import CHECKPOINT, library_versions, load_checkpoint
+
+    class Unpicklable:  # would fail loudly if load_checkpoint read past the header
+        def __reduce__(self):
+            return (exec, ("raise AssertionError('the state was unpickled')",))
+
+    written = {**library_versions(), "pymoo": "0.0.1"}
+    with open(tmp_path / CHECKPOINT, "wb") as f:
+        pickle.dump(written, f)
+        pickle.dump(Unpicklable(), f)
+    with pytest.raises(ValueError, match=r"written with pymoo 0\.0\.1; this is pymoo .*start a new run"):
+        load_checkpoint(tmp_path)
+    with open(tmp_path / CHECKPOINT, "wb") as f:
+        pickle.dump([1, 2, 3], f)  # the format before versions were written
+    with pytest.raises(ValueError, match="older vdsiflc"):
+        load_checkpoint(tmp_path)

@@ -29,13 +29,12 @@ from pathlib import Path
 import fmpy
 
 from vdsiflc import c_interface, fmi2_description, fmi3_description
+from vdsiflc.paths import FMU_DIR, FMU_SRC
 from vdsiflc.declarations import ALL
 from vdsiflc.fmi3_description import FMI3_TYPES
 from vdsiflc.fmu_declaration import FMI_VERSIONS, WRAPPER_HEADERS, WRAPPER_SOURCES, ModelDeclaration
 
-PROJECT_ROOT = Path(__file__).resolve().parent.parent
-FMU_SRC = PROJECT_ROOT / "fmu_src"
-DEFAULT_OUT = PROJECT_ROOT / "build" / "fmu"
+DEFAULT_OUT = FMU_DIR  # vdsiflc.paths: build/fmu of a checkout, the user's cache for an installed package
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *WARNINGS)
 # Windows: only the functions marked FMI2_Export / FMI3_Export (__declspec(dllexport)) are exported;
@@ -93,8 +92,7 @@ def _stage_sources(decl: ModelDeclaration, sources_dir: Path, fmi_version: int) 
     """Copy the model's and the wrapper's files flat into sources_dir; return the .c file
     names to compile."""
     if not FMU_SRC.is_dir():
-        raise BuildError(f"{FMU_SRC} not found: the builder needs the project's source tree "
-                         "(install the project with 'pip install -e .')")
+        raise BuildError(f"{FMU_SRC} not found: the package was installed without its FMU sources")
     sources_dir.mkdir(parents=True)
     c_files: list[str] = []
     for rel in (*decl.sources, *WRAPPER_SOURCES[fmi_version], *decl.headers, *WRAPPER_HEADERS):
@@ -141,6 +139,7 @@ def _documentation(decl: ModelDeclaration, fmi_version: int) -> str:
         domain = "" if v.causality == "output" or v.type == "Boolean" else v.domain_text()
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(x))}</td>" for x in (
             name, vr, type_, v.causality, start, domain, v.unit or "", description)) + "</tr>")
+    state_word = "state" if fmi_version == 2 else "State"
     return f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>{html.escape(decl.model_name)}</title></head>
 <body>
@@ -151,7 +150,7 @@ def _documentation(decl: ModelDeclaration, fmi_version: int) -> str:
 {"".join(f"<p>{html.escape(_for_version(par, fmi_version))}</p>" for par in decl.documentation)}
 <p>Errors and warnings are always passed to the logger; the categories
 {", ".join(name for name, _ in decl.log_categories)} can be switched with {fmi}SetDebugLogging.
-Any {fmi}Error moves the instance to the error state ({fmi}Reset or {fmi}SetFMU{"state" if fmi_version == 2 else "State"}
+Any {fmi}Error moves the instance to the error state ({fmi}Reset or {fmi}SetFMU{state_word}
 recover it).</p>
 <table border="1" cellspacing="0" cellpadding="3">
 <tr><th>name</th><th>vr</th><th>type</th><th>causality</th><th>start</th><th>domain</th><th>unit</th><th>description</th></tr>

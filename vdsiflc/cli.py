@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 
 from cosim.master import CosimError
+from vdsiflc import __version__
 from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
 from vdsiflc.fmu_declaration import FMI_VERSIONS
+from vdsiflc.paths import OUTPUT_ROOT
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -80,6 +82,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build the FMI 2.0 and FMI 3.0 FMUs (only what changed), validate them, "
                        "print their paths")
@@ -93,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="NAME=VALUE",
                    help="start values: a controller parameter, or plant.NAME")
     p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default 0.01)")
-    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "simulate"), help="output folder")
+    p.add_argument("--out", default=str(OUTPUT_ROOT / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
                    help="run the FMI 2.0 (default) or the FMI 3.0 FMUs: the same numbers")
@@ -102,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("export", help="write the supplier handoff: the FMUs, uuv_depth_loop.ssp, cross-check "
                        "results, SHA256SUMS and a README")
-    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "export"), help="output folder (default: build/export; "
+    p.add_argument("--out", default=str(OUTPUT_ROOT / "export"), help="output folder (default: build/export; "
                    "an earlier export there is replaced)")
     p.add_argument("--scenario", default="paper_mission", help="scenario name in models/scenarios/ or a .toml file")
     p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
@@ -116,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
     group.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler address, or 'local' for a LocalCluster")
-    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "tune"), help="run folder")
+    p.add_argument("--out", default=str(OUTPUT_ROOT / "tune"), help="run folder")
     p.add_argument("--resume", metavar="DIR", help="resume the run in DIR from its last checkpoint")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("pick", help="choose a solution from a tuning run's Pareto set; writes its .ssv")
@@ -128,11 +131,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="where to write the .ssv (default RUN_DIR/picked.ssv)")
     p.set_defaults(func=_cmd_pick)
     p = sub.add_parser("reproduce", help="the paper's figures and tables from the FMUs, next to the published numbers")
-    p.add_argument("--out", default=str(DEFAULT_OUT.parent / "reproduce"), help="report folder")
+    p.add_argument("--out", default=str(OUTPUT_ROOT / "reproduce"), help="report folder")
     p.add_argument("--quick", action="store_true", help="a reduced NSGA-II run (under two minutes in all)")
     p.add_argument("--tune-dir", help="take Table 5 from this vdsiflc tune run instead of running NSGA-II")
     p.set_defaults(func=_cmd_reproduce)
     args = parser.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")  # the commands write figures to files; no window
     try:
         return args.func(args)
     except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError) as exc:

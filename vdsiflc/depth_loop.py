@@ -16,10 +16,11 @@ from cosim.master import GAUSS_SEIDEL, NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
 from cosim.system import Component, System
 from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
-from vdsiflc.scenario import MODELS, Scenario
+from vdsiflc.paper import pareto_solution
+from vdsiflc.paths import MODELS
+from vdsiflc.scenario import Scenario
 
 SSD = MODELS / "uuv_depth_loop.ssd"
-PARAMETERS = MODELS / "parameters"
 RECORD = ["mission.z_ref", "mission.strong", "plant.z", "plant.w", "plant.q", "plant.theta", "plant.d",
           "controller.u", "controller.alpha", "controller.scale"]
 
@@ -47,23 +48,26 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
 
 def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict:
     """Start values from .ssv files and name=value strings, in order. A bare name is a
-    controller parameter; 'plant.name' or 'controller.name' says which FMU."""
+    controller parameter ('controller.name' is the same: the prefix is dropped); 'plant.name'
+    and 'mission.name' say which FMU."""
     values: dict = {}
     for f in files:
-        values.update(read_ssv(f))
+        values.update({k.removeprefix("controller."): v for k, v in read_ssv(f).items()})
     for item in sets:
         name, sep, text = item.partition("=")
         if not sep:
             raise ValueError(f"--set {item!r}: expected name=value")
         text = text.strip()
-        values[name.strip()] = (text.lower() == "true" if text.lower() in ("true", "false")
+        values[name.strip().removeprefix("controller.")] = (text.lower() == "true" if text.lower() in ("true", "false")
                                 else int(text) if text.lstrip("+-").isdigit() else float(text))
     return values
 
 
 def default_parameters() -> dict:
-    """The controller's parameter set of record: Pareto solution 1 (models/parameters/)."""
-    return parameter_values([PARAMETERS / "pareto1_vdsiflc.ssv"])
+    """The controller's parameter set of record, Pareto solution 1 (models/paper/tables.toml),
+    written out: the controller FMU's defaults, for files that state what they run. A run
+    needs none of it (DepthLoop.run(scenario) runs the defaults)."""
+    return pareto_solution(1)
 
 
 def qualified(values: dict) -> dict:

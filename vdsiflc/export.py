@@ -25,10 +25,11 @@ from vdsiflc import __version__, cross_check
 from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_platforms
 from vdsiflc.declarations import ALL
 from vdsiflc.depth_loop import default_parameters, depth_loop_system, parameter_values, scenario_start_values
+from vdsiflc.paths import OUTPUT_ROOT
 from vdsiflc.report import Bullets, Code, Document, Heading, Paragraph, Table
 from vdsiflc.scenario import Scenario, load_scenario
 
-EXPORT_DIR = DEFAULT_OUT.parent / "export"
+EXPORT_DIR = OUTPUT_ROOT / "export"
 SSP_NAME = "uuv_depth_loop.ssp"
 STEP = 0.01  # the communication step of the exported system: the controller's sample period
 CHECK_STOP = 30.0  # cross-check runs of the controller and the plant (their _ref.csv stay under 1 MB)
@@ -143,12 +144,13 @@ def _readme(system: System, scenario: Scenario, param_names: list[str], files: d
         doc.add(Bullets(list(decl.documentation)))
 
     doc.add(Heading("How to run uuv_depth_loop.ssp"))
-    doc.add(Paragraph("cosim (this project's master; pip install the vdsiflc package): Gauss-Seidel in the file's order "
-                      "by default, every output recorded; --method jacobi gives what libcosim and OMSimulator give."),
+    doc.add(Paragraph("cosim (this project's master; pip install the vdsiflc package): Gauss-Seidel in the file's "
+                      "order by default, every output recorded; --method jacobi gives what libcosim and OMSimulator "
+                      "give."),
             Code(f"cosim {SSP_NAME} --output-file results.csv\n"
                  f"cosim {SSP_NAME} --method jacobi --record plant.z plant.q controller.u --output-file jacobi.csv"))
-    doc.add(Paragraph("libcosim (Open Simulation Platform; pip install libcosimpy): the file's algorithm annotation sets "
-                      "the step and runs in the calling thread."),
+    doc.add(Paragraph("libcosim (Open Simulation Platform; pip install libcosimpy): the file's algorithm annotation "
+                      "sets the step and runs in the calling thread."),
             Code("from libcosimpy.CosimExecution import CosimExecution\n"
                  "from libcosimpy.CosimObserver import CosimObserver\n"
                  f"execution = CosimExecution.from_ssp_file('{SSP_NAME}')\n"

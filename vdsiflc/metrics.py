@@ -1,7 +1,7 @@
-"""Mission metrics of SPEC 3, from recorded signals (numpy arrays on one time grid).
+"""Mission metrics of docs/models.md 3, from recorded signals (numpy arrays on one time grid).
 
 - settling time (2 %): from the step to the time after which |e| stays within
-  band * |z_ref - z_before| until the step response ends: at the end of the block, or where
+  band * |z_ref - ref_before| until the step response ends: at the end of the block, or where
   the block's first internal-wave window opens (that disturbance is measured by the ISE of q,
   Table 7, not by the step response); inf if it never stays in the band;
 - ITAE: integral of (t - t0) |e| dt (trapezoidal); t0 = 0 for the mission;
@@ -21,11 +21,11 @@ def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> np.n
     return (t >= a - eps) & ((t <= b + eps) if closed_end else (t < b - eps))
 
 
-def settling_time(t, e, t_step: float, t_end: float, step_size: float, band: float = 0.02) -> float:
+def settling_time(t, e, t_step: float, t_end: float, step_height: float, band: float = 0.02) -> float:
     """Time from t_step until |e| enters the band for good, within [t_step, t_end)."""
     m = _window(t, t_step, t_end)
     tt, ee = t[m], np.abs(e[m])
-    outside = np.flatnonzero(ee > band * abs(step_size))
+    outside = np.flatnonzero(ee > band * abs(step_height))
     if outside.size == 0:
         return 0.0
     last = outside[-1]
@@ -58,8 +58,8 @@ def mission_metrics(result, scenario) -> dict:
     for b in scenario.blocks:
         response_end = min([b.t_end] + [a for a, _ in scenario.windows if b.t_start < a < b.t_end])
         blocks.append({
-            "block": b.index + 1, "t_step": b.t_start, "z_before": b.z_before, "z_ref": b.z_ref,
-            "settling_time": settling_time(t, e, b.t_start, response_end, b.z_ref - b.z_before),
+            "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
+            "settling_time": settling_time(t, e, b.t_start, response_end, b.z_ref - b.ref_before),
             "q_extremum": extremum(t, result["plant.q"], b.t_start, b.t_end),
             "theta_extremum_deg": extremum(t, theta_deg, b.t_start, b.t_end),
         })

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # the backend is the caller's choice (the CLI picks Agg)
+import numpy as np
 
 
 DISPLAY_BUCKETS = 2000  # per line: more than the figure's 1,210 pixel columns

@@ -10,19 +10,19 @@ from pathlib import Path
 
 from cosim.signals import Timeline
 from vdsiflc.declarations.mission import CAPACITY
+from vdsiflc.paths import MODELS
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
 SCENARIOS = MODELS / "scenarios"
 
 
 @dataclass(frozen=True)
 class Block:
-    """One reference step: from t_start (the step) to t_end, z_before -> z_ref."""
+    """One reference step: from t_start (the step) to t_end, ref_before -> z_ref."""
 
     index: int
     t_start: float
     t_end: float
-    z_before: float
+    ref_before: float
     z_ref: float
 
 

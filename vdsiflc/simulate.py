@@ -15,15 +15,18 @@ import numpy as np
 
 from cosim.results import save_csv
 
-from vdsiflc.depth_loop import DepthLoop, default_parameters, parameter_values
+from vdsiflc.declarations.controller import CONTROLLER
+from vdsiflc.depth_loop import DepthLoop, parameter_values
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
 from vdsiflc.scenario import load_scenario
 
 def baseline_of(params: dict) -> dict:
-    """SIFLC-B of the paper: the same fractional distance slope k, fixed order 1, K_s = b."""
-    return {**params, "mode": 1, "K_s": params["b"], "alpha_siflc": 1.0}
+    """SIFLC-B of the paper (its one definition): the same controller parameters, SIFLC mode
+    with fixed order 1 and K_s = b, the b of this parameter set or, if it sets none, the FMU's."""
+    b = params.get("b", CONTROLLER.variable("b").start)
+    return {**params, "mode": 1, "K_s": b, "alpha_siflc": 1.0}
 
 
 class Progress:
@@ -55,7 +58,8 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
     pick = lambda table, key, i: table[key][i] if i < len(table.get(key, [])) else math.nan
     head = f"{'step':>4} {'t_s':>8} {'t_s calm':>8}" + (f" {'paper':>8}" if paper else "") + \
         f" | {'q_ext':>7}" + (f" {'paper':>7}" if paper else "") + f" | {'theta_ext':>9}" + \
-        (f" {'paper':>8}" if paper else "") + (f" || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}" if base else "")
+        (f" {'paper':>8}" if paper else "") + \
+        (f" || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}" if base else "")
     lines = ["", "Per depth step" + (" (ours | paper Table 6, whose baseline is SIFLC-A; ours is SIFLC-B: K_s = b)"
                                      if paper else ""), head]
     for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"])):
@@ -84,7 +88,8 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
             line += f" | {pick(t7, 'ise_q_vdsiflc', i)} {pick(t7, 'ise_q_siflc_b', i)}" if paper else ""
             lines.append(line)
         if paper:
-            lines.append("  (SPEC 1.2: the paper's ISE needs an internal wave ~10x stronger than its stated sigma_w = 5)")
+            lines.append("  (docs/models.md 1.2: the paper's ISE needs an internal wave ~10x stronger than its stated "
+                         "sigma_w = 5)")
     return "\n".join(lines)
 
 
@@ -125,7 +130,7 @@ def save_mat(result, path: Path) -> Path:
 def simulate(scenario: str, param_files: list[str], sets: list[str], step: float, out: Path,
              baseline: bool = True, fmi_version: int = 2, formats: tuple[str, ...] = ("csv",)) -> dict:
     sc = load_scenario(scenario)
-    params = {**default_parameters(), **parameter_values(param_files, sets)}
+    params = parameter_values(param_files, sets)  # over the FMU's defaults: Pareto solution 1
     out.mkdir(parents=True, exist_ok=True)
     n_steps = round(sc.stop_time / step)
     runs, metrics = {}, {}

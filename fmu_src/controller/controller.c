@@ -1,4 +1,4 @@
-/* VD-SIFLC depth controller (SPEC.md section 2), and the SIFLC baseline as mode 1.
+/* VD-SIFLC depth controller (docs/models.md section 2), and the SIFLC baseline as mode 1.
 
    A sampled controller with its own sample period h: sample n falls at t0 + n h (t0 = the
    start time). model_do_step(t, H), for any H > 0, takes every sample due in [t, t + H) with
@@ -30,7 +30,7 @@ typedef struct {
 
 /* What changes from sample to sample besides the error history. */
 typedef struct {
-    double z_now, z_before; /* current and previous reference */
+    double ref_now, ref_before; /* current and previous reference */
     uint64_t have_event;    /* a t_c exists (a reference step or a large disturbance) */
     uint64_t n_c;           /* sample index of t_c */
     uint64_t r_above;       /* r > r_min at the last sample (for rising edges) */
@@ -50,7 +50,7 @@ struct ModelState {
     Bookkeeping bk;
 };
 
-/* ---------------------------------------------------------------- pieces of SPEC 2 */
+/* ---------------------------------------------------------------- pieces of docs/models.md 2 */
 
 /* 2.3: seven input sets, singleton outputs, weighted-average defuzzification. */
 static double fuzzy_output(double xi) {
@@ -117,19 +117,19 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
     const double t = (double)n * v->h; /* relative to the start time */
 
     /* 2.1 reference bookkeeping */
-    if (v->z_ref != b.z_now) {
+    if (v->z_ref != b.ref_now) {
         if (commit)
             m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
                         "sample %llu (t - t0 = %g s): reference %g -> %g m",
-                        (unsigned long long)n, t, b.z_now, v->z_ref);
-        b.z_before = b.z_now;
-        b.z_now = v->z_ref;
+                        (unsigned long long)n, t, b.ref_now, v->z_ref);
+        b.ref_before = b.ref_now;
+        b.ref_now = v->z_ref;
         b.have_event = 1;
         b.n_c = n;
     }
-    const double e = b.z_now - v->z;
+    const double e = b.ref_now - v->z;
     m->ring[n % p->ring_len] = e;
-    const double dz = fabs(b.z_now - b.z_before);
+    const double dz = fabs(b.ref_now - b.ref_before);
 
     double alpha, pwm = 0.0, frac, scale;
     int idx = 0;
@@ -188,36 +188,30 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
    again before every step, since a tunable parameter may change between steps. */
 static ModelStatus check_tunables(const ModelState *m, const ModelVariables *v) {
     const Host *H = &m->host;
-#define REJECT(...) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__); \
-                         return MODEL_ERROR; } while (0)
-    if (!(v->x_e < v->x_p)) REJECT("x_e = %g must be smaller than x_p = %g", v->x_e, v->x_p);
-    if (v->a1 > v->b) REJECT("a1 = %g must not exceed b = %g (a1 is the lower bound)", v->a1, v->b);
-    if (v->a2 > v->b) REJECT("a2 = %g must not exceed b = %g (a2 is the lower bound)", v->a2, v->b);
-#undef REJECT
+    if (!(v->x_e < v->x_p)) MODEL_FAIL(H, "x_e = %g must be smaller than x_p = %g", v->x_e, v->x_p);
+    if (v->a1 > v->b) MODEL_FAIL(H, "a1 = %g must not exceed b = %g (a1 is the lower bound)", v->a1, v->b);
+    if (v->a2 > v->b) MODEL_FAIL(H, "a2 = %g must not exceed b = %g (a2 is the lower bound)", v->a2, v->b);
     return MODEL_OK;
 }
 
 static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const Experiment *x, Plan *p) {
     const Host *H = &m->host;
-#define REJECT(...) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__); \
-                         return MODEL_ERROR; } while (0)
     if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
-    if (v->tau < v->h) REJECT("tau = %g must be at least one sample period h = %g", v->tau, v->h);
+    if (v->tau < v->h) MODEL_FAIL(H, "tau = %g must be at least one sample period h = %g", v->tau, v->h);
     double n_mem;
     if (v->memory == 0.0) {
         if (!x->stop_time_defined)
-            REJECT("memory = 0 (full memory) needs a stop time: give one in fmi2SetupExperiment "
+            MODEL_FAIL(H, "memory = 0 (full memory) needs a stop time: give one in fmi2SetupExperiment "
                    "(fmi3EnterInitializationMode) or set memory > 0");
         n_mem = ceil((x->stop_time - x->start_time) / v->h - 1e-9);
     } else {
-        if (v->memory < v->h) REJECT("memory = %g s is shorter than one sample period h = %g s", v->memory, v->h);
+        if (v->memory < v->h) MODEL_FAIL(H, "memory = %g s is shorter than one sample period h = %g s", v->memory, v->h);
         n_mem = floor(v->memory / v->h + 0.5);
     }
     p->n_tau = (size_t)floor(v->tau / v->h + 0.5);
     if (n_mem > MAX_HISTORY || (double)p->n_tau > MAX_HISTORY)
-        REJECT("the history would hold %.0f samples, more than the %u this FMU allows: "
+        MODEL_FAIL(H, "the history would hold %.0f samples, more than the %u this FMU allows: "
                "shorten memory or tau, or enlarge h", fmax(n_mem, (double)p->n_tau), MAX_HISTORY);
-#undef REJECT
     p->n_mem = (size_t)n_mem;
     p->ring_len = (p->n_mem > p->n_tau ? p->n_mem : p->n_tau) + 1;
     return MODEL_OK;
@@ -251,9 +245,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     if (!ok) {
         for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, w[i]);
         m->host.dealloc(m->host.ctx, ring);
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "out of memory for a history of %zu samples", p->ring_len);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "out of memory for a history of %zu samples", p->ring_len);
     }
     release_buffers(m);
     for (int i = 0; i < n_orders; i++) {
@@ -275,7 +267,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
 static Bookkeeping initial_bookkeeping(const ModelVariables *v) {
     Bookkeeping b;
     memset(&b, 0, sizeof b);
-    b.z_now = b.z_before = v->z_initial;
+    b.ref_now = b.ref_before = v->z_initial;
     b.rc_lag = v->b; /* at rest (x = 0) the selector gives b */
     return b;
 }
@@ -331,15 +323,12 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) 
     if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
     double due = samples_due(m, v, t + H);
     if (due - (double)m->n > MAX_SAMPLES_PER_STEP) { /* also keeps the count inside uint64_t */
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "a step of %g s holds %.3g samples of h = %g s: more than the %.0f one step may take",
-                    H, due - (double)m->n, v->h, MAX_SAMPLES_PER_STEP);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "a step of %g s holds %.3g samples of h = %g s: more than the %.0f one step may take",
+                   H, due - (double)m->n, v->h, MAX_SAMPLES_PER_STEP);
     }
     if (v->memory == 0.0 && due > (double)m->plan.n_mem + 1.0) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "full memory holds %zu samples and a step to %.17g s needs %.0f", m->plan.n_mem + 1, t + H, due);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "full memory holds %zu samples and a step to %.17g s needs %.0f", m->plan.n_mem + 1,
+                   t + H, due);
     }
     const uint64_t last = (uint64_t)due;
     while (m->n < last) take_sample(m, v, 1); /* inputs held: every sample of the step reads them */
@@ -356,8 +345,8 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, m->plan.ring_len);
     blob_put_u64(w, m->plan.n_tau);
     blob_put_u64(w, m->n);
-    blob_put_f64(w, m->bk.z_now);
-    blob_put_f64(w, m->bk.z_before);
+    blob_put_f64(w, m->bk.ref_now);
+    blob_put_f64(w, m->bk.ref_before);
     blob_put_u64(w, m->bk.have_event);
     blob_put_u64(w, m->bk.n_c);
     blob_put_u64(w, m->bk.r_above);
@@ -367,8 +356,7 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r, int apply) {
     const Host *H = &m->host;
-#define BAD(what) do { H->log(H->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, \
-                              "controller state rejected: %s", what); return MODEL_ERROR; } while (0)
+#define BAD(what) MODEL_FAIL(H, "controller state rejected: %s", what)
     uint64_t prepared = blob_get_u64(r);
     if (r->failed || prepared > 1) BAD("truncated, or a bad 'prepared' flag");
     if (!prepared) {
@@ -381,8 +369,8 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     p.n_tau = (size_t)blob_get_u64(r);
     uint64_t n = blob_get_u64(r);
     Bookkeeping b;
-    b.z_now = blob_get_f64(r);
-    b.z_before = blob_get_f64(r);
+    b.ref_now = blob_get_f64(r);
+    b.ref_before = blob_get_f64(r);
     b.have_event = blob_get_u64(r);
     b.n_c = blob_get_u64(r);
     b.r_above = blob_get_u64(r);
@@ -391,7 +379,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (plan_run(m, v, x, &expected) != MODEL_OK) BAD("its parameters are inconsistent");
     if (p.n_mem != expected.n_mem || p.ring_len != expected.ring_len || p.n_tau != expected.n_tau)
         BAD("its history length does not follow from its parameters");
-    if (!isfinite(b.z_now) || !isfinite(b.z_before) || !isfinite(b.rc_lag) || b.have_event > 1 ||
+    if (!isfinite(b.ref_now) || !isfinite(b.ref_before) || !isfinite(b.rc_lag) || b.have_event > 1 ||
         b.r_above > 1 || b.n_c > n || (v->memory == 0.0 && n > p.n_mem + 1))
         BAD("its bookkeeping is out of range");
     const unsigned char *hist = blob_take(r, p.ring_len * sizeof(double));

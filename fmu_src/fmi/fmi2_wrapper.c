@@ -239,11 +239,11 @@ void fmi2FreeInstance(fmi2Component c) {
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
                                const fmi2String categories[]) {
-    ENTER("fmi2SetDebugLogging", MASK_SetDebugLogging);
-    if (nCategories > 0 && !categories) return fail(s, "fmi2SetDebugLogging", "categories is NULL");
+    ENTER(__func__, MASK_SetDebugLogging);
+    if (nCategories > 0 && !categories) return fail(s, __func__, "categories is NULL");
     char why[MSG_LEN];
     if (!core_set_log_categories(&s->core, loggingOn, nCategories, categories, why, sizeof why))
-        return fail(s, "fmi2SetDebugLogging", "%s", why);
+        return fail(s, __func__, "%s", why);
     return fmi2OK;
 }
 
@@ -251,14 +251,14 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    ENTER("fmi2SetupExperiment", MASK_SetupExperiment);
+    ENTER(__func__, MASK_SetupExperiment);
     (void)toleranceDefined;
     (void)tolerance; /* fixed-step model: no tolerance to honour */
-    return (fmi2Status)core_set_experiment(&s->core, "fmi2SetupExperiment", startTime, stopTimeDefined, stopTime);
+    return (fmi2Status)core_set_experiment(&s->core, __func__, startTime, stopTimeDefined, stopTime);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    ENTER("fmi2EnterInitializationMode", MASK_EnterInitializationMode);
+    ENTER(__func__, MASK_EnterInitializationMode);
     s->core.state = ST_INIT;
     s->core.time = s->core.x.start_time;
     s->core.outputs_stale = 1;
@@ -266,8 +266,8 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    ENTER("fmi2ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi2Status st = (fmi2Status)core_model_status(&s->core, "fmi2ExitInitializationMode",
+    ENTER(__func__, MASK_ExitInitializationMode);
+    fmi2Status st = (fmi2Status)core_model_status(&s->core, __func__,
                                  model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi2Warning) return st;
     s->core.outputs_stale = 0;
@@ -276,13 +276,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    ENTER("fmi2Terminate", MASK_Terminate);
+    ENTER(__func__, MASK_Terminate);
     s->core.state = ST_TERMINATED;
     return fmi2OK;
 }
 
 fmi2Status fmi2Reset(fmi2Component c) {
-    ENTER("fmi2Reset", MASK_Reset);
+    ENTER(__func__, MASK_Reset);
     model_reset(s->core.model);
     core_reset(&s->core);
     s->core.state = ST_INSTANTIATED;
@@ -296,11 +296,11 @@ fmi2Status fmi2Reset(fmi2Component c) {
     if (nvr > 0 && !value) return fail(s, fn, "value is NULL with nvr = %zu", nvr)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    ENTER("fmi2GetReal", MASK_Get);
-    CHECK_ARRAYS("fmi2GetReal");
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
     for (size_t i = 0; i < nvr; i++)
-        if (!lookup(s, "fmi2GetReal", vr[i], VT_REAL)) return fmi2Error;
-    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, "fmi2GetReal");
+        if (!lookup(s, __func__, vr[i], VT_REAL)) return fmi2Error;
+    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, __func__);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
         value[i] = *(const double *)core_field(&s->core, vr[i]);
@@ -319,32 +319,32 @@ static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2Va
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    ENTER("fmi2GetInteger", MASK_Get);
-    CHECK_ARRAYS("fmi2GetInteger");
-    return get_int32(s, "fmi2GetInteger", VT_INTEGER, vr, nvr, value);
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    return get_int32(s, __func__, VT_INTEGER, vr, nvr, value);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    ENTER("fmi2GetBoolean", MASK_Get);
-    CHECK_ARRAYS("fmi2GetBoolean");
-    return get_int32(s, "fmi2GetBoolean", VT_BOOLEAN, vr, nvr, value);
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    return get_int32(s, __func__, VT_BOOLEAN, vr, nvr, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    ENTER("fmi2GetString", MASK_Get);
-    CHECK_ARRAYS("fmi2GetString");
-    if (nvr > 0) return fail(s, "fmi2GetString", "unknown value reference %u: this FMU has no String variables",
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    if (nvr > 0) return fail(s, __func__, "unknown value reference %u: this FMU has no String variables",
                              (unsigned)vr[0]);
     return fmi2OK;
 }
 
 /* Check every value first, then write them all: a refused call changes nothing. */
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    ENTER("fmi2SetReal", MASK_Set);
-    CHECK_ARRAYS("fmi2SetReal");
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
     for (size_t i = 0; i < nvr; i++) {
-        const VariableInfo *info = lookup(s, "fmi2SetReal", vr[i], VT_REAL);
-        if (!info || check_write(s, "fmi2SetReal", info, value[i]) != fmi2OK) return fmi2Error;
+        const VariableInfo *info = lookup(s, __func__, vr[i], VT_REAL);
+        if (!info || check_write(s, __func__, info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
         *(double *)core_field(&s->core, vr[i]) = value[i];
@@ -367,21 +367,21 @@ static fmi2Status set_int32(Instance *s, const char *fn, VarType t, const fmi2Va
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    ENTER("fmi2SetInteger", MASK_Set);
-    CHECK_ARRAYS("fmi2SetInteger");
-    return set_int32(s, "fmi2SetInteger", VT_INTEGER, vr, nvr, value);
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    return set_int32(s, __func__, VT_INTEGER, vr, nvr, value);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    ENTER("fmi2SetBoolean", MASK_Set);
-    CHECK_ARRAYS("fmi2SetBoolean");
-    return set_int32(s, "fmi2SetBoolean", VT_BOOLEAN, vr, nvr, value);
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    return set_int32(s, __func__, VT_BOOLEAN, vr, nvr, value);
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    ENTER("fmi2SetString", MASK_Set);
-    CHECK_ARRAYS("fmi2SetString");
-    if (nvr > 0) return fail(s, "fmi2SetString", "unknown value reference %u: this FMU has no String variables",
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    if (nvr > 0) return fail(s, __func__, "unknown value reference %u: this FMU has no String variables",
                              (unsigned)vr[0]);
     return fmi2OK;
 }
@@ -390,36 +390,36 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
    The handle is a blob of wrapper_core.c, allocated with the importer's callbacks. */
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    ENTER("fmi2GetFMUstate", MASK_FMUstate);
-    return (fmi2Status)core_get_state(&s->core, "fmi2GetFMUstate", FMUstate);
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_get_state(&s->core, __func__, FMUstate);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    ENTER("fmi2SetFMUstate", MASK_FMUstate);
-    return (fmi2Status)core_set_state(&s->core, "fmi2SetFMUstate", FMUstate);
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_set_state(&s->core, __func__, FMUstate);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    ENTER("fmi2FreeFMUstate", MASK_FMUstate);
-    return (fmi2Status)core_free_state(&s->core, "fmi2FreeFMUstate", FMUstate);
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_free_state(&s->core, __func__, FMUstate);
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    ENTER("fmi2SerializedFMUstateSize", MASK_FMUstate);
-    return (fmi2Status)core_state_size(&s->core, "fmi2SerializedFMUstateSize", FMUstate, size);
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_state_size(&s->core, __func__, FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
                                  size_t size) {
-    ENTER("fmi2SerializeFMUstate", MASK_FMUstate);
-    return (fmi2Status)core_serialize_state(&s->core, "fmi2SerializeFMUstate", FMUstate,
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_serialize_state(&s->core, __func__, FMUstate,
                                              (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
-    ENTER("fmi2DeSerializeFMUstate", MASK_FMUstate);
-    return (fmi2Status)core_deserialize_state(&s->core, "fmi2DeSerializeFMUstate",
+    ENTER(__func__, MASK_FMUstate);
+    return (fmi2Status)core_deserialize_state(&s->core, __func__,
                                              (const unsigned char *)serializedState, size, FMUstate);
 }
 
@@ -428,72 +428,72 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
-    ENTER("fmi2GetDirectionalDerivative", MASK_GetDirectionalDerivative);
+    ENTER(__func__, MASK_GetDirectionalDerivative);
     (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
-    return fail(s, "fmi2GetDirectionalDerivative", "not provided (providesDirectionalDerivative = false)");
+    return fail(s, __func__, "not provided (providesDirectionalDerivative = false)");
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[]) {
-    ENTER("fmi2SetRealInputDerivatives", MASK_SetRealInputDerivatives);
+    ENTER(__func__, MASK_SetRealInputDerivatives);
     (void)vr; (void)nvr; (void)order; (void)value;
-    return fail(s, "fmi2SetRealInputDerivatives", "not supported (canInterpolateInputs = false)");
+    return fail(s, __func__, "not supported (canInterpolateInputs = false)");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[]) {
-    ENTER("fmi2GetRealOutputDerivatives", MASK_GetRealOutputDerivatives);
+    ENTER(__func__, MASK_GetRealOutputDerivatives);
     (void)vr; (void)nvr; (void)order; (void)value;
-    return fail(s, "fmi2GetRealOutputDerivatives", "not supported (maxOutputDerivativeOrder = 0)");
+    return fail(s, __func__, "not supported (maxOutputDerivativeOrder = 0)");
 }
 
 /* ---------------------------------------------------------------- stepping */
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
-    ENTER("fmi2DoStep", MASK_DoStep);
+    ENTER(__func__, MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
-    return (fmi2Status)core_do_step(&s->core, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+    return (fmi2Status)core_do_step(&s->core, __func__, currentCommunicationPoint, communicationStepSize);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
-    ENTER("fmi2CancelStep", MASK_CancelStep);
+    ENTER(__func__, MASK_CancelStep);
     return fmi2Error; /* unreachable: MASK_CancelStep allows no state */
 }
 
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Status *value) {
-    ENTER("fmi2GetStatus", MASK_GetStatus);
+    ENTER(__func__, MASK_GetStatus);
     (void)kind;
-    if (!value) return fail(s, "fmi2GetStatus", "value is NULL");
+    if (!value) return fail(s, __func__, "value is NULL");
     return fmi2Discard; /* only fmi2DoStepStatus is defined, and steps never pend */
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Real *value) {
-    ENTER("fmi2GetRealStatus", MASK_GetStatus);
-    if (!value) return fail(s, "fmi2GetRealStatus", "value is NULL");
+    ENTER(__func__, MASK_GetStatus);
+    if (!value) return fail(s, __func__, "value is NULL");
     if (kind != fmi2LastSuccessfulTime) return fmi2Discard;
     *value = s->core.time;
     return fmi2OK;
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Integer *value) {
-    ENTER("fmi2GetIntegerStatus", MASK_GetStatus);
+    ENTER(__func__, MASK_GetStatus);
     (void)kind;
-    if (!value) return fail(s, "fmi2GetIntegerStatus", "value is NULL");
+    if (!value) return fail(s, __func__, "value is NULL");
     return fmi2Discard;
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind kind, fmi2Boolean *value) {
-    ENTER("fmi2GetBooleanStatus", MASK_GetStatus);
-    if (!value) return fail(s, "fmi2GetBooleanStatus", "value is NULL");
+    ENTER(__func__, MASK_GetStatus);
+    if (!value) return fail(s, __func__, "value is NULL");
     if (kind != fmi2Terminated) return fmi2Discard;
     *value = fmi2False; /* the model never asks to end the simulation */
     return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2String *value) {
-    ENTER("fmi2GetStringStatus", MASK_GetStatus);
+    ENTER(__func__, MASK_GetStatus);
     (void)kind;
-    if (!value) return fail(s, "fmi2GetStringStatus", "value is NULL");
+    if (!value) return fail(s, __func__, "value is NULL");
     return fmi2Discard;
 }

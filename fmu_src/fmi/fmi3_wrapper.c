@@ -272,11 +272,11 @@ void fmi3FreeInstance(fmi3Instance instance) {
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
-    ENTER("fmi3SetDebugLogging", ALL_BUT_FATAL);
-    if (nCategories > 0 && !categories) return fail(s, "fmi3SetDebugLogging", "categories is NULL");
+    ENTER(__func__, ALL_BUT_FATAL);
+    if (nCategories > 0 && !categories) return fail(s, __func__, "categories is NULL");
     char why[MSG_LEN];
     if (!core_set_log_categories(&s->core, loggingOn, nCategories, categories, why, sizeof why))
-        return fail(s, "fmi3SetDebugLogging", "%s", why);
+        return fail(s, __func__, "%s", why);
     return fmi3OK;
 }
 
@@ -284,10 +284,10 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, siz
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    ENTER("fmi3EnterInitializationMode", MASK_EnterInitializationMode);
+    ENTER(__func__, MASK_EnterInitializationMode);
     (void)toleranceDefined;
     (void)tolerance; /* fixed-step model: no tolerance to honour */
-    fmi3Status st = (fmi3Status)core_set_experiment(&s->core, "fmi3EnterInitializationMode", startTime,
+    fmi3Status st = (fmi3Status)core_set_experiment(&s->core, __func__, startTime,
                                                      stopTimeDefined, stopTime);
     if (st > fmi3Warning) return st;
     s->core.state = ST_INIT;
@@ -296,8 +296,8 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    ENTER("fmi3ExitInitializationMode", MASK_ExitInitializationMode);
-    fmi3Status st = (fmi3Status)core_model_status(&s->core, "fmi3ExitInitializationMode",
+    ENTER(__func__, MASK_ExitInitializationMode);
+    fmi3Status st = (fmi3Status)core_model_status(&s->core, __func__,
                                  model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi3Warning) return st;
     s->core.outputs_stale = 0;
@@ -306,13 +306,13 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
-    ENTER("fmi3Terminate", MASK_Terminate);
+    ENTER(__func__, MASK_Terminate);
     s->core.state = ST_TERMINATED;
     return fmi3OK;
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
-    ENTER("fmi3Reset", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     model_reset(s->core.model);
     core_reset(&s->core);
     s->core.state = ST_INSTANTIATED;
@@ -323,11 +323,11 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Float64 values[], size_t nValues) {
-    ENTER("fmi3GetFloat64", MASK_Get);
-    CHECK_ARRAYS("fmi3GetFloat64");
-    if (!count_values(s, "fmi3GetFloat64", valueReferences, nValueReferences, nValues, VT_REAL, 0))
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 0))
         return fmi3Error;
-    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, "fmi3GetFloat64");
+    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, __func__);
     if (st > fmi3Warning) return st;
     size_t k = 0;
     for (size_t i = 0; i < nValueReferences; i++) {
@@ -359,29 +359,29 @@ static fmi3Status get_int32(Instance *s, const char *fn, VarType t, const fmi3Va
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Int32 values[], size_t nValues) {
-    ENTER("fmi3GetInt32", MASK_Get);
-    CHECK_ARRAYS("fmi3GetInt32");
-    return get_int32(s, "fmi3GetInt32", VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    return get_int32(s, __func__, VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Boolean values[], size_t nValues) {
-    ENTER("fmi3GetBoolean", MASK_Get);
-    CHECK_ARRAYS("fmi3GetBoolean");
-    return get_int32(s, "fmi3GetBoolean", VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
+    return get_int32(s, __func__, VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
 }
 
 /* Check every value first, then write them all: a refused call changes nothing. */
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Float64 values[], size_t nValues) {
-    ENTER("fmi3SetFloat64", MASK_Set);
-    CHECK_ARRAYS("fmi3SetFloat64");
-    if (!count_values(s, "fmi3SetFloat64", valueReferences, nValueReferences, nValues, VT_REAL, 1))
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 1))
         return fmi3Error;
     size_t k = 0;
     for (size_t i = 0; i < nValueReferences; i++)
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
-            if (!check_write(s, "fmi3SetFloat64", valueReferences[i] + j, values[k++])) return fmi3Error;
+            if (!check_write(s, __func__, valueReferences[i] + j, values[k++])) return fmi3Error;
     k = 0;
     for (size_t i = 0; i < nValueReferences; i++)
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
@@ -407,16 +407,16 @@ static fmi3Status set_int32(Instance *s, const char *fn, VarType t, const fmi3Va
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         const fmi3Int32 values[], size_t nValues) {
-    ENTER("fmi3SetInt32", MASK_Set);
-    CHECK_ARRAYS("fmi3SetInt32");
-    return set_int32(s, "fmi3SetInt32", VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    return set_int32(s, __func__, VT_INTEGER, valueReferences, nValueReferences, values, NULL, nValues);
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Boolean values[], size_t nValues) {
-    ENTER("fmi3SetBoolean", MASK_Set);
-    CHECK_ARRAYS("fmi3SetBoolean");
-    return set_int32(s, "fmi3SetBoolean", VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
+    return set_int32(s, __func__, VT_BOOLEAN, valueReferences, nValueReferences, NULL, values, nValues);
 }
 
 /* The types this FMU has no variable of: any value reference is unknown or of another type. */
@@ -432,15 +432,15 @@ static fmi3Status none_of_type(Instance *s, const char *fn, const char *type_tex
 #define NO_VARIABLES_OF_TYPE(T)                                                                              \
     fmi3Status fmi3Get##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
                           size_t nValueReferences, fmi3##T values[], size_t nValues) {                      \
-        ENTER("fmi3Get" #T, MASK_Get);                                                                       \
-        CHECK_ARRAYS("fmi3Get" #T);                                                                          \
-        return none_of_type(s, "fmi3Get" #T, #T, valueReferences, nValueReferences);                         \
+        ENTER(__func__, MASK_Get);                                                                       \
+        CHECK_ARRAYS(__func__);                                                                          \
+        return none_of_type(s, __func__, #T, valueReferences, nValueReferences);                         \
     }                                                                                                        \
     fmi3Status fmi3Set##T(fmi3Instance instance, const fmi3ValueReference valueReferences[],                \
                           size_t nValueReferences, const fmi3##T values[], size_t nValues) {                \
-        ENTER("fmi3Set" #T, MASK_Set);                                                                       \
-        CHECK_ARRAYS("fmi3Set" #T);                                                                          \
-        return none_of_type(s, "fmi3Set" #T, #T, valueReferences, nValueReferences);                         \
+        ENTER(__func__, MASK_Set);                                                                       \
+        CHECK_ARRAYS(__func__);                                                                          \
+        return none_of_type(s, __func__, #T, valueReferences, nValueReferences);                         \
     }
 
 NO_VARIABLES_OF_TYPE(Float32)
@@ -455,54 +455,54 @@ NO_VARIABLES_OF_TYPE(String)
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-    ENTER("fmi3GetBinary", MASK_Get);
-    CHECK_ARRAYS("fmi3GetBinary");
+    ENTER(__func__, MASK_Get);
+    CHECK_ARRAYS(__func__);
     (void)valueSizes;
-    return none_of_type(s, "fmi3GetBinary", "Binary", valueReferences, nValueReferences);
+    return none_of_type(s, __func__, "Binary", valueReferences, nValueReferences);
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
-    ENTER("fmi3SetBinary", MASK_Set);
-    CHECK_ARRAYS("fmi3SetBinary");
+    ENTER(__func__, MASK_Set);
+    CHECK_ARRAYS(__func__);
     (void)valueSizes;
-    return none_of_type(s, "fmi3SetBinary", "Binary", valueReferences, nValueReferences);
+    return none_of_type(s, __func__, "Binary", valueReferences, nValueReferences);
 }
 
 /* ---------------------------------------------------------------- FMU state
    The handle is a blob of wrapper_core.c, allocated with calloc. */
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    ENTER("fmi3GetFMUState", ALL_BUT_FATAL);
-    return (fmi3Status)core_get_state(&s->core, "fmi3GetFMUState", FMUState);
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_get_state(&s->core, __func__, FMUState);
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    ENTER("fmi3SetFMUState", ALL_BUT_FATAL);
-    return (fmi3Status)core_set_state(&s->core, "fmi3SetFMUState", FMUState);
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_set_state(&s->core, __func__, FMUState);
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    ENTER("fmi3FreeFMUState", ALL_BUT_FATAL);
-    return (fmi3Status)core_free_state(&s->core, "fmi3FreeFMUState", FMUState);
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_free_state(&s->core, __func__, FMUState);
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    ENTER("fmi3SerializedFMUStateSize", ALL_BUT_FATAL);
-    return (fmi3Status)core_state_size(&s->core, "fmi3SerializedFMUStateSize", FMUState, size);
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_state_size(&s->core, __func__, FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
-    ENTER("fmi3SerializeFMUState", ALL_BUT_FATAL);
-    return (fmi3Status)core_serialize_state(&s->core, "fmi3SerializeFMUState", FMUState,
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_serialize_state(&s->core, __func__, FMUState,
                                              (unsigned char *)serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
-    ENTER("fmi3DeserializeFMUState", ALL_BUT_FATAL);
-    return (fmi3Status)core_deserialize_state(&s->core, "fmi3DeserializeFMUState",
+    ENTER(__func__, ALL_BUT_FATAL);
+    return (fmi3Status)core_deserialize_state(&s->core, __func__,
                                              (const unsigned char *)serializedState, size, FMUState);
 }
 
@@ -512,17 +512,17 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
                       fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                       fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
                       fmi3Float64 *lastSuccessfulTime) {
-    ENTER("fmi3DoStep", MASK_DoStep);
+    ENTER(__func__, MASK_DoStep);
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!eventHandlingNeeded || !terminateSimulation || !earlyReturn || !lastSuccessfulTime)
-        return fail(s, "fmi3DoStep", "an out-argument (eventHandlingNeeded, terminateSimulation, earlyReturn, "
+        return fail(s, __func__, "an out-argument (eventHandlingNeeded, terminateSimulation, earlyReturn, "
                     "lastSuccessfulTime) is NULL");
     /* no events, no request to stop, never an early return: only the time says what happened */
     *eventHandlingNeeded = false;
     *terminateSimulation = false;
     *earlyReturn = false;
     *lastSuccessfulTime = s->core.time;
-    fmi3Status st = (fmi3Status)core_do_step(&s->core, "fmi3DoStep", currentCommunicationPoint,
+    fmi3Status st = (fmi3Status)core_do_step(&s->core, __func__, currentCommunicationPoint,
                                              communicationStepSize);
     if (st <= fmi3Warning) *lastSuccessfulTime = s->core.time;
     return st;
@@ -536,80 +536,80 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
                                                size_t *nDependencies) {
-    ENTER("fmi3GetNumberOfVariableDependencies", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)valueReference; (void)nDependencies;
-    NOT_PROVIDED("fmi3GetNumberOfVariableDependencies", "providesPerElementDependencies = false");
+    NOT_PROVIDED(__func__, "providesPerElementDependencies = false");
 }
 
 fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
                                        size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
                                        size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
                                        size_t nDependencies) {
-    ENTER("fmi3GetVariableDependencies", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents;
     (void)dependencyKinds; (void)nDependencies;
-    NOT_PROVIDED("fmi3GetVariableDependencies", "providesPerElementDependencies = false");
+    NOT_PROVIDED(__func__, "providesPerElementDependencies = false");
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
                                         const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
                                         size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
-    ENTER("fmi3GetDirectionalDerivative", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
     (void)nSensitivity;
-    NOT_PROVIDED("fmi3GetDirectionalDerivative", "providesDirectionalDerivatives = false");
+    NOT_PROVIDED(__func__, "providesDirectionalDerivatives = false");
 }
 
 fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
                                     const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
                                     size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
-    ENTER("fmi3GetAdjointDerivative", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity;
     (void)nSensitivity;
-    NOT_PROVIDED("fmi3GetAdjointDerivative", "providesAdjointDerivatives = false");
+    NOT_PROVIDED(__func__, "providesAdjointDerivatives = false");
 }
 
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-    ENTER("fmi3EnterConfigurationMode", ALL_BUT_FATAL);
-    NOT_PROVIDED("fmi3EnterConfigurationMode", "the FMU has no structural parameters");
+    ENTER(__func__, ALL_BUT_FATAL);
+    NOT_PROVIDED(__func__, "the FMU has no structural parameters");
 }
 
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-    ENTER("fmi3ExitConfigurationMode", ALL_BUT_FATAL);
-    NOT_PROVIDED("fmi3ExitConfigurationMode", "the FMU has no structural parameters");
+    ENTER(__func__, ALL_BUT_FATAL);
+    NOT_PROVIDED(__func__, "the FMU has no structural parameters");
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    ENTER("fmi3EnterEventMode", ALL_BUT_FATAL);
-    NOT_PROVIDED("fmi3EnterEventMode", "hasEventMode = false");
+    ENTER(__func__, ALL_BUT_FATAL);
+    NOT_PROVIDED(__func__, "hasEventMode = false");
 }
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
-    ENTER("fmi3EnterStepMode", ALL_BUT_FATAL);
-    NOT_PROVIDED("fmi3EnterStepMode", "hasEventMode = false: fmi3ExitInitializationMode enters step mode");
+    ENTER(__func__, ALL_BUT_FATAL);
+    NOT_PROVIDED(__func__, "hasEventMode = false: fmi3ExitInitializationMode enters step mode");
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
-    ENTER("fmi3EvaluateDiscreteStates", ALL_BUT_FATAL);
-    NOT_PROVIDED("fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates = false");
+    ENTER(__func__, ALL_BUT_FATAL);
+    NOT_PROVIDED(__func__, "providesEvaluateDiscreteStates = false");
 }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime) {
-    ENTER("fmi3UpdateDiscreteStates", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged;
     (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime;
-    NOT_PROVIDED("fmi3UpdateDiscreteStates", "hasEventMode = false");
+    NOT_PROVIDED(__func__, "hasEventMode = false");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
                                     size_t nValues) {
-    ENTER("fmi3GetOutputDerivatives", ALL_BUT_FATAL);
+    ENTER(__func__, ALL_BUT_FATAL);
     (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
-    NOT_PROVIDED("fmi3GetOutputDerivatives", "maxOutputDerivativeOrder = 0");
+    NOT_PROVIDED(__func__, "maxOutputDerivativeOrder = 0");
 }
 
 /* Clocks: the FMU has none, so every clock value reference is unknown. */
@@ -620,71 +620,71 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Clock values[]) {
     (void)valueReferences; (void)nValueReferences; (void)values;
-    NO_CLOCKS("fmi3GetClock");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         const fmi3Clock values[]) {
     (void)valueReferences; (void)nValueReferences; (void)values;
-    NO_CLOCKS("fmi3SetClock");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[]) {
     (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
-    NO_CLOCKS("fmi3GetIntervalDecimal");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                    size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                    fmi3IntervalQualifier qualifiers[]) {
     (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
-    NO_CLOCKS("fmi3GetIntervalFraction");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, fmi3Float64 shifts[]) {
     (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NO_CLOCKS("fmi3GetShiftDecimal");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
     (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NO_CLOCKS("fmi3GetShiftFraction");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, const fmi3Float64 intervals[]) {
     (void)valueReferences; (void)nValueReferences; (void)intervals;
-    NO_CLOCKS("fmi3SetIntervalDecimal");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                    size_t nValueReferences, const fmi3UInt64 counters[],
                                    const fmi3UInt64 resolutions[]) {
     (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NO_CLOCKS("fmi3SetIntervalFraction");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, const fmi3Float64 shifts[]) {
     (void)valueReferences; (void)nValueReferences; (void)shifts;
-    NO_CLOCKS("fmi3SetShiftDecimal");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, const fmi3UInt64 counters[],
                                 const fmi3UInt64 resolutions[]) {
     (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    NO_CLOCKS("fmi3SetShiftFraction");
+    NO_CLOCKS(__func__);
 }
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) {
     (void)clockReference; (void)activationTime;
-    NO_CLOCKS("fmi3ActivateModelPartition");
+    NO_CLOCKS(__func__);
 }
 
 /* Model exchange: not an interface of this FMU. */
@@ -692,53 +692,53 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
     ENTER(fn, ALL_BUT_FATAL); \
     NOT_PROVIDED(fn, "co-simulation only")
 
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { NO_MODEL_EXCHANGE("fmi3EnterContinuousTimeMode"); }
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { NO_MODEL_EXCHANGE(__func__); }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
     (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
-    NO_MODEL_EXCHANGE("fmi3CompletedIntegratorStep");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     (void)time;
-    NO_MODEL_EXCHANGE("fmi3SetTime");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
     (void)continuousStates; (void)nContinuousStates;
-    NO_MODEL_EXCHANGE("fmi3SetContinuousStates");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
     (void)derivatives; (void)nContinuousStates;
-    NO_MODEL_EXCHANGE("fmi3GetContinuousStateDerivatives");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
     (void)eventIndicators; (void)nEventIndicators;
-    NO_MODEL_EXCHANGE("fmi3GetEventIndicators");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     (void)continuousStates; (void)nContinuousStates;
-    NO_MODEL_EXCHANGE("fmi3GetContinuousStates");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                              size_t nContinuousStates) {
     (void)nominals; (void)nContinuousStates;
-    NO_MODEL_EXCHANGE("fmi3GetNominalsOfContinuousStates");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
     (void)nEventIndicators;
-    NO_MODEL_EXCHANGE("fmi3GetNumberOfEventIndicators");
+    NO_MODEL_EXCHANGE(__func__);
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
     (void)nContinuousStates;
-    NO_MODEL_EXCHANGE("fmi3GetNumberOfContinuousStates");
+    NO_MODEL_EXCHANGE(__func__);
 }

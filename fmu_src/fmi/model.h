@@ -48,6 +48,14 @@ void model_free(ModelState *m);
 /* Back to the state after model_new: buffers freed, history gone. */
 void model_reset(ModelState *m);
 
+/* The one way a model reports an error: the message to the importer's logger (category
+   logStatusError, which every model declares), then MODEL_ERROR from the calling function. */
+#define MODEL_FAIL(host, ...)                                                                  \
+    do {                                                                                       \
+        (host)->log((host)->ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, __VA_ARGS__);       \
+        return MODEL_ERROR;                                                                    \
+    } while (0)
+
 /* model_new, model_free and model_reset for a model whose whole state is one ModelState
    block with the Host as its member `host` and nothing else on the heap (include <string.h>). */
 #define MODEL_SINGLE_BLOCK_LIFECYCLE                                                   \

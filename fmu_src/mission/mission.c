@@ -56,8 +56,7 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     int at = 0;
     const char *why = check(v, &at);
     if (why) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, "breakpoint %d: %s", at, why);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "breakpoint %d: %s", at, why);
     }
     m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents, "%d reference breakpoints, %d internal-wave windows",
                 (int)v->n_ref, (int)v->n_windows);
@@ -91,8 +90,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     else if (initialised > 1) why = "a bad 'initialised' flag";
     else if (!isfinite(t)) why = "a non-finite time";
     if (why) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, "mission state rejected: %s", why);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "mission state rejected: %s", why);
     }
     if (!apply) return MODEL_OK;
     model_reset(m);

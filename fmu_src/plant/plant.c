@@ -1,4 +1,4 @@
-/* DSRV depth plane with conventional and internal waves (SPEC.md section 1).
+/* DSRV depth plane with conventional and internal waves (docs/models.md section 1).
 
    State X = [w, q, theta, z, wave x1, wave x2, strong x1, strong x2]. Each wave filter is
    h(s) = K s / (s^2 + 2 zeta w0 s + w0^2) in the realisation x1' = x2,
@@ -230,9 +230,7 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     (void)t;
     double ratio = h / v->h_int;
     if (ratio > MAX_INTERNAL_STEPS) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError,
-                    "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
     }
     /* whole internal steps, then the remainder as one shorter step; a remainder below
        1e-9 h_int is the round-off of h / h_int, not a step */
@@ -276,8 +274,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     for (int i = 0; !why && i < NX; i++)
         if (!isfinite(state[i])) why = "a non-finite state";
     if (why) {
-        m->host.log(m->host.ctx, MODEL_ERROR, LOG_CATEGORY_logStatusError, "plant state rejected: %s", why);
-        return MODEL_ERROR;
+        MODEL_FAIL(&m->host, "plant state rejected: %s", why);
     }
     if (!apply) return MODEL_OK;
     model_reset(m);

@@ -23,7 +23,8 @@ for step in STEPS:
     rows.append((step, m, scenario.stop_time / elapsed))
 
 print(f"paper mission, {scenario.stop_time:g} s, controller h = 0.01 s")
-print(f"{'H [s]':>6} | {'t_s of the 4 steps [s]':>30} | {'q extrema [rad/s]':>34} | {'ln ITAE':>7} | {'x real time':>11}")
+print(f"{'H [s]':>6} | {'t_s of the 4 steps [s]':>30} | {'q extrema [rad/s]':>34} | {'ln ITAE':>7} | "
+      f"{'x real time':>11}")
 for step, m, speed in rows:
     ts = " ".join(f"{b['settling_time']:7.2f}" for b in m["blocks"])
     q = " ".join(f"{b['q_extremum']:+8.3f}" for b in m["blocks"])

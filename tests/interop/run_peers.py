@@ -50,7 +50,8 @@ def compare(label: str, times: np.ndarray, values: dict, ref: np.ndarray) -> Non
             continue
         diff = np.abs(values[name] - ref[name])
         differ = np.flatnonzero(diff)
-        where = f"first at t = {ref['time'][differ[0]]:g} s, {len(differ)} points differ" if len(differ) else "identical"
+        where = (f"first at t = {ref['time'][differ[0]]:g} s, {len(differ)} points differ" if len(differ)
+                 else "identical")
         print(f"  {name:16s} max |diff| = {diff.max():.3g}  ({where})")
 
 

@@ -1,11 +1,15 @@
 """The controller FMU's interface: VD-SIFLC, with the SIFLC baseline as `mode = 1`.
 
-Defaults are SPEC.md section 2; k, b, a1, a2, alpha3, T_PWM and D_PWM are Pareto solution 1
-of the paper's Table 5. min/max give each parameter's valid domain, not the tuner's search
-range (that is Table 4 and belongs to the tuner).
+Defaults are docs/models.md section 2; k, b, a1, a2, alpha3, T_PWM and D_PWM are Pareto solution 1
+of the paper's Table 5, read from models/paper/tables.toml (their one home), and K_s = b
+(SIFLC-B). min/max give each parameter's valid domain, not the tuner's search range (that is
+Table 4 and belongs to the tuner).
 """
 
 from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
+from vdsiflc.paper import pareto_solution
+
+P1 = pareto_solution(1)
 
 NO_BOUND = None
 SHORTEST_TIME = 1e-4  # s: the smallest sample period, window and PWM period accepted
@@ -37,7 +41,7 @@ VARIABLES = (
     Variable("z", "Real", "input", "continuous", "measured depth (positive down)", start=0.0, unit="m"),
     # outputs: the command and what a user plots or checks
     _output("u", "stern-plane command of the last sample, held until the next", unit="rad"),
-    _output("e", "depth error e = z_now - z at the last sample", unit="m"),
+    _output("e", "depth error e = ref_now - z at the last sample", unit="m"),
     _output("frac_derivative", "Grunwald-Letnikov fractional derivative D^alpha e at the last sample"),
     _output("d_fd", "fractional distance (D^alpha e + k e) / sqrt(1 + k^2)"),
     _output("alpha", "fractional order in force at the last sample"),
@@ -50,22 +54,22 @@ VARIABLES = (
     _param("h", 0.01, "sample period: samples at start + n h, whatever the communication step", unit="s",
            lo=SHORTEST_TIME, hi=1.0),
     # fractional distance and fuzzy controller
-    _gain("k", 1.5124, "slope of the switching line of the fractional distance"),
+    _gain("k", P1["k"], "slope of the switching line of the fractional distance"),
     _gain("d_range", 50.0, "range L of the fractional distance: xi = d_fd / L", unit="m", lo=1e-3),
     _param("memory", 10.0, "Grunwald-Letnikov memory window; 0 = full memory up to the stop time",
            unit="s"),
     # order selector
     _order("alpha1", 1.0, "order in the variable-order window while y_PWM = 1"),
     _order("alpha2", 1.3, "order in the variable-order window while y_PWM = 0"),
-    _order("alpha3", 1.0973, "order outside the variable-order window"),
+    _order("alpha3", P1["alpha3"], "order outside the variable-order window"),
     _param("tau", 1.0, "length of the variable-order window after t_c; tau >= h", unit="s", lo=SHORTEST_TIME),
     _gain("r_min", 0.1, "error-change ratio r whose rising crossing marks a large disturbance"),
-    _gain("T_PWM", 0.2, "PWM period", unit="s", lo=SHORTEST_TIME),
-    _gain("D_PWM", 33.3214, "PWM duty cycle (high phase first)", unit="%", hi=100.0),
+    _gain("T_PWM", P1["T_PWM"], "PWM period", unit="s", lo=SHORTEST_TIME),
+    _gain("D_PWM", P1["D_PWM"], "PWM duty cycle (high phase first)", unit="%", hi=100.0),
     # scale-factor selector
-    _gain("b", 10.1324, "upper bound of the scale factor", unit="rad"),
-    _gain("a1", 4.0732, "lower bound of the scale factor in transients (x > x_p); a1 <= b", unit="rad"),
-    _gain("a2", 1.1467, "lower bound of the scale factor in the disturbance band; a2 <= b", unit="rad"),
+    _gain("b", P1["b"], "upper bound of the scale factor", unit="rad"),
+    _gain("a1", P1["a1"], "lower bound of the scale factor in transients (x > x_p); a1 <= b", unit="rad"),
+    _gain("a2", P1["a2"], "lower bound of the scale factor in the disturbance band; a2 <= b", unit="rad"),
     _gain("k1", 10.0, "softsign slope for x > x_p"),
     _gain("m1", 5.0, "softsign offset for x > x_p", lo=None),
     _gain("k2", 100.0, "softsign slope for x_e < x <= x_p"),
@@ -75,7 +79,7 @@ VARIABLES = (
     _param("scale_tau", 0.0, "time constant of a first-order lag on r_c; 0 = literal selector",
            unit="s"),
     # SIFLC baseline
-    _gain("K_s", 10.1324, "SIFLC output gain (default: SIFLC-B, K_s = b of solution 1)", unit="rad"),
+    _gain("K_s", P1["b"], "SIFLC output gain (default: SIFLC-B, K_s = b of solution 1)", unit="rad"),
     _order("alpha_siflc", 1.0, "SIFLC's fixed order"),
     # bookkeeping
     _param("z_initial", 0.0, "depth before the first reference, so the first reference is a step",

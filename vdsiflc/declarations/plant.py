@@ -1,5 +1,5 @@
 """The plant-and-wave FMU's interface: the DSRV depth-plane vehicle with wave and
-internal-wave disturbance (SPEC.md section 1).
+internal-wave disturbance (docs/models.md section 1).
 
 Every entry of A and B and the initial state is a parameter, so another vehicle is a
 parameter set. The internal-wave gate `strong` is an input: the mission timeline belongs to

@@ -9,11 +9,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vdsiflc.declarations import CONTROLLER
-from vdsiflc.scenario import MODELS
+from vdsiflc.paths import MODELS
 
 TUNING = MODELS / "tuning"
-OBJECTIVES = ("settling_time", "itae", "q_max")  # all minimised (SPEC 4)
+OBJECTIVES = ("settling_time", "itae", "q_max")  # all minimised (docs/models.md 4)
 METRICS = (*OBJECTIVES, "theta_max_deg")
+# what a failed or diverged candidate scores, per objective and per violated constraint (defaults)
+PENALTIES = {"settling_time": 240.0, "itae": 1e7, "q_max": 10.0, "constraint": 1e3}
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,7 @@ class TuningConfig:
     constraints: dict[str, float] = field(default_factory=dict)
     penalty: dict[str, float] = field(default_factory=dict)
     hv_reference: tuple[float, float, float] = (120.0, 2.0e4, 3.0)
+    max_depth_error: float = 100.0  # a bound: |z_ref - z| beyond it counts as diverged
 
     def __post_init__(self) -> None:
         problems = []
@@ -43,6 +46,11 @@ class TuningConfig:
         for name in self.constraints:
             if name not in METRICS:
                 problems.append(f"constraint {name}: not one of {', '.join(METRICS)}")
+        for name in self.penalty:
+            if name not in PENALTIES:
+                problems.append(f"penalty {name}: not one of {', '.join(PENALTIES)}")
+        if not (math.isfinite(self.max_depth_error) and self.max_depth_error > 0):
+            problems.append(f"divergence.max_depth_error = {self.max_depth_error}: must be a positive number")
         if problems:
             raise ValueError("tuning configuration " + self.name + ":\n  " + "\n  ".join(problems))
 
@@ -55,8 +63,7 @@ class TuningConfig:
         return [lo for lo, _ in self.variables.values()], [hi for _, hi in self.variables.values()]
 
     def penalty_for(self, key: str) -> float:
-        return float(self.penalty.get(key, {"settling_time": 240.0, "itae": 1e7, "q_max": 10.0,
-                                            "constraint": 1e3, "max_depth_error": 100.0}[key]))
+        return float(self.penalty.get(key, PENALTIES[key]))
 
 
 def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
@@ -74,4 +81,5 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         name=data.get("name", path.stem), scenario=data.get("scenario", "tuning"), step=float(data.get("step", 0.01)),
         variables={k: (float(v[0]), float(v[1])) for k, v in data["variables"].items()},
         fixed=dict(data.get("fixed", {})), constraints={k: float(v) for k, v in data.get("constraints", {}).items()},
-        penalty={k: float(v) for k, v in data.get("penalty", {}).items()}, hv_reference=ref)
+        penalty={k: float(v) for k, v in data.get("penalty", {}).items()}, hv_reference=ref,
+        max_depth_error=float(data.get("divergence", {}).get("max_depth_error", 100.0)))

@@ -20,7 +20,6 @@ from cosim.master import NATIVE
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
-from vdsiflc.depth_loop import default_parameters
 from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
 
 RECORD = ["mission.z_ref", "plant.z", "plant.q", "plant.theta"]
@@ -35,7 +34,7 @@ class Evaluation:
 
 
 def candidate_metrics(result, scenario) -> dict[str, float]:
-    """SPEC 4 objectives from the mission metrics of the scenario: t_s (2 %, the slowest step),
+    """docs/models.md 4 objectives from the mission metrics of the scenario: t_s (2 %, the slowest step),
     ITAE (from the start; for a single-step scenario, t is measured from the step), |q|_max; and
     |theta|_max in degrees for constraints. A one-step scenario is the paper's set-up; a
     mission (several steps) works the same way."""
@@ -50,7 +49,7 @@ class CandidateEvaluator:
     def __init__(self, config: TuningConfig, fmu_dir: Path = DEFAULT_OUT, kernel: str = NATIVE):
         self.config = config
         self.scenario = load_scenario(config.scenario)
-        self.base = {**default_parameters(), **config.fixed}
+        self.base = dict(config.fixed)  # over the FMU's defaults
         self.loop = DepthLoop(step=config.step, record=RECORD, fmu_dir=fmu_dir, kernel=kernel)
 
     def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:
@@ -67,7 +66,7 @@ class CandidateEvaluator:
             cause = next((line for line in exc.log if line.startswith("[Error]")), "")
             return self.penalised(f"run failed: {str(exc).splitlines()[0]}" + (f": {cause}" if cause else ""))
         error = result["mission.z_ref"] - result["plant.z"]
-        bound = self.config.penalty_for("max_depth_error")
+        bound = self.config.max_depth_error
         if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
             return self.penalised(f"diverged: |z_ref - z| reached {np.max(np.abs(error)):.3g} m (bound {bound:g} m)")
         m = candidate_metrics(result, self.scenario)

@@ -58,9 +58,24 @@ def new_run(config: TuningConfig, pop_size: int, generations: int, seed: int) ->
     return RunState(config, pop_size, generations, seed, algorithm)
 
 
+def library_versions() -> dict[str, str]:
+    """What a checkpoint's pickled objects depend on: pymoo's algorithm and numpy's arrays and
+    generators, written by this vdsiflc and Python."""
+    import platform
+
+    import pymoo
+
+    from vdsiflc import __version__
+
+    return {"vdsiflc": __version__, "python": platform.python_version(), "numpy": np.__version__,
+            "pymoo": pymoo.__version__}
+
+
 def save_checkpoint(state: RunState, out: Path) -> None:
+    """The library versions (plain data, readable by any version), then the state."""
     tmp = out / (CHECKPOINT + ".partial")
     with open(tmp, "wb") as f:
+        pickle.dump(library_versions(), f)
         pickle.dump(state, f)
         f.flush()
         os.fsync(f.fileno())
@@ -71,6 +86,15 @@ def load_checkpoint(out: Path) -> RunState:
     path = out / CHECKPOINT
     try:
         with open(path, "rb") as f:
+            written = pickle.load(f)
+            if not isinstance(written, dict):
+                raise ValueError(f"{path} was written by an older vdsiflc (no library versions): start a new run")
+            now = library_versions()
+            changed = {k: (written.get(k), v) for k, v in now.items() if written.get(k) != v}
+            if changed:
+                raise ValueError(f"{path} was written with " + ", ".join(f"{k} {a}" for k, (a, _) in changed.items())
+                                 + "; this is " + ", ".join(f"{k} {b}" for k, (_, b) in changed.items())
+                                 + ": resume with the versions it was written with, or start a new run")
             state = pickle.load(f)
     except FileNotFoundError:
         raise FileNotFoundError(f"{out} holds no tuning checkpoint ({CHECKPOINT})") from None

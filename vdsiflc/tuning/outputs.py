@@ -9,15 +9,12 @@ import csv
 import math
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from cosim.ssp import write_ssv  # noqa: E402
-from vdsiflc.depth_loop import default_parameters  # noqa: E402
-from vdsiflc.tuning.nsga2 import RunState, front  # noqa: E402
+from cosim.ssp import write_ssv
+from vdsiflc.depth_loop import default_parameters
+from vdsiflc.tuning.nsga2 import RunState, front
 
 METRIC_COLUMNS = ("t_s", "ITAE", "log_ITAE", "q_max", "theta_max_deg")
 
