@@ -16,7 +16,7 @@ from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation
 from cosim.results import load_csv, save_csv
 from cosim.signals import Timeline
 from cosim.ssp import read_system
-from cosim.system import System, SystemDescriptionError, kind, parse_port
+from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port, parse_value
 
 
 def _version() -> str:
@@ -33,8 +33,8 @@ class UsageError(ValueError):
 
 
 def typed_value(system: System, key: str, text: str, option: str = "--start"):
-    """'comp.var=TEXT' -> the value in the variable's own type; a value the type cannot hold
-    exactly (1.5 for an Integer, 'yes' for a Boolean) is refused, never rounded."""
+    """'comp.var=TEXT' -> the value in the variable's own type (cosim.system.checked_value: a
+    value the type cannot hold exactly, 1.5 for an Integer or 'yes' for a Boolean, is refused)."""
     comp, var = parse_port(key)
     if comp not in system.components:
         raise UsageError(f"{option} {key}={text}: no component {comp!r} (components: {', '.join(system.components)})")
@@ -42,21 +42,11 @@ def typed_value(system: System, key: str, text: str, option: str = "--start"):
     if found is None:
         raise UsageError(f"{option} {key}={text}: {comp} has no variable {var!r}")
     variable, _ = found
-    k = kind(variable)
     try:
-        if k == "Real":
-            value = float(text)
-            if not math.isfinite(value):
-                raise ValueError
-            return value
-        if k == "Integer":
-            return int(text, 10)
-        if k == "Boolean":
-            return {"true": True, "false": False, "1": True, "0": False}[text.strip().lower()]
-    except (ValueError, KeyError):
-        raise UsageError(f"{option} {key}={text}: {key} is a{'n' if k == 'Integer' else ''} {k}, "
-                         f"and {text!r} is not one") from None
-    raise UsageError(f"{option} {key}: variables of type {variable.type} cannot be set")
+        return checked_value(kind(variable), variable.min, variable.max, parse_value(kind(variable), text),
+                             f"{option} {key}")
+    except SystemDescriptionError as exc:
+        raise UsageError("; ".join(exc.problems)) from None
 
 
 def _start_values(system: System, items: list[str]) -> dict:

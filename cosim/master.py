@@ -40,7 +40,7 @@ from fmpy import calloc, free
 
 from cosim import kernel as native
 from cosim.signals import Timeline
-from cosim.system import Component, Port, System, SystemDescriptionError, kind, parse_port
+from cosim.system import Component, Port, System, SystemDescriptionError, checked_value, kind, parse_port
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
@@ -505,10 +505,14 @@ class Simulation:
             comp, var = parse_port(key)
             if comp not in merged:
                 problems.append(f"start value {key}: no component {comp!r}")
-            elif self.system.components[comp].element(var) is None:
+            elif (found := self.system.components[comp].element(var)) is None:
                 problems.append(f"start value {key}: {comp} has no variable {var!r}")
             else:
-                merged[comp][var] = value
+                v = found[0]
+                try:
+                    merged[comp][var] = checked_value(kind(v), v.min, v.max, value, f"start value {key}")
+                except SystemDescriptionError as exc:
+                    problems.extend(exc.problems)
         if problems:
             raise SystemDescriptionError(problems)
         return merged

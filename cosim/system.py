@@ -9,6 +9,7 @@ type mismatch before anything runs.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -34,6 +35,59 @@ _ELEMENT = re.compile(r"^(.+)\[([0-9]+(?:,[0-9]+)*)\]$")
 def kind(variable) -> str:
     """'Real', 'Integer' or 'Boolean' for an FMI 2.0 or FMI 3.0 variable (else its own type name)."""
     return _KINDS.get(variable.type, variable.type)
+
+
+def _bound(x) -> float | None:
+    return None if x is None or x == "" else float(x)
+
+
+def checked_value(type_kind: str, lo, hi, value, where: str):
+    """value as a variable of kind 'Real', 'Integer' or 'Boolean' with bounds [lo, hi] (None or
+    '' for none) takes it, or SystemDescriptionError naming `where`. An Integer takes whole
+    numbers only (1.0 is 1, 1.5 is refused, never truncated), a Boolean true/false or 1/0, a
+    Real a finite number; each inside its declared range."""
+    def refuse(why: str):
+        raise SystemDescriptionError([f"{where} = {value!r}: {why}"], "a start value cannot be used")
+
+    if type_kind == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, (int, float)) and value in (0, 1):
+            return bool(value)
+        refuse("a Boolean is true or false (or 1 or 0)")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        refuse(f"a{'n' if type_kind == 'Integer' else ''} {type_kind} is a number")
+    if type_kind == "Integer":
+        if isinstance(value, float) and not value.is_integer():
+            refuse("an Integer takes whole numbers only")
+        value = int(value)
+    elif type_kind == "Real":
+        value = float(value)
+        if not math.isfinite(value):
+            refuse("not a finite number")
+    else:
+        refuse(f"variables of type {type_kind} cannot be given a start value")
+    lo, hi = _bound(lo), _bound(hi)
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        refuse(f"outside the declared range [{'-inf' if lo is None else f'{lo:g}'}, "
+               f"{'inf' if hi is None else f'{hi:g}'}]")
+    return value
+
+
+def parse_value(type_kind: str, text: str):
+    """A value typed as text (an option, a CSV cell) in the variable's kind: '1.5' is a float,
+    '2' an int, 'true'/'false' a bool; anything else is refused by checked_value."""
+    t = text.strip()
+    if t.lower() in ("true", "false"):
+        return t.lower() == "true"
+    try:
+        return int(t, 10)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        return t  # checked_value refuses it with the variable's type
 
 
 def parse_port(text: str) -> Port:
@@ -149,10 +203,15 @@ class System:
             except SystemDescriptionError as exc:
                 problems.extend(exc.problems)
                 continue
-            for name in comp.start_values:
+            for name, value in comp.start_values.items():
                 v = self._variable((comp.name, name), problems, f"start value {comp.name}.{name}")
                 if v is not None and v.causality not in ("parameter", "input"):
                     problems.append(f"start value {comp.name}.{name}: a {v.causality} cannot be given a start value")
+                elif v is not None:
+                    try:
+                        checked_value(kind(v), v.min, v.max, value, f"start value {comp.name}.{name}")
+                    except SystemDescriptionError as exc:
+                        problems.extend(exc.problems)
         fed: dict[Port, str] = {}
         for c in self.connections:
             src = self._variable(c.source, problems, f"connection {c}")

@@ -108,9 +108,11 @@ def test_bad_files_are_clear_errors(tmp_path, make, words):
 
 
 @pytest.mark.parametrize("args,words", [
-    (["--start", "plant.seed=1.5"], ["plant.seed is an Integer", "'1.5' is not one"]),
-    (["--start", "plant.waves=yes"], ["plant.waves is a Boolean"]),
-    (["--start", "controller.k=abc"], ["controller.k is a Real"]),
+    (["--start", "plant.seed=1.5"], ["--start plant.seed = 1.5: an Integer takes whole numbers only"]),
+    (["--start", "plant.waves=yes"], ["--start plant.waves = 'yes': a Boolean is true or false"]),
+    (["--start", "plant.waves=0.5"], ["a Boolean is true or false"]),
+    (["--start", "controller.k=abc"], ["--start controller.k = 'abc': a Real is a number"]),
+    (["--start", "controller.mode=2"], ["outside the declared range [0, 1]"]),
     (["--start", "nope.k=1"], ["no component 'nope'"]),
     (["--start", "controller.kk=1"], ["controller has no variable 'kk'"]),
     (["--start", "controller.k"], ["expected component.variable=value"]),

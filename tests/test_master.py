@@ -176,11 +176,21 @@ def test_error_during_initialisation_is_reported(fmus):
     assert any("x_e = 0.5 must be smaller than x_p" in line for line in info.value.log)
 
 
-def test_a_start_value_out_of_range_is_reported(fmus):
-    with pytest.raises(CosimError) as info:
-        simulate(depth_loop(fmus, alpha3=2.5), 10.0, 0.01, inputs={"z_ref": 20.0, "strong": 0.0})
-    assert info.value.component == "controller" and "setting start values" in str(info.value)
-    assert any("'alpha3' = 2.5 is outside its domain [0, 2]" in line for line in info.value.log)
+def test_start_values_are_checked_against_the_model_description_before_anything_runs(fmus):
+    """Out of range, a fraction for an Integer, a number for a Boolean: refused by the master,
+    in the system and per run, naming the value; never truncated on the way to the FMU."""
+    with pytest.raises(SystemDescriptionError) as info:
+        Simulation(depth_loop(fmus, alpha3=2.5, mode=1.5), 0.01)
+    text = "\n".join(info.value.problems)
+    assert "start value controller.alpha3 = 2.5: outside the declared range [0, 2]" in text
+    assert "start value controller.mode = 1.5: an Integer takes whole numbers only" in text
+    with Simulation(depth_loop(fmus), 0.01) as sim:
+        for bad, words in (({"plant.waves": 0.5}, "a Boolean is true or false"),
+                           ({"plant.seed": 2.5}, "whole numbers only"), ({"controller.k": math.nan}, "not a finite")):
+            with pytest.raises(SystemDescriptionError, match=words):
+                sim.run(1.0, inputs={"z_ref": 20.0, "strong": 0.0}, start_values=bad)
+        whole = sim.run(1.0, inputs={"z_ref": 20.0, "strong": 0.0}, start_values={"controller.mode": 1.0})
+        assert len(whole) == 101  # 1.0 is the Integer 1
 
 
 def test_non_finite_values_crossing_a_connection_stop_the_run(fmus):

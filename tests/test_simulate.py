@@ -69,7 +69,7 @@ def test_metrics_against_the_papers_table_6_and_7(paper_run):
 @pytest.mark.parametrize("args,words", [
     (["--scenario", "nope"], "no scenario 'nope' (known: paper_mission, tuning)"),
     (["--set", "nope=1"], "controller has no variable 'nope'"),
-    (["--set", "alpha3=2.5", "--scenario", "tuning"], "'alpha3' = 2.5 is outside its domain [0, 2]"),
+    (["--set", "alpha3=2.5", "--scenario", "tuning"], "--set alpha3 = 2.5: outside the declared range [0, 2]"),
     (["--set", "k"], "expected name=value"),
     (["--step", "0.02", "--scenario", "tuning"], None),  # any step: the controller samples every 0.01 s
 ])
@@ -91,8 +91,10 @@ def test_simulate_with_the_fmi3_fmus_writes_the_same_results(tmp_path):
                                "--fmi", version, "--out", str(outs[version])], capture_output=True, text=True,
                               timeout=600)
         assert proc.returncode == 0, proc.stderr
-    for name in ("results.csv", "metrics.json"):
-        assert (outs["3"] / name).read_bytes() == (outs["2"] / name).read_bytes(), name
+    assert (outs["3"] / "results.csv").read_bytes() == (outs["2"] / "results.csv").read_bytes()
+    metrics = {v: json.loads((outs[v] / "metrics.json").read_text()) for v in outs}
+    assert [metrics[v]["parameters"].pop("fmi_version") for v in ("2", "3")] == [2, 3]  # the one thing that differs
+    assert metrics["3"] == metrics["2"]
     bad = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--fmi", "4"], capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "invalid choice" in bad.stderr

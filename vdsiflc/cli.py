@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -11,6 +12,17 @@ from vdsiflc import __version__
 from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
 from vdsiflc.fmu_declaration import FMI_VERSIONS
 from vdsiflc.paths import OUTPUT_ROOT
+
+
+def positive_number(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -56,7 +68,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             raise ValueError(f"{', '.join(fixed)}: a resumed run keeps the settings it was started with")
     default = lambda value, fallback: fallback if value is None else value
     tune(default(args.config, "paper"), default(args.pop, 100), default(args.gens, 100), default(args.seed, 1),
-         args.workers, args.dask, Path(args.out), Path(args.resume) if args.resume else None)
+         args.workers, args.dask, Path(args.out), Path(args.resume) if args.resume else None, force=args.force)
     return 0
 
 
@@ -83,6 +95,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build the FMI 2.0 and FMI 3.0 FMUs (only what changed), validate them, "
                        "print their paths")
@@ -95,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="controller parameter set(s) over Pareto solution 1, applied in order")
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="NAME=VALUE",
                    help="start values: a controller parameter, or plant.NAME")
-    p.add_argument("--step", type=float, default=0.01, help="communication step [s] (default 0.01)")
+    p.add_argument("--step", type=positive_number, default=0.01, help="communication step [s] (default 0.01)")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
@@ -121,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     group.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler address, or 'local' for a LocalCluster")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "tune"), help="run folder")
     p.add_argument("--resume", metavar="DIR", help="resume the run in DIR from its last checkpoint")
+    p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
     p.set_defaults(func=_cmd_tune)
     p = sub.add_parser("pick", help="choose a solution from a tuning run's Pareto set; writes its .ssv")
     p.add_argument("run_dir")
@@ -139,9 +153,21 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # the commands write figures to files; no window
+    from vdsiflc.tuning.command import Interrupted
+
     try:
         return args.func(args)
-    except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError) as exc:
+    except Interrupted as exc:
+        print(f"vdsiflc: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("vdsiflc: interrupted", file=sys.stderr)
+        return 130
+    except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError, OSError) as exc:
+        if args.debug:
+            raise
         print(f"vdsiflc: {exc}", file=sys.stderr)
         return 2
 

@@ -10,17 +10,20 @@ default) or FMI 3.0: the same model, the same numbers.
 
 from __future__ import annotations
 
+import difflib
 from pathlib import Path
 
 from cosim.master import GAUSS_SEIDEL, NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
-from cosim.system import Component, System
+from cosim.system import Component, System, checked_value, parse_value
 from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
+from vdsiflc.declarations import CONTROLLER, MISSION, PLANT
 from vdsiflc.paper import pareto_solution
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import Scenario
 
 SSD = MODELS / "uuv_depth_loop.ssd"
+COMPONENTS = {"controller": CONTROLLER, "plant": PLANT, "mission": MISSION}  # the .ssd's components
 RECORD = ["mission.z_ref", "mission.strong", "plant.z", "plant.w", "plant.q", "plant.theta", "plant.d",
           "controller.u", "controller.alpha", "controller.scale"]
 
@@ -46,20 +49,38 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
     return system
 
 
+def declared_parameter(key: str, where: str):
+    """(qualified key, declared Variable) of 'name' (the controller's), 'controller.name',
+    'plant.name' or 'mission.name'; ValueError naming `where` and the near names if there is
+    no such parameter."""
+    comp, sep, name = key.partition(".")
+    if not sep or comp not in COMPONENTS:
+        comp, name = "controller", key
+    decl = COMPONENTS[comp]
+    params = [v.name for v in decl.variables if v.causality == "parameter"]
+    if name not in params:
+        near = difflib.get_close_matches(name, params, n=3)
+        raise ValueError(f"{where}: {comp} has no variable {name!r}" +
+                         (f" (did you mean {', '.join(near)}?)" if near else f" (its parameters: {', '.join(params)})"))
+    return (name if comp == "controller" else f"{comp}.{name}"), decl.variable(name)
+
+
 def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict:
-    """Start values from .ssv files and name=value strings, in order. A bare name is a
-    controller parameter ('controller.name' is the same: the prefix is dropped); 'plant.name'
-    and 'mission.name' say which FMU."""
+    """Start values from .ssv files and name=value strings, in order, each checked against the
+    FMUs' declarations (name, type, range) with its source named. A bare name is a controller
+    parameter ('controller.name' is the same: the prefix is dropped); 'plant.name' and
+    'mission.name' say which FMU."""
     values: dict = {}
     for f in files:
-        values.update({k.removeprefix("controller."): v for k, v in read_ssv(f).items()})
+        for k, value in read_ssv(f).items():
+            key, v = declared_parameter(k, f"{f}: parameter {k}")
+            values[key] = checked_value(v.type, v.min, v.max, value, f"{f}: parameter {k}")
     for item in sets:
         name, sep, text = item.partition("=")
         if not sep:
             raise ValueError(f"--set {item!r}: expected name=value")
-        text = text.strip()
-        values[name.strip().removeprefix("controller.")] = (text.lower() == "true" if text.lower() in ("true", "false")
-                                else int(text) if text.lstrip("+-").isdigit() else float(text))
+        key, v = declared_parameter(name.strip(), f"--set {item}")
+        values[key] = checked_value(v.type, v.min, v.max, parse_value(v.type, text), f"--set {name.strip()}")
     return values
 
 

@@ -59,7 +59,8 @@ def mission_metrics(result, scenario) -> dict:
         response_end = min([b.t_end] + [a for a, _ in scenario.windows if b.t_start < a < b.t_end])
         blocks.append({
             "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
-            "settling_time": settling_time(t, e, b.t_start, response_end, b.z_ref - b.ref_before),
+            "settling_time": (ts := settling_time(t, e, b.t_start, response_end, b.z_ref - b.ref_before)),
+            "settled": bool(math.isfinite(ts)),
             "q_extremum": extremum(t, result["plant.q"], b.t_start, b.t_end),
             "theta_extremum_deg": extremum(t, theta_deg, b.t_start, b.t_end),
         })

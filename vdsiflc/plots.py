@@ -56,7 +56,9 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
     if title:
         axes[0].set_title(title)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.04, top=0.97, hspace=0.12)  # fixed: no layout pass
-    fig.savefig(path, dpi=110)
+    tmp = Path(path).with_name(Path(path).name + ".partial.png")
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(path)  # a complete figure or none
     plt.close(fig)
     return Path(path)
 

@@ -22,7 +22,7 @@ from vdsiflc.plots import mission_figure
 from vdsiflc.report import Bullets, Document, Figure, Heading, Paragraph, Table
 from vdsiflc.scenario import load_scenario
 from vdsiflc.paper import paper_tables, table5_spans
-from vdsiflc.simulate import baseline_of
+from vdsiflc.simulate import baseline_of, strict_json
 
 ORDERS = (0.5, 0.8, 1.0, 1.1, 1.3, 1.6)
 SCALES = (5.0, 10.0, 15.0, 20.0, 25.0)
@@ -107,7 +107,7 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     data["claims"] = claims(data, paper_tables())
     data["elapsed"] = time.perf_counter() - started
     doc = _document(data, figures, params, mission, tune_dir, paper_tables())
-    (out / "tables.json").write_text(json.dumps(data, indent=1, default=float))
+    (out / "tables.json").write_text(json.dumps(strict_json(data), indent=1, allow_nan=False))
     md, page = doc.write(out)
     progress(f"report: {md} and {page} ({data['elapsed']:.0f} s)")
     return data
@@ -166,7 +166,7 @@ def _table5_run(out: Path, quick: bool, tune_dir: Path | None, progress) -> tupl
 
         tune_dir = out / "tune"
         pop, gens = (12, 4) if quick else (100, 100)
-        tune("paper", pop, gens, 1, None, None, tune_dir)
+        tune("paper", pop, gens, 1, None, None, tune_dir, force=True)  # its own folder, replaced
     from vdsiflc.tuning.outputs import read_pareto
 
     return read_pareto(tune_dir), tune_dir

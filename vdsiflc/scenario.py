@@ -4,6 +4,7 @@ FMU's breakpoints (`mission_start_values`), the plant's and the controller's z_i
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -85,23 +86,86 @@ class Scenario:
         return {"seed": self.seed, **self.plant}
 
 
+_TOP = {"name", "description", "stop_time", "seed", "z_initial", "reference", "internal_waves", "plant"}
+_TABLES = {"reference": {"times", "depths"}, "internal_waves": {"windows"}}
+
+
+def _number(value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ValueError(f"{where} = {value!r}: not a finite number")
+    return float(value)
+
+
+def _numbers(value, where: str) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        raise ValueError(f"{where} = {value!r}: not a list of numbers")
+    return tuple(_number(x, f"{where}[{i}]") for i, x in enumerate(value))
+
+
+def _known(table: dict, known: set[str], where: str) -> None:
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ValueError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                         f"(known: {', '.join(sorted(known))})")
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A scenario by name (models/scenarios/NAME.toml) or by path."""
+    """A scenario by name (models/scenarios/NAME.toml) or by path, read strictly: an unknown key
+    or table, a missing one, a value of the wrong type or a plant value outside the plant FMU's
+    declaration is refused with the file and the key."""
+    from cosim.system import checked_value
+    from vdsiflc.declarations import PLANT
+
     path = Path(name_or_path)
     if not path.suffix:
         path = SCENARIOS / f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.toml")))
         raise FileNotFoundError(f"no scenario {name_or_path!r} (known: {known})")
-    with open(path, "rb") as f:
-        data = tomllib.load(f)
     try:
-        return Scenario(
-            name=data.get("name", path.stem), description=data.get("description", ""),
-            stop_time=float(data["stop_time"]), seed=int(data.get("seed", 1)),
-            times=tuple(map(float, data["reference"]["times"])),
-            depths=tuple(map(float, data["reference"]["depths"])),
-            windows=tuple(sorted(tuple(map(float, w)) for w in data.get("internal_waves", {}).get("windows", []))),
-            plant=dict(data.get("plant", {})), z_initial=float(data.get("z_initial", 0.0)))
-    except KeyError as exc:
-        raise ValueError(f"{path}: missing {exc}") from exc
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    _known(data, _TOP, str(path))
+    for table, keys in _TABLES.items():
+        if table in data:
+            if not isinstance(data[table], dict):
+                raise ValueError(f"{path}: {table} must be a table [{table}]")
+            _known(data[table], keys, f"{path}: [{table}]")
+    for required in ("stop_time", "reference"):
+        if required not in data:
+            raise ValueError(f"{path}: missing {required!r}")
+    ref = data["reference"]
+    for required in ("times", "depths"):
+        if required not in ref:
+            raise ValueError(f"{path}: [reference] is missing {required!r}")
+    windows = data.get("internal_waves", {}).get("windows", [])
+    if not isinstance(windows, list) or any(not isinstance(w, list) or len(w) != 2 for w in windows):
+        raise ValueError(f"{path}: [internal_waves] windows = {windows!r}: a list of [start, end] pairs")
+    plant = data.get("plant", {})
+    if not isinstance(plant, dict):
+        raise ValueError(f"{path}: plant must be a table [plant]")
+    plant_values = {}
+    for key, value in plant.items():
+        try:
+            v = PLANT.variable(key)
+        except KeyError:
+            raise ValueError(f"{path}: [plant] {key!r} is not a plant parameter (known: "
+                             f"{', '.join(x.name for x in PLANT.variables if x.causality == 'parameter')})") from None
+        plant_values[key] = checked_value(v.type, v.min, v.max, value, f"{path}: [plant] {key}")
+    seed_var = PLANT.variable("seed")
+    for text_key in ("name", "description"):
+        if text_key in data and not isinstance(data[text_key], str):
+            raise ValueError(f"{path}: {text_key} = {data[text_key]!r}: not a string")
+    fields = dict(
+        name=data.get("name", path.stem), description=data.get("description", ""),
+        stop_time=_number(data["stop_time"], f"{path}: stop_time"),
+        seed=checked_value("Integer", seed_var.min, seed_var.max, data.get("seed", 1), f"{path}: seed"),
+        times=_numbers(ref["times"], f"{path}: [reference] times"),
+        depths=_numbers(ref["depths"], f"{path}: [reference] depths"),
+        windows=tuple(sorted(_numbers(w, f"{path}: [internal_waves] windows[{i}]") for i, w in enumerate(windows))),
+        plant=plant_values, z_initial=_number(data.get("z_initial", 0.0), f"{path}: z_initial"))
+    try:
+        return Scenario(**fields)
+    except ValueError as exc:  # the rules between the values (Scenario.__post_init__)
+        raise ValueError(f"{path}: {exc}") from None

@@ -60,8 +60,9 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
         f" | {'q_ext':>7}" + (f" {'paper':>7}" if paper else "") + f" | {'theta_ext':>9}" + \
         (f" {'paper':>8}" if paper else "") + \
         (f" || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}" if base else "")
-    lines = ["", "Per depth step" + (" (ours | paper Table 6, whose baseline is SIFLC-A; ours is SIFLC-B: K_s = b)"
-                                     if paper else ""), head]
+    note = (" (ours | paper Table 6, whose baseline is SIFLC-A" + ("; ours is SIFLC-B: K_s = b)" if base else ")")
+            if paper else "")
+    lines = ["", "Per depth step" + note, head]
     for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"])):
         line = f"{blk['block']:>4} {_fmt(blk['settling_time'], 2):>8} {_fmt(cb['settling_time'], 2):>8}"
         line += f" {_fmt(pick(t6, 'settling_time_vdsiflc', i), 2):>8}" if paper else ""
@@ -112,6 +113,20 @@ def in_background(task):
         raise RuntimeError(f"writing the baseline's results failed in a child process (exit code {child.exitcode})")
 
 
+def strict_json(value):
+    """value with every non-finite float as None (JSON has no Infinity or NaN); the metrics
+    say separately whether a step settled."""
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
 def save_mat(result, path: Path) -> Path:
     """A result for MATLAB (scipy.io.savemat, format 5): one column vector per variable, named
     as in the CSV with '.' as '_' (MATLAB names), and `names`, the CSV names in that order."""
@@ -131,7 +146,6 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
              baseline: bool = True, fmi_version: int = 2, formats: tuple[str, ...] = ("csv",)) -> dict:
     sc = load_scenario(scenario)
     params = parameter_values(param_files, sets)  # over the FMU's defaults: Pareto solution 1
-    out.mkdir(parents=True, exist_ok=True)
     n_steps = round(sc.stop_time / step)
     runs, metrics = {}, {}
     with DepthLoop(step=step, fmi_version=fmi_version) as loop:
@@ -144,6 +158,7 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
             metrics[label] = mission_metrics(runs[label], sc)
             calm = loop.run(sc, p, plant={"waves": False})
             metrics[label + " calm"] = mission_metrics(calm, sc)
+    out.mkdir(parents=True, exist_ok=True)  # only now: a run that fails leaves no folder behind
     progress = Progress("writing results and mission.png")
     files = [(label, out / f"{stem}.{fmt}") for label, stem in (("VD-SIFLC", "results"), ("SIFLC-B", "results_siflc_b"))
              if label in runs for fmt in ("csv", "mat") if fmt in formats]
@@ -156,7 +171,13 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
                 writer[path.suffix[1:]](runs[label], path)
         mission_figure(runs, out / "mission.png", title=f"{sc.name}: {sc.description}")
     written = [path for _, path in files]
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=float))
+    record = {"scenario": {"name": sc.name, "stop_time": sc.stop_time, "seed": sc.seed, "times": sc.times,
+                           "depths": sc.depths, "windows": sc.windows, "plant": sc.plant, "z_initial": sc.z_initial},
+              "parameters": {"given": params, "step": step, "fmi_version": fmi_version,
+                             "note": "over the controller FMU's defaults, Pareto solution 1"}}
+    tmp = out / "metrics.json.partial"
+    tmp.write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
+    tmp.replace(out / "metrics.json")
     progress.done()
     paper = paper_tables() if sc.name == "paper_mission" else None
     print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),

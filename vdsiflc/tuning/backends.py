@@ -16,6 +16,7 @@ import hashlib
 import logging
 import multiprocessing.util
 import os
+import signal
 import tempfile
 from pathlib import Path
 
@@ -61,6 +62,10 @@ def _evaluate_batch(config: TuningConfig, fmu_dir: str, candidates: list[dict]) 
     return [evaluator(c) for c in candidates]
 
 
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _chunks(items: list, n: int) -> list[tuple[int, list]]:
     size = max(1, -(-len(items) // n))
     return [(i, items[i:i + size]) for i in range(0, len(items), size)]
@@ -80,6 +85,9 @@ class SerialBackend:
     def close(self) -> None:
         self.evaluator.close()
 
+    def terminate(self) -> None:
+        self.close()
+
 
 class PoolBackend:
     """A local process pool of `workers` processes."""
@@ -90,7 +98,8 @@ class PoolBackend:
         self.pool = self._new_pool()
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers)
+        # workers ignore SIGINT: Ctrl-C reaches the whole process group, and the parent stops them
+        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_ignore_sigint)
 
     def evaluate(self, candidates: list[dict]) -> list[Evaluation]:
         results: dict[int, list[Evaluation]] = {}
@@ -121,6 +130,13 @@ class PoolBackend:
 
     def close(self) -> None:
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def terminate(self) -> None:
+        """Kill the worker processes now (an interrupt): ProcessPoolExecutor has no public call
+        for it before Python 3.14, so its process table is read."""
+        for process in list(getattr(self.pool, "_processes", {}).values()):
+            process.kill()
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _dask_evaluate(config: TuningConfig, fmus: dict[str, bytes], candidates: list[dict]) -> list[Evaluation]:
@@ -171,3 +187,14 @@ class DaskBackend:
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
+
+    def terminate(self) -> None:
+        """Cancel what the cluster still runs for us, then close (a LocalCluster's workers end).
+        The gather that was interrupted ends in the client's event loop with an exception no one
+        awaits; asyncio and distributed would log it as a traceback: they are silenced first."""
+        for name in ("asyncio", "distributed"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        try:
+            self.client.cancel(list(self.client.futures.values()) if hasattr(self.client, "futures") else [])
+        finally:
+            self.close()

@@ -3,15 +3,30 @@
 from __future__ import annotations
 
 import math
+import shutil
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from vdsiflc.builder import DEFAULT_OUT, build_all
 from vdsiflc.paper import table5_spans
 from vdsiflc.tuning.backends import DaskBackend, PoolBackend, SerialBackend
 from vdsiflc.tuning.config import load_config
-from vdsiflc.tuning.nsga2 import load_checkpoint, new_run, run
+from vdsiflc.tuning.nsga2 import CHECKPOINT, load_checkpoint, new_run, run
 from vdsiflc.tuning.outputs import write_outputs
+
+
+class Interrupted(Exception):
+    """SIGINT or SIGTERM stopped a run; the message says what the checkpoint holds and how to go on."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.exit_code = 128 + signum
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt(signum)
 
 
 def make_backend(config, workers: int | None, dask: str | None, fmu_dir: Path):
@@ -24,8 +39,24 @@ def make_backend(config, workers: int | None, dask: str | None, fmu_dir: Path):
     return PoolBackend(config, workers, fmu_dir)
 
 
+def _fresh_run_folder(out: Path, force: bool) -> None:
+    """out for a new run: made if missing; an earlier run there is replaced only with force, and
+    a folder that holds anything else is never touched."""
+    if out.exists() and any(out.iterdir()):
+        is_run = (out / CHECKPOINT).is_file() or (out / "pareto.csv").is_file()
+        if not is_run:
+            raise ValueError(f"--out {out}: the folder holds files that are not a tuning run; choose another one")
+        if not force:
+            raise ValueError(f"--out {out} holds a tuning run already: go on with it (vdsiflc tune --resume {out}) "
+                             "or replace it (--force)")
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
 def tune(config: str, pop: int, gens: int, seed: int, workers: int | None, dask: str | None, out: Path,
-         resume: Path | None = None) -> list[dict]:
+         resume: Path | None = None, force: bool = False) -> list[dict]:
+    """A new run into `out` (or the run in `resume`, gone on with). SIGINT and SIGTERM stop the
+    workers at once and raise Interrupted; the checkpoint of the last whole generation stays."""
     fmu_dir = DEFAULT_OUT
     build_all(fmu_dir)
     if resume:
@@ -35,17 +66,31 @@ def tune(config: str, pop: int, gens: int, seed: int, workers: int | None, dask:
     else:
         if pop < 4 or gens < 1:
             raise ValueError("--pop must be at least 4 and --gens at least 1")
-        out.mkdir(parents=True, exist_ok=True)
-        state = new_run(load_config(config), pop, gens, seed)
+        cfg = load_config(config)  # checked before the folder is touched
+        _fresh_run_folder(out, force)
+        state = new_run(cfg, pop, gens, seed)
     c = state.config
     backend = make_backend(c, workers, dask, fmu_dir)
     print(f"NSGA-II on {c.name}: {len(c.variables)} variables ({', '.join(c.names)}), population "
           f"{state.pop_size}, {state.generations} generations, seed {state.seed}, "
           f"{type(backend).__name__} with {backend.workers} worker(s)", file=sys.stderr)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt) if main_thread else None
     try:
         run(state, backend, out, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except KeyboardInterrupt as exc:
+        backend.terminate()  # the workers stop now, whatever they were doing
+        signum = exc.args[0] if exc.args and isinstance(exc.args[0], int) else signal.SIGINT
+        done = len(state.history)
+        where = (f"the checkpoint {out / CHECKPOINT} holds {done} of {state.generations} generations"
+                 if done else "no generation was finished, so there is no checkpoint yet")
+        raise Interrupted(f"interrupted ({signal.Signals(signum).name}); {where}. "
+                          + (f"Go on with: vdsiflc tune --resume {out}" if done else "Start the run again."),
+                          signum) from None
     finally:
         backend.close()
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
     rows = write_outputs(state, out)
     print(summary(rows, c.names))
     for name in ("pareto.csv", "pareto.png", "hypervolume.csv", "solutions/"):

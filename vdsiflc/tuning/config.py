@@ -72,8 +72,10 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         path = TUNING / f"{name_or_path}.toml"
     if not path.is_file():
         raise FileNotFoundError(f"no tuning configuration {name_or_path!r}")
-    with open(path, "rb") as f:
-        data = tomllib.load(f)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
     ref = tuple(float(x) for x in data.get("hypervolume", {}).get("reference", (120.0, 2.0e4, 3.0)))
     if len(ref) != 3 or not all(math.isfinite(x) and x > 0 for x in ref):
         raise ValueError(f"{path}: hypervolume.reference must be three positive numbers")

@@ -54,16 +54,24 @@ def write_outputs(state: RunState, out: Path) -> list[dict]:
 
 
 def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
-    with open(path, "w", newline="") as f:
+    tmp = path.with_name(path.name + ".partial")
+    with open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    tmp.replace(path)  # a complete file or the old one
 
 
 def read_pareto(run_dir: Path) -> list[dict]:
-    with open(Path(run_dir) / "pareto.csv", newline="") as f:
-        return [{k: (int(v) if k == "#" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+    path = Path(run_dir) / "pareto.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{run_dir} holds no pareto.csv: is it the folder of a finished vdsiflc tune run?")
+    try:
+        with open(path, newline="") as f:
+            return [{k: (int(v) if k == "#" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{path} is not a pareto.csv that vdsiflc tune wrote ({exc})") from None
 
 
 def _front_figure(rows: list[dict], path: Path) -> None:

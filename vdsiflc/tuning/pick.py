@@ -3,6 +3,7 @@ objectives (normalised over the front), or under upper bounds; written as an .ss
 
 from __future__ import annotations
 
+import math
 import shutil
 from pathlib import Path
 
@@ -19,7 +20,16 @@ def parse_pairs(text: str | None, what: str) -> dict[str, float]:
         key, sep, value = item.partition("=")
         if not sep or key.strip() not in KEYS:
             raise ValueError(f"--{what} {item!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(KEYS))}")
-        pairs[KEYS[key.strip()]] = float(value)
+        try:
+            number = float(value)
+        except ValueError:
+            raise ValueError(f"--{what} {item!r}: {value.strip()!r} is not a number") from None
+        if not math.isfinite(number) or (what == "weights" and number < 0):
+            raise ValueError(f"--{what} {item!r}: " + ("a weight is a finite number >= 0" if what == "weights"
+                                                         else "a bound is a finite number"))
+        pairs[KEYS[key.strip()]] = number
+    if what == "weights" and pairs and not any(pairs.values()):
+        raise ValueError(f"--{what} {text!r}: at least one weight must be positive")
     return pairs
 
 

@@ -1,0 +1,172 @@
+"""Property-based tests (Hypothesis) of the loaders: randomly corrupted scenario TOML, .ssv and
+.ssd files and random --set strings give a clear error naming their source, or exactly the
+values written; never a traceback of another kind, never a changed meaning."""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import tomllib
+from pathlib import Path
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cosim.ssp import read_ssd
+from cosim.system import SystemDescriptionError
+from vdsiflc.depth_loop import COMPONENTS, SSD, parameter_values
+from vdsiflc.paths import MODELS
+from vdsiflc.scenario import load_scenario
+
+SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+SCENARIO = (MODELS / "scenarios" / "paper_mission.toml").read_text()
+PARAMETERS = [(comp, v) for comp, decl in COMPONENTS.items() for v in decl.variables if v.causality == "parameter"]
+NAMES = [v.name if comp == "controller" else f"{comp}.{v.name}" for comp, v in PARAMETERS]
+
+toml_values = st.one_of(
+    st.integers(-10**6, 10**6).map(str), st.floats(allow_nan=False, allow_infinity=False, width=64).map(repr),
+    st.sampled_from(["true", "false", "nan", "inf", "-inf", '"text"', "[]", "[1.0, 2.0]", "[[1.0, 2.0]]", "{}"]),
+    st.text(max_size=8))
+
+
+@st.composite
+def corrupted(draw, text: str) -> str:
+    lines = text.splitlines()
+    for _ in range(draw(st.integers(1, 3))):
+        i = draw(st.integers(0, len(lines) - 1))
+        op = draw(st.sampled_from(["delete", "key", "value", "insert"]))
+        line = lines[i]
+        if op == "delete":
+            lines.pop(i)
+            if not lines:
+                lines = [""]
+        elif op == "key" and "=" in line:
+            lines[i] = draw(st.from_regex(r"[a-z_]{1,12}", fullmatch=True)) + " =" + line.split("=", 1)[1]
+        elif op == "value" and "=" in line:
+            lines[i] = line.split("=", 1)[0] + "= " + draw(toml_values)
+        else:
+            lines.insert(i, draw(st.text(max_size=20)))
+    return "\n".join(lines) + "\n"
+
+
+def _same(a, b) -> bool:
+    return a == b and type(a) is type(b)
+
+
+@SETTINGS
+@given(corrupted(SCENARIO))
+def test_a_corrupted_scenario_is_refused_or_read_as_written(text):
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "s.toml"
+        path.write_text(text)
+        try:
+            sc = load_scenario(path)
+        except ValueError as exc:
+            assert str(path) in str(exc)  # the error names its file
+            return
+    data = tomllib.loads(text)  # it loaded: every value is the one written
+    assert sc.stop_time == data["stop_time"] and sc.seed == data.get("seed", 1)
+    assert sc.times == tuple(float(x) for x in data["reference"]["times"])
+    assert sc.depths == tuple(float(x) for x in data["reference"]["depths"])
+    windows = data.get("internal_waves", {}).get("windows", [])
+    assert sc.windows == tuple(sorted(tuple(float(x) for x in w) for w in windows))
+    assert sc.plant == data.get("plant", {}) and sc.z_initial == data.get("z_initial", 0.0)
+    assert sc.name == data.get("name", "s") and sc.description == data.get("description", "")
+
+
+set_texts = st.one_of(
+    st.tuples(st.sampled_from(NAMES + ["nope", "plant.nope", "mission.x", "controller.k", ""]),
+              st.one_of(toml_values, st.sampled_from(["1", "0", "1.0", "0.5", "2", "-1", "1e60", "12"]))).map(
+        lambda kv: f"{kv[0]}={kv[1]}"),
+    st.text(max_size=30))
+
+
+@SETTINGS
+@given(set_texts)
+def test_a_random_set_string_is_refused_or_taken_exactly(item):
+    try:
+        values = parameter_values([], [item])
+    except ValueError as exc:
+        assert "--set" in str(exc)
+        return
+    (key, value), = values.items()
+    name, _, text = item.partition("=")
+    comp, v = next((c, v) for c, v in PARAMETERS if (v.name if c == "controller" else f"{c}.{v.name}") ==
+                   name.strip().removeprefix("controller.") or (c == "controller" and f"controller.{v.name}" ==
+                                                                name.strip()))
+    t = text.strip()
+    if v.type == "Boolean":
+        assert _same(value, {"true": True, "false": False, "1": True, "0": False}[t.lower()])
+    elif v.type == "Integer":
+        assert isinstance(value, int) and value == float(t) and float(t).is_integer()
+    else:
+        assert isinstance(value, float) and value == float(t) and math.isfinite(value)
+    assert v.in_range(float(value)) if v.type != "Boolean" else True
+
+
+ssv_values = st.one_of(st.booleans(), st.integers(-5, 10**9), st.floats(-1e9, 1e9, allow_nan=False))
+
+
+def _file_values(path: Path) -> dict:
+    """What a parameter file holds, read independently of cosim (the standard library's XML parser)."""
+    import xml.etree.ElementTree as ET
+
+    ns = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+    held = {}
+    for p in ET.parse(path).getroot().iter(f"{ns}Parameter"):
+        (typed,) = list(p)
+        text = typed.get("value")
+        tag = typed.tag[len(ns):]
+        held[p.get("name")] = (float(text) if tag == "Real" else int(text) if tag == "Integer"
+                               else text in ("true", "1"))
+    return held
+
+
+@SETTINGS
+@given(st.dictionaries(st.sampled_from(NAMES + ["nope", "plant.nope"]), ssv_values, min_size=1, max_size=5),
+       st.integers(0, 10**6), st.booleans())
+def test_a_random_or_damaged_parameter_file_is_refused_or_taken_exactly(values, cut, damage):
+    from cosim.ssp import write_ssv
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = write_ssv(Path(tmp) / "p.ssv", values)
+        if damage:  # one byte less: the file may still be valid and then says something else
+            raw = path.read_bytes()
+            path.write_bytes(raw[:cut % len(raw)] + raw[cut % len(raw) + 1:])
+        try:
+            got = parameter_values([path])
+        except ValueError as exc:
+            assert str(path) in str(exc)
+            return
+        held = _file_values(path)
+    assert len(got) == len(held)
+    for name, written in held.items():
+        key = name.removeprefix("controller.")
+        comp, v = next((c, v) for c, v in PARAMETERS if (v.name if c == "controller" else f"{c}.{v.name}") == key)
+        if v.type == "Boolean":
+            assert _same(got[key], bool(written)) and written in (0, 1, True, False)
+        elif v.type == "Integer":
+            assert isinstance(got[key], int) and got[key] == written and not isinstance(written, bool)
+        else:
+            assert isinstance(got[key], float) and got[key] == written and not isinstance(written, bool)
+
+
+SSD_TEXT = SSD.read_text()
+
+
+@SETTINGS
+@given(corrupted(SSD_TEXT))
+def test_a_corrupted_system_file_is_refused_or_consistent(fmus, text):
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "loop.ssd"
+        path.write_text(text)
+        try:
+            system = read_ssd(path, fmu_dir=Path(fmus["vdsiflc_controller"]).parent)
+            system.check()
+        except SystemDescriptionError as exc:
+            assert exc.problems and all(p for p in exc.problems)
+            return
+    # it was accepted: every connection joins an output to an input of the FMUs it names
+    for c in system.connections:
+        assert system.components[c.source[0]].variables[c.source[1]].causality == "output"
+        assert system.components[c.target[0]].variables[c.target[1]].causality == "input"
