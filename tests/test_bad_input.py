@@ -83,11 +83,20 @@ def test_scenario_files_are_read_strictly(tmp_path, text, words):
     refused(cli("simulate", "--scenario", path, "--out", tmp_path / "o"), str(path), *words)
 
 
-def test_tuning_files_name_their_syntax_errors(tmp_path):
+@pytest.mark.parametrize("text,words", [
+    ("[variables\nk = [0.5, 5.0]\n", ["not valid TOML"]),
+    ("[variables]\nk = [0.5, 5.0]\n[fixd]\nmode = 1\n", ["unknown key 'fixd' (known: constraints"]),
+    ("[variables]\nk = [0.5, 5.0]\n[hypervolume]\nref = [1.0, 1.0, 1.0]\n", ["[hypervolume]: unknown key 'ref'"]),
+    ("[variables]\nk = [0.5, 5.0]\n[fixed]\nmode = 1.5\n", ["fixed mode = 1.5: an Integer takes whole numbers"]),
+    ("[variables]\nk = [0.5, 5.0]\n[penalty]\nitea = 1.0\n", ["penalty itea: not one of"]),
+])
+def test_tuning_files_are_read_strictly(tmp_path, text, words):
     path = tmp_path / "broken.toml"
-    path.write_text("[variables\nk = [0.5, 5.0]\n")
-    refused(cli("tune", "--config", path, "--pop", "4", "--gens", "1", "--out", tmp_path / "t"), str(path),
-            "not valid TOML")
+    path.write_text(text)
+    out = tmp_path / "t"
+    done = cli("tune", "--config", path, "--pop", "4", "--gens", "1", "--out", out)
+    refused(done, *words)
+    assert not out.exists()
 
 
 def test_pick_says_what_is_wrong(tmp_path):

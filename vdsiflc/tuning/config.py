@@ -8,6 +8,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.system import SystemDescriptionError, checked_value
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.paths import MODELS
 
@@ -43,6 +44,16 @@ class TuningConfig:
             elif not (lo < hi and v.in_range(lo) and v.in_range(hi)):
                 problems.append(f"variable {name}: range [{lo}, {hi}] must be increasing and inside "
                                 f"the parameter's domain {v.domain_text()}")
+        for name, value in self.fixed.items():
+            try:
+                v = CONTROLLER.variable(name)
+                if v.causality != "parameter":
+                    raise KeyError(name)
+                checked_value(v.type, v.min, v.max, value, f"fixed {name}")
+            except KeyError:
+                problems.append(f"fixed {name}: the controller FMU has no parameter {name!r}")
+            except SystemDescriptionError as exc:
+                problems.extend(exc.problems)
         for name in self.constraints:
             if name not in METRICS:
                 problems.append(f"constraint {name}: not one of {', '.join(METRICS)}")
@@ -76,6 +87,20 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    known = {"name": None, "scenario": None, "step": None, "variables": None, "fixed": None, "constraints": None,
+             "penalty": None, "hypervolume": {"reference"}, "divergence": {"max_depth_error"}}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise ValueError(f"{path}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
+                         f"(known: {', '.join(sorted(known))})")
+    for table, keys in known.items():
+        if keys and table in data:
+            extra = sorted(set(data[table]) - keys) if isinstance(data[table], dict) else ["(not a table)"]
+            if extra:
+                raise ValueError(f"{path}: [{table}]: unknown key {', '.join(map(repr, extra))} "
+                                 f"(known: {', '.join(sorted(keys))})")
+    if "variables" not in data:
+        raise ValueError(f"{path}: missing [variables]")
     ref = tuple(float(x) for x in data.get("hypervolume", {}).get("reference", (120.0, 2.0e4, 3.0)))
     if len(ref) != 3 or not all(math.isfinite(x) and x > 0 for x in ref):
         raise ValueError(f"{path}: hypervolume.reference must be three positive numbers")
