@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.signals import Timeline
+from cosim.system import checked_value
 from vdsiflc.declarations.mission import CAPACITY
+from vdsiflc.declarations.plant import PLANT
 from vdsiflc.paths import MODELS
 
 SCENARIOS = MODELS / "scenarios"
@@ -113,9 +115,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """A scenario by name (models/scenarios/NAME.toml) or by path, read strictly: an unknown key
     or table, a missing one, a value of the wrong type or a plant value outside the plant FMU's
     declaration is refused with the file and the key."""
-    from cosim.system import checked_value
-    from vdsiflc.declarations import PLANT
-
     path = Path(name_or_path)
     if not path.suffix:
         path = SCENARIOS / f"{name_or_path}.toml"
