@@ -4,6 +4,7 @@ FMI version). Test support only: the product's master is cosim."""
 
 from __future__ import annotations
 
+import subprocess
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -168,3 +169,26 @@ def run_mission(unzipdir, md, n, h, params=None, start=0.0):
         return {"z_ref": rec[:, 0], "strong": rec[:, 1], "t": start + h * np.arange(n + 1)}
     finally:
         s.free()
+
+
+def run_main(main, args, cwd=None) -> subprocess.CompletedProcess:
+    """A command's main(argv) in this process (no interpreter start-up per call), as
+    subprocess.run would report it: returncode, stdout, stderr. An exception that escapes main
+    is a failure of the test, which is the point: commands report errors, they do not raise."""
+    import contextlib
+    import io
+    import os
+
+    out, err = io.StringIO(), io.StringIO()
+    here = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as exc:  # argparse's usage errors
+                code = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(here)
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())

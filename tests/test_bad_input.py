@@ -19,8 +19,13 @@ from cosim.ssp import write_ssv
 VDSIFLC = [sys.executable, "-m", "vdsiflc.cli"]
 
 
-def cli(*args, cwd=None, timeout=600) -> subprocess.CompletedProcess:
-    return subprocess.run([*VDSIFLC, *map(str, args)], capture_output=True, text=True, cwd=cwd, timeout=timeout)
+def cli(*args, cwd=None) -> subprocess.CompletedProcess:
+    """vdsiflc's main in this process (tests/fmu_driver.run_main); the interrupt and --debug
+    tests start real processes."""
+    from fmu_driver import run_main
+    from vdsiflc.cli import main
+
+    return run_main(main, args, cwd)
 
 
 def refused(done: subprocess.CompletedProcess, *words: str) -> None:
@@ -120,6 +125,7 @@ def test_metrics_json_is_strict_and_records_where_it_came_from(tmp_path):
     assert "SIFLC-B" not in done.stdout  # --no-baseline: no word of the baseline
 
 
+@pytest.mark.slow  # three tuning runs
 def test_a_run_folder_is_not_replaced_without_force(tmp_path):
     out = tmp_path / "run"
     args = ["tune", "--pop", "4", "--gens", "1", "--workers", "1", "--out", out]
@@ -135,7 +141,8 @@ def test_a_run_folder_is_not_replaced_without_force(tmp_path):
 
 
 def test_debug_shows_the_traceback(tmp_path):
-    done = cli("--debug", "simulate", "--set", "mode=1.5", "--out", tmp_path / "o")
+    done = subprocess.run([*VDSIFLC, "--debug", "simulate", "--set", "mode=1.5", "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True)
     assert done.returncode != 0 and "Traceback" in done.stderr
 
 
@@ -176,8 +183,9 @@ def _running(pids: set[int]) -> set[int]:
     return alive
 
 
+@pytest.mark.slow  # a tuning run per case, signalled mid-run
 @pytest.mark.parametrize("sig,backend", [(signal.SIGINT, ["--workers", "2"]), (signal.SIGTERM, ["--workers", "2"]),
-                                         pytest.param(signal.SIGINT, ["--dask", "local"], marks=pytest.mark.slow)])
+                                         (signal.SIGINT, ["--dask", "local"])])
 def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_path, sig, backend):
     out = tmp_path / f"run-{sig.name}"
     p = subprocess.Popen([*VDSIFLC, "tune", "--pop", "12", "--gens", "400", *backend, "--out", str(out)],

@@ -36,7 +36,11 @@ def open_loop(fmus) -> System:
 
 
 def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cosim", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    """cosim's main in this process (tests/fmu_driver.run_main); test_the_console_script_is_installed
+    and the README's run start real processes."""
+    from fmu_driver import run_main
+
+    return run_main(main, args, cwd)
 
 
 def test_cli_on_an_ssd_with_an_input_file_equals_the_api(fmus, tmp_path):

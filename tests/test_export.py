@@ -74,7 +74,7 @@ def libcosim_run(ssp: Path, stop: float, step: float) -> dict[str, np.ndarray]:
     return out
 
 
-@pytest.mark.parametrize("which,stop", [("tuning", 120.0), ("mission", 1440.0)])
+@pytest.mark.parametrize("which,stop", [("tuning", 120.0), pytest.param("mission", 1440.0, marks=pytest.mark.slow)])
 def test_libcosim_runs_the_archive_unmodified_as_cosim_jacobi_does(tuning_export, mission_export, tmp_path,
                                                                    which, stop):
     ssp = (tuning_export if which == "tuning" else mission_export) / SSP_NAME

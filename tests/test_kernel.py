@@ -40,6 +40,7 @@ def test_the_kernel_is_built_at_install():
     assert kernel.available()  # pip install -e . compiled cosim/_kernel.c
 
 
+@pytest.mark.slow  # the Python loop over 144,000 steps, four times
 @pytest.mark.parametrize("method", ["gauss-seidel", "jacobi"])
 @pytest.mark.parametrize("every", [1, 7])
 def test_the_mission_gives_the_same_bits(method, every):
