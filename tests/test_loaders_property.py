@@ -18,7 +18,9 @@ from vdsiflc.depth_loop import COMPONENTS, SSD, parameter_values
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import load_scenario
 
-SETTINGS = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# derandomize: CI sees the same 80 examples every run (a wider search: raise max_examples locally)
+SETTINGS = settings(max_examples=80, deadline=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
 SCENARIO = (MODELS / "scenarios" / "paper_mission.toml").read_text()
 PARAMETERS = [(comp, v) for comp, decl in COMPONENTS.items() for v in decl.variables if v.causality == "parameter"]
 NAMES = [v.name if comp == "controller" else f"{comp}.{v.name}" for comp, v in PARAMETERS]
