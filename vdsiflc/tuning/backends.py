@@ -189,12 +189,9 @@ class DaskBackend:
             self.cluster.close()
 
     def terminate(self) -> None:
-        """Cancel what the cluster still runs for us, then close (a LocalCluster's workers end).
-        The gather that was interrupted ends in the client's event loop with an exception no one
+        """Close at once: the client releases its tasks and a LocalCluster's workers end. The
+        gather that was interrupted ends in the client's event loop with an exception no one
         awaits; asyncio and distributed would log it as a traceback: they are silenced first."""
         for name in ("asyncio", "distributed"):
             logging.getLogger(name).setLevel(logging.CRITICAL)
-        try:
-            self.client.cancel(list(self.client.futures.values()) if hasattr(self.client, "futures") else [])
-        finally:
-            self.close()
+        self.close()
