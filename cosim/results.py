@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 from fmpy.util import read_csv, write_csv
 
+from cosim.files import replaced
+
 
 def csv_bytes(result: np.ndarray) -> bytes:
     """The text fmpy.util.write_csv writes for a result of float64 columns, formatted in C
@@ -29,16 +31,15 @@ def save_csv(result: np.ndarray, path: str | Path) -> Path:
     Float64 columns take the compiled formatter; anything else, or a package installed without
     its extensions, fmpy's own writer (the same text, slower)."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".partial")
     try:
         fast = all(result.dtype[n] == np.float64 for n in result.dtype.names) and find_spec("cosim._csv")
     except ImportError:
         fast = False
-    if fast:
-        tmp.write_bytes(csv_bytes(result))
-    else:
-        write_csv(str(tmp), result)
-    tmp.replace(path)
+    with replaced(path) as tmp:
+        if fast:
+            tmp.write_bytes(csv_bytes(result))
+        else:
+            write_csv(str(tmp), result)
     return path
 
 

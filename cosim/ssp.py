@@ -27,6 +27,7 @@ from pathlib import Path, PurePosixPath
 import fmpy.ssp.ssd as fmpy_ssd
 from lxml import etree
 
+from cosim.files import replaced, zip_member
 from cosim.system import Component, Connection, Experiment, System, SystemDescriptionError, kind
 
 NS = {
@@ -41,7 +42,6 @@ OMS = "org.openmodelica"
 OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 SSD_NAME = "SystemStructure.ssd"
 FILE_PROBLEM = "the system file cannot be used"
-_ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # fixed, so that the same system gives the same archive
 _SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 _TYPES = ("Real", "Integer", "Boolean")
 
@@ -318,13 +318,6 @@ def write_ssd(system: System, path: str | Path, experiment: Experiment | None = 
     return path
 
 
-def _zip_bytes(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
-    info = zipfile.ZipInfo(name, _ZIP_TIME)
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = 0o644 << 16
-    zf.writestr(info, data)
-
-
 def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
     """Write system as a self-contained SSP 1.0 archive: SystemStructure.ssd, the FMUs in
     resources/ (by file name) and each component's start values as resources/<component>.ssv.
@@ -341,14 +334,12 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
         sources[name] = member
         if comp.start_values:
             bindings[name] = f"resources/{name}.ssv"
-    tmp = path.with_name(path.name + ".partial")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        _zip_bytes(zf, SSD_NAME, _ssd_xml(system, sources, bindings, experiment or system.experiment))
+    with replaced(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        zip_member(zf, SSD_NAME, _ssd_xml(system, sources, bindings, experiment or system.experiment))
         for member, fmu in sorted(files.items()):
-            _zip_bytes(zf, member, fmu.read_bytes())
+            zip_member(zf, member, fmu.read_bytes())
         for name, member in sorted(bindings.items(), key=lambda kv: kv[1]):
-            _zip_bytes(zf, member, _ssv_xml(system.components[name].start_values, name))
-    os.replace(tmp, path)  # never a half-written archive under the final name
+            zip_member(zf, member, _ssv_xml(system.components[name].start_values, name))
     return path
 
 

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import fmpy
 
+from cosim.files import replaced, zip_member
 from vdsiflc import c_interface, fmi2_description, fmi3_description
 from vdsiflc.paths import FMU_DIR, FMU_SRC
 from vdsiflc.declarations import ALL
@@ -44,7 +45,6 @@ CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *WARNING
 WIN64_CC = "x86_64-w64-mingw32-gcc"
 WIN64_CFLAGS = ("-std=c99", "-O2", "-shared", "-D__USE_MINGW_ANSI_STDIO=1", *WARNINGS,
                 "-static", "-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
-_ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # fixed, so the same inputs give the same bytes
 _KEY_PREFIX = b"vdsiflc-build-key:"
 
 
@@ -180,15 +180,10 @@ def _existing_key(fmu: Path) -> str | None:
 
 
 def _zip(root: Path, target: Path, key: str) -> None:
-    tmp = target.with_suffix(".fmu.partial")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+    with replaced(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:  # never half an FMU
         for path in sorted(p for p in root.rglob("*") if p.is_file()):
-            info = zipfile.ZipInfo(path.relative_to(root).as_posix(), _ZIP_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zf.writestr(info, path.read_bytes())
+            zip_member(zf, path.relative_to(root).as_posix(), path.read_bytes())
         zf.comment = _KEY_PREFIX + key.encode()
-    os.replace(tmp, target)  # a reader never sees a half-written FMU
 
 
 def compile_binary(name: str, cc: str, flags: tuple[str, ...], sources: Path, c_files: list[str], binary: Path,

@@ -7,6 +7,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the caller's choice (the CLI picks Agg)
 import numpy as np
 
+from cosim.files import replaced
+
 
 DISPLAY_BUCKETS = 2000  # per line: more than the figure's 1,210 pixel columns
 
@@ -56,9 +58,8 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
     if title:
         axes[0].set_title(title)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.04, top=0.97, hspace=0.12)  # fixed: no layout pass
-    tmp = Path(path).with_name(Path(path).name + ".partial.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(path)  # a complete figure or none
+    with replaced(path) as tmp:  # a complete figure or none
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return Path(path)
 

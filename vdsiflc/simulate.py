@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.files import replaced
 from cosim.results import save_csv
 
 from vdsiflc.declarations.controller import CONTROLLER
@@ -135,10 +136,8 @@ def save_mat(result, path: Path) -> Path:
     names = list(result.dtype.names)
     data = {n.replace(".", "_"): result[n].reshape(-1, 1) for n in names}
     data["names"] = np.array(names, dtype=object)
-    tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "wb") as f:
+    with replaced(path) as tmp, open(tmp, "wb") as f:
         savemat(f, data, do_compression=False, oned_as="column")
-    tmp.replace(path)
     return path
 
 
@@ -175,9 +174,8 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
                            "depths": sc.depths, "windows": sc.windows, "plant": sc.plant, "z_initial": sc.z_initial},
               "parameters": {"given": params, "step": step, "fmi_version": fmi_version,
                              "note": "over the controller FMU's defaults, Pareto solution 1"}}
-    tmp = out / "metrics.json.partial"
-    tmp.write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
-    tmp.replace(out / "metrics.json")
+    with replaced(out / "metrics.json") as tmp:
+        tmp.write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
     progress.done()
     paper = paper_tables() if sc.name == "paper_mission" else None
     print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),

@@ -12,6 +12,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cosim.files import replaced
 from cosim.ssp import write_ssv
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.tuning.nsga2 import RunState, front
@@ -54,13 +55,11 @@ def write_outputs(state: RunState, out: Path) -> list[dict]:
 
 
 def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "w", newline="") as f:
+    with replaced(path) as tmp, open(tmp, "w", newline="") as f:  # a complete file or the old one
         w = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    tmp.replace(path)  # a complete file or the old one
 
 
 def read_pareto(run_dir: Path) -> list[dict]:
