@@ -45,9 +45,7 @@ class ExportError(RuntimeError):
 def handoff_system(scenario: Scenario, parameters: dict, fmu_dir: Path = DEFAULT_OUT) -> System:
     """The depth loop of models/uuv_depth_loop.ssd (FMI 2.0 FMUs) with the scenario's and the
     parameter set's start values bound to its components."""
-    system = depth_loop_system(fmu_dir, 2)
-    for comp in system.components.values():
-        comp.start_values.clear()  # everything is bound below, once
+    system = depth_loop_system(fmu_dir, 2)  # the .ssd binds no start values: all of them come below
     for key, value in scenario_start_values(scenario, parameters).items():
         comp, _, var = key.partition(".")
         system.components[comp].start_values[var] = value
@@ -59,9 +57,7 @@ def cross_check_cases(fmu_dir: Path = DEFAULT_OUT) -> list[cross_check.Case]:
     """One experiment per FMU, with the FMUs' default start values. The controller's and the
     plant's inputs come from the closed loop of the three FMUs at their defaults (Pareto
     solution 1 on the paper mission, sea seed 1), first CHECK_STOP seconds, Gauss-Seidel."""
-    system = depth_loop_system(fmu_dir, 2)
-    for comp in system.components.values():
-        comp.start_values.clear()
+    system = depth_loop_system(fmu_dir, 2)  # the .ssd binds no start values: the FMUs' defaults
     record = ["mission.z_ref", "plant.z", "controller.u"]
     with Simulation(system, STEP, record=record) as sim:
         loop = sim.run(CHECK_STOP)
