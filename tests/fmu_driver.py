@@ -192,3 +192,12 @@ def run_main(main, args, cwd=None) -> subprocess.CompletedProcess:
     finally:
         os.chdir(here)
     return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
+def cli_refused(done: subprocess.CompletedProcess, *words: str) -> None:
+    """A command refused its input as commands should: exit status 2, no traceback, and every
+    word of the expected message on stderr."""
+    assert done.returncode == 2, (done.returncode, done.stderr[-2000:])
+    assert "Traceback" not in done.stderr, done.stderr
+    for w in words:
+        assert w in done.stderr, (w, done.stderr)

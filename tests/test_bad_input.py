@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from cosim.ssp import write_ssv
+from fmu_driver import cli_refused
 
 VDSIFLC = [sys.executable, "-m", "vdsiflc.cli"]
 
@@ -26,13 +27,6 @@ def cli(*args, cwd=None) -> subprocess.CompletedProcess:
     from vdsiflc.cli import main
 
     return run_main(main, args, cwd)
-
-
-def refused(done: subprocess.CompletedProcess, *words: str) -> None:
-    assert done.returncode == 2, (done.returncode, done.stderr[-2000:])
-    assert "Traceback" not in done.stderr, done.stderr
-    for w in words:
-        assert w in done.stderr, (w, done.stderr)
 
 
 SHORT = """stop_time = 10.0
@@ -57,13 +51,13 @@ depths = [20.0]
 def test_simulate_options_are_checked_before_anything_runs(tmp_path, args, words):
     (tmp_path / "short.toml").write_text(SHORT)
     out = tmp_path / "out"
-    refused(cli("simulate", "--scenario", tmp_path / "short.toml", "--no-baseline", "--out", out, *args), *words)
+    cli_refused(cli("simulate", "--scenario", tmp_path / "short.toml", "--no-baseline", "--out", out, *args), *words)
     assert not out.exists()  # a refused or failed run leaves no folder behind
 
 
 def test_a_parameter_file_is_held_to_the_declared_types(tmp_path):
     half = write_ssv(tmp_path / "half.ssv", {"mode": 0.5})  # a Real for the Integer mode
-    refused(cli("simulate", "--scenario", "tuning", "--params", half, "--out", tmp_path / "o"),
+    cli_refused(cli("simulate", "--scenario", "tuning", "--params", half, "--out", tmp_path / "o"),
             f"{half}: parameter mode = 0.5: an Integer takes whole numbers only")
     whole = write_ssv(tmp_path / "whole.ssv", {"mode": 1.0})  # 1.0 is the Integer 1
     from vdsiflc.depth_loop import parameter_values
@@ -85,7 +79,7 @@ def test_a_parameter_file_is_held_to_the_declared_types(tmp_path):
 def test_scenario_files_are_read_strictly(tmp_path, text, words):
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    refused(cli("simulate", "--scenario", path, "--out", tmp_path / "o"), str(path), *words)
+    cli_refused(cli("simulate", "--scenario", path, "--out", tmp_path / "o"), str(path), *words)
 
 
 @pytest.mark.parametrize("text,words", [
@@ -100,14 +94,14 @@ def test_tuning_files_are_read_strictly(tmp_path, text, words):
     path.write_text(text)
     out = tmp_path / "t"
     done = cli("tune", "--config", path, "--pop", "4", "--gens", "1", "--out", out)
-    refused(done, *words)
+    cli_refused(done, *words)
     assert not out.exists()
 
 
 def test_pick_says_what_is_wrong(tmp_path):
-    refused(cli("pick", tmp_path, "--index", "1"), "holds no pareto.csv")
-    refused(cli("pick", tmp_path, "--weights", "ts=-1"), "a weight is a finite number >= 0")
-    refused(cli("pick", tmp_path, "--weights", "ts=abc"), "'abc' is not a number")
+    cli_refused(cli("pick", tmp_path, "--index", "1"), "holds no pareto.csv")
+    cli_refused(cli("pick", tmp_path, "--weights", "ts=-1"), "a weight is a finite number >= 0")
+    cli_refused(cli("pick", tmp_path, "--weights", "ts=abc"), "'abc' is not a number")
 
 
 def test_metrics_json_is_strict_and_records_where_it_came_from(tmp_path):
@@ -131,12 +125,12 @@ def test_a_run_folder_is_not_replaced_without_force(tmp_path):
     args = ["tune", "--pop", "4", "--gens", "1", "--workers", "1", "--out", out]
     assert cli(*args).returncode == 0
     before = (out / "pareto.csv").read_bytes()
-    refused(cli(*args), f"--out {out} holds a tuning run already", f"--resume {out}", "--force")
+    cli_refused(cli(*args), f"--out {out} holds a tuning run already", f"--resume {out}", "--force")
     assert (out / "pareto.csv").read_bytes() == before
     assert cli(*args, "--force").returncode == 0
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "notes.txt").write_text("mine")
-    refused(cli("tune", "--pop", "4", "--gens", "1", "--out", tmp_path / "mine", "--force"), "not a tuning run")
+    cli_refused(cli("tune", "--pop", "4", "--gens", "1", "--out", tmp_path / "mine", "--force"), "not a tuning run")
     assert (tmp_path / "mine" / "notes.txt").read_text() == "mine"
 
 

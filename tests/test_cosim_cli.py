@@ -18,6 +18,7 @@ from cosim.results import load_csv
 from cosim.signals import Timeline
 from cosim.ssp import read_ssd, read_ssp, write_ssd, write_ssp
 from cosim.system import Experiment, System, SystemDescriptionError
+from fmu_driver import cli_refused
 
 RECORD = ["plant.z", "plant.q", "controller.u"]
 
@@ -104,10 +105,8 @@ def _archive(path: Path, members: dict[str, bytes]) -> Path:
 def test_bad_files_are_clear_errors(tmp_path, make, words):
     path = make(tmp_path)
     done = run_cli(path, cwd=tmp_path)
-    assert done.returncode == 2 and "Traceback" not in done.stderr
+    cli_refused(done, *words)
     assert done.stderr.startswith("cosim: ")
-    for w in words:
-        assert w in done.stderr, (w, done.stderr)
     assert not (tmp_path / "../evil.fmu").exists()
 
 
@@ -128,10 +127,7 @@ def test_bad_options_are_clear_errors(fmus, tmp_path, args, words):
     ssd = write_ssd(open_loop(fmus), tmp_path / "loop.ssd")
     inputs = tmp_path / "in.csv"
     inputs.write_text('"time","z_ref","strong"\n0.0,20.0,0.0\n')
-    done = run_cli(ssd, "--input-file", inputs, *args, cwd=tmp_path)
-    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
-    for w in words:
-        assert w in done.stderr, (w, done.stderr)
+    cli_refused(run_cli(ssd, "--input-file", inputs, *args, cwd=tmp_path), *words)
     assert not list(tmp_path.glob("*_out.csv*"))  # nothing written
 
 
@@ -140,14 +136,11 @@ def test_missing_signals_and_steps_are_named(fmus, tmp_path):
     system.experiment = Experiment(0.0, 20.0, None)
     ssd = write_ssd(system, tmp_path / "nostep.ssd")
     assert read_ssd(ssd).experiment.step is None
-    done = run_cli(ssd, cwd=tmp_path)
-    assert done.returncode == 2 and "no fixed-step annotation" in done.stderr and "--step" in done.stderr
-    done = run_cli(ssd, "--step", "0.01", cwd=tmp_path)
-    assert done.returncode == 2 and "system input strong has no signal" in done.stderr
+    cli_refused(run_cli(ssd, cwd=tmp_path), "no fixed-step annotation", "--step")
+    cli_refused(run_cli(ssd, "--step", "0.01", cwd=tmp_path), "system input strong has no signal")
     inputs = tmp_path / "in.csv"
     inputs.write_text('"time","z","strong"\n0.0,1.0,0.0\n')
-    done = run_cli(ssd, "--step", "0.01", "--input-file", inputs, cwd=tmp_path)
-    assert done.returncode == 2 and "is neither a system input" in done.stderr
+    cli_refused(run_cli(ssd, "--step", "0.01", "--input-file", inputs, cwd=tmp_path), "is neither a system input")
 
 
 def test_annotations_that_disagree_on_the_step_are_refused(fmus, tmp_path):
