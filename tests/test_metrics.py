@@ -57,6 +57,16 @@ def test_mission_metrics_per_block_and_window():
     expected = 20 * 16 + 3 * (70**2 - 60**2) / 2 + 20 * (100 * 8 + 64)
     assert m["itae"] == pytest.approx(expected, rel=1e-3)
     assert math.exp(m["log_itae"]) == pytest.approx(expected, rel=1e-3)
+    # Table 7's other reading: q^2 over each whole block, 0.2^2 * 10 s and 0.7^2 * 1 s
+    assert [w["window"] for w in m["ise_q_blocks"]] == [[0.0, 100.0], [100.0, 200.0]]
+    assert m["ise_q_blocks"][0]["ise"] == pytest.approx(0.04 * 10, rel=1e-3)
+    assert m["ise_q_blocks"][1]["ise"] == pytest.approx(0.49 * 1, rel=1e-2)
+    # a band of 2 % of the final depth: block 2 (to 40 m) settles into 0.8 m, 20 e^(-t/8) = 0.8
+    final = mission_metrics(r, sc, band_of="final")
+    assert final["blocks"][0]["settling_time"] == m["blocks"][0]["settling_time"]  # 20 m: the step is the depth
+    assert final["blocks"][1]["settling_time"] == pytest.approx(8 * math.log(25), abs=2 * DT)
+    with pytest.raises(ValueError, match="band_of"):
+        mission_metrics(r, sc, band_of="peak")
 
 
 def test_scenarios_load():

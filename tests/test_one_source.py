@@ -33,6 +33,7 @@ def test_siflc_b_follows_the_b_that_runs():
         assert params == {"b": 12.0}
         assert baseline_of(params)["K_s"] == 12.0 and baseline_of(params)["mode"] == 1
     assert baseline_of({})["K_s"] == 10.1324  # the FMU's b
+    assert baseline_of({})["alpha_siflc"] == 1.0 and baseline_of({"alpha_siflc": 0.7})["alpha_siflc"] == 0.7
 
 
 def test_a_run_without_parameters_is_a_run_of_solution_1():

@@ -75,6 +75,23 @@ def test_open_loop_dive_of_spec_1(plant_dir, plant_md):
     assert dz == pytest.approx(0.78, abs=0.01) and np.degrees(theta) == pytest.approx(-2.1, abs=0.05)
 
 
+def test_a_steady_current_adds_to_the_depth_rate(plant_dir, plant_md):
+    """current c enters dz/dt only: with u = 0 the vehicle sinks at c (z = c t, nothing else moves);
+    with a command it adds c t to scipy's response; d reports it beside the waves."""
+    c = 0.05
+    drift = run_plant(plant_dir, plant_md, np.zeros(1000), 0.01, params={**CALM, "current": c})
+    np.testing.assert_allclose(drift["z"], c * drift["t"], rtol=1e-12, atol=1e-15)
+    assert np.all(drift["w"] == 0) and np.all(drift["theta"] == 0) and np.all(drift["d"] == c)
+    u = np.sin(0.7 * 0.01 * np.arange(3000))
+    r = run_plant(plant_dir, plant_md, u, 0.01, params={**CALM, "current": -c})
+    ref = lsim_zoh(u, 0.01)
+    np.testing.assert_allclose(r["z"], ref[:, 3] - c * r["t"], rtol=0, atol=1e-9 * np.abs(ref[:, 3]).max())
+    np.testing.assert_allclose(r["q"], ref[:, 1], rtol=0, atol=1e-9 * np.abs(ref[:, 1]).max())
+    sea = run_plant(plant_dir, plant_md, u, 0.01, strong=1.0, params={"seed": 4, "current": c},
+                    outputs=("d", "d_wave", "d_strong"))
+    np.testing.assert_allclose(sea["d"], sea["d_wave"] + sea["d_strong"] + c, rtol=0, atol=1e-15)
+
+
 def test_actuator_limit(plant_dir, plant_md):
     u = np.r_[np.full(300, 5.0), np.full(300, -4.0)]
     clipped = run_plant(plant_dir, plant_md, u, 0.01, params={**CALM, "u_max": 2.0})
@@ -195,6 +212,8 @@ def test_saved_state_carries_the_generator(plant_dir, plant_md):
     ("u_max", float("inf"), "'u_max' = inf is not a finite number"),
     ("zeta", -0.1, "'zeta'"),
     ("seed", -1, "'seed' = -1 is outside"),
+    ("current", 12.0, "'current' = 12 is outside its domain [-10, 10]"),
+    ("current", float("nan"), "'current' = nan is not a finite number"),
 ])
 def test_plant_refuses_bad_values(plant_dir, plant_md, name, value, words):
     s = Slave(str(plant_dir), plant_md)

@@ -44,7 +44,7 @@ def test_every_figure_and_table_is_there(report):
     for fig in FIGURES:
         assert (out / fig).stat().st_size > 20_000 and f"]({fig})" in md
     for heading in ("Headline claims", "Figures 5 and 6", "Figures 8 and 9", "Figure 11", "Figure 12 and Table 6",
-                    "Table 7", "Table 5", "Where our numbers differ"):
+                    "Table 7", "Table 5", "Where our numbers differ", "The four differences from the paper, tested"):
         assert f"## {heading}" in md
     page = (out / "report.html").read_text()
     assert page.count("data:image/png;base64,") == len(FIGURES)  # self-contained
@@ -114,3 +114,37 @@ def test_paper_table5_is_kept_as_data():
     assert len(t5["rows"]) == 7 and all(len(r) == len(t5["columns"]) for r in t5["rows"])
     spans = table5_spans()
     assert spans["alpha3"] == (0.6937, 1.4123) and spans["t_s"] == (25.5903, 99.6377)  # TABLES.md, Table 5
+
+
+def test_differences_section_is_recomputed_from_the_runs(report):
+    """The four difference tables: their literal rows are the kept runs' numbers (Table 7's ISE
+    integrated here with scipy, over the windows and over the blocks), and each table shows
+    tables.json's numbers."""
+    from scipy.integrate import trapezoid
+
+    out, md, data = report
+    diffs = {d["key"]: d for d in data["differences"]}
+    assert sorted(diffs) == ["a", "b", "c", "d"]
+    mission = load_scenario("paper_mission")
+    runs = {n: read_csv(str(out / "runs" / f"{n}.csv")) for n in ("vdsiflc", "siflc_a", "siflc_b")}
+
+    def ise(r, a, b):
+        m = (r["time"] >= a - 1e-9) & (r["time"] <= b + 1e-9)
+        return trapezoid(r["plant.q"][m] ** 2, r["time"][m])
+
+    blocks = next(h["values"] for h in diffs["d"]["hypotheses"] if h["label"] == "ISE over each whole block")
+    for over, row in ((mission.windows, diffs["d"]["literal"]), ([(a, a + 360.0) for a in mission.times], blocks)):
+        vd, b = [ise(runs["vdsiflc"], *w) for w in over], [ise(runs["siflc_b"], *w) for w in over]
+        assert row[0] == pytest.approx(sum(vd) / 4, rel=1e-9) and row[1] == pytest.approx(sum(b) / 4, rel=1e-9)
+        assert row[2] == sum(x < y for x, y in zip(vd, b))
+    sa = mission_metrics(runs["siflc_a"], mission)["blocks"][0]  # (a)'s literal row is Table 6's SIFLC-A
+    assert diffs["a"]["literal"][:3] == [sa["q_extremum"], sa["theta_extremum_deg"], sa["settling_time"]]
+    for d in diffs.values():
+        rows = [[c.replace("\\|", "|") for c in r] for r in table(md, f"({d['key']})")]  # '### (a) ...'
+        assert len(rows) == len(d["hypotheses"]) + 2 and rows[0][0] == "literal reading (the default)"
+        assert rows[-1][0] == "the paper"
+        for row, h in zip(rows[1:], d["hypotheses"]):
+            assert row[0] == h["label"] and row[-1] == h["verdict"]
+            for cell, n, v in zip(row[1:], d["numbers"], h["values"]):
+                assert cell == (f"{v:.0f}" if n["count"] else f"{v:.4f}")
+    assert "What ships by default: the literal reading" in md

@@ -3,9 +3,12 @@
 - settling time (2 %): from the step to the time after which |e| stays within
   band * |z_ref - ref_before| until the step response ends: at the end of the block, or where
   the block's first internal-wave window opens (that disturbance is measured by the ISE of q,
-  Table 7, not by the step response); inf if it never stays in the band;
+  Table 7, not by the step response); inf if it never stays in the band. `band_of="final"`
+  takes the band from the final depth |z_ref| instead (the textbook "2 % of the final value",
+  one of the readings the reproduce report tests);
 - ITAE: integral of (t - t0) |e| dt (trapezoidal); t0 = 0 for the mission;
-- ISE of q over a window: integral of q^2 dt;
+- ISE of q over a window: integral of q^2 dt, over each internal-wave window (ise_q, Table 7's
+  formula) and over each block (ise_q_blocks, Table 7's row labels);
 - extremum: the signed value of largest magnitude.
 """
 
@@ -48,9 +51,12 @@ def extremum(t, x, a: float, b: float) -> float:
     return float(seg[np.argmax(np.abs(seg))])
 
 
-def mission_metrics(result, scenario) -> dict:
+def mission_metrics(result, scenario, band_of: str = "step") -> dict:
     """Per-block settling time and extrema, mission ITAE, ISE of q per internal-wave window,
-    from a result with columns time, mission.z_ref, plant.z, plant.q, plant.theta."""
+    from a result with columns time, mission.z_ref, plant.z, plant.q, plant.theta. The settling
+    band is 2 % of the step (band_of="step") or of the final depth (band_of="final")."""
+    if band_of not in ("step", "final"):
+        raise ValueError(f"band_of must be 'step' or 'final', not {band_of!r}")
     t = result["time"]
     e = result["mission.z_ref"] - result["plant.z"]
     theta_deg = np.degrees(result["plant.theta"])
@@ -59,7 +65,8 @@ def mission_metrics(result, scenario) -> dict:
         response_end = min([b.t_end] + [a for a, _ in scenario.windows if b.t_start < a < b.t_end])
         blocks.append({
             "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
-            "settling_time": (ts := settling_time(t, e, b.t_start, response_end, b.z_ref - b.ref_before)),
+            "settling_time": (ts := settling_time(t, e, b.t_start, response_end,
+                                                  b.z_ref - (b.ref_before if band_of == "step" else 0.0))),
             "settled": bool(math.isfinite(ts)),
             "q_extremum": extremum(t, result["plant.q"], b.t_start, b.t_end),
             "theta_extremum_deg": extremum(t, theta_deg, b.t_start, b.t_end),
@@ -70,4 +77,7 @@ def mission_metrics(result, scenario) -> dict:
         "itae": total,
         "log_itae": math.log(total) if total > 0 else -math.inf,
         "ise_q": [{"window": [a, b], "ise": ise(t, result["plant.q"], a, b)} for a, b in scenario.windows],
+        # the other reading of Table 7: its rows are labelled with the blocks (0-360 s, ...)
+        "ise_q_blocks": [{"window": [b.t_start, b.t_end], "ise": ise(t, result["plant.q"], b.t_start, b.t_end)}
+                         for b in scenario.blocks],
     }

@@ -13,10 +13,11 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from scipy.optimize import brentq
 
 from cosim.results import save_csv
 from vdsiflc.depth_loop import RECORD, DepthLoop, default_parameters
+from vdsiflc.fidelity import (Finding, findings, fmt, hypothesis_verdict, siflc_a_candidate, siflc_a_gain,
+                              unexplained)
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.plots import mission_figure
 from vdsiflc.report import Bullets, Document, Figure, Heading, Paragraph, Table
@@ -70,28 +71,6 @@ def _wave_figure(r, path: Path) -> Path:
     return path
 
 
-def siflc_a_gain(loop: DepthLoop, mission, params: dict, target_itae: float) -> tuple[float, int]:
-    """K_s of SIFLC whose mission ITAE equals target_itae (scipy's brentq). Returns (K_s, runs)."""
-    runs = 0
-
-    def gap(k_s: float) -> float:
-        nonlocal runs
-        runs += 1
-        r = loop.run(mission, {**baseline_of(params), "K_s": k_s})
-        return math.log(mission_metrics(r, mission)["itae"]) - math.log(target_itae)
-
-    lo, hi = 1.0, params["b"]
-    g_lo, g_hi = gap(lo), gap(hi)
-    while g_lo * g_hi > 0 and hi < 100:
-        lo, g_lo = hi, g_hi
-        hi *= 2
-        g_hi = gap(hi)
-    if g_lo * g_hi > 0:
-        raise RuntimeError("no SIFLC gain in [1, 100] matches VD-SIFLC's ITAE")
-    k_s = brentq(gap, lo, hi, xtol=1e-6, rtol=1e-10)
-    return k_s, runs
-
-
 def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, progress=print) -> dict:
     """The paper's experiments on the FMUs, Table 5, the claims checked, and the report."""
     started = time.perf_counter()
@@ -105,8 +84,14 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
         figures.update(_mission_experiments(loop, params, mission, out, data, progress))
     data["pareto"], tune_dir = _table5_run(out, quick, tune_dir, progress)
     data["claims"] = claims(data, paper_tables())
+    with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
+        found, data["siflc_a_orders"] = findings(loop, params, paper_tables(), data["pareto"], progress)
+    about = paper_tables()["claims"]["about"]
+    data["differences"] = [_finding_data(f, about) for f in found]
     data["elapsed"] = time.perf_counter() - started
     doc = _document(data, figures, params, mission, tune_dir, paper_tables())
+    _differences_section(doc, found, data["siflc_a_orders"], about)
+    doc.add(Paragraph(f"Generated in {data['elapsed']:.0f} s."))
     (out / "tables.json").write_text(json.dumps(strict_json(data), indent=1, allow_nan=False))
     md, page = doc.write(out)
     progress(f"report: {md} and {page} ({data['elapsed']:.0f} s)")
@@ -143,7 +128,7 @@ def _mission_experiments(loop, params, mission, out: Path, data: dict, progress)
     k_a, n_root = siflc_a_gain(loop, mission, params, m_vd["itae"])
     strong = {"sigma_w_strong": STRONG_X10}
     lagged = {**params, "scale_tau": 1.0}  # docs/models.md 2.5: the factor 'should change gently'
-    runs = {"vdsiflc": vd, "siflc_a": loop.run(mission, {**baseline_of(params), "K_s": k_a}),
+    runs = {"vdsiflc": vd, "siflc_a": loop.run(mission, siflc_a_candidate(params)(k_a)),
             "siflc_b": loop.run(mission, baseline_of(params)),
             "vdsiflc_strong50": loop.run(mission, params, plant=strong),
             "siflc_b_strong50": loop.run(mission, baseline_of(params), plant=strong),
@@ -307,9 +292,66 @@ def _document(data: dict, figures: dict, params: dict, mission, tune_dir: Path, 
         "mission.",
         "The paper tuned with MATLAB's gamultiobj, we with pymoo's NSGA-II (another random stream and "
         "operators): Pareto sets agree in their trade-off, not point by point.",
+        "Four differences remain: SIFLC-A's pitch rate and angle, the asymmetric ascent, alpha3 at its bound, and "
+        "Table 7. The next section tests each against the readings the paper's text allows.",
     ]))
-    doc.add(Paragraph(f"Generated in {data['elapsed']:.0f} s."))
     return doc
+
+
+def _finding_data(f: Finding, about: float) -> dict:
+    """A Finding as tables.json keeps it: every number and verdict of its table."""
+    return {"key": f.key, "title": f.title,
+            "numbers": [{"label": n.label, "paper": n.paper, "count": n.count} for n in f.numbers],
+            "literal": f.literal,
+            "hypotheses": [{"label": h.label, "why": h.why, "values": h.values,
+                            "verdict": hypothesis_verdict(f, h.values, about)} for h in f.hypotheses],
+            "unexplained": unexplained(f, about), "notes": f.notes}
+
+
+def _shipped(found: list[Finding], about: float) -> str:
+    """Which setting ships, and why: stated once here, with the verdicts it rests on computed."""
+    whole = [f"{h.label} ({f.key})" for f in found for h in f.hypotheses
+             if hypothesis_verdict(f, h.values, about).startswith("explains")]
+    return (
+        "What ships by default: the literal reading, the first row of every table. SIFLC of order 1 "
+        "(alpha_siflc = 1: the signed-distance SIFLC with e and de/dt that section 2.1.1 builds on), scale_tau = 0 "
+        "(the selector as its formula reads), current = 0, the settling band 2 % of the step, the ISE of q over "
+        "the internal-wave window (Table 7's formula), sigma_w_strong = 5 and noise_psd = 0.01 (docs/models.md "
+        "1.2). None of the hypotheses is stated by the paper, and "
+        + (f"only {', '.join(whole)} explains its difference whole" if whole else
+           "none explains its difference whole: each that matches a number misses or loses another, or was fitted")
+        + ", so no default changes. Each is one start value away (alpha_siflc, K_s, k, scale_tau, a1 = a2 = b, "
+        "memory, d_range; plant current, noise_psd, sigma_w_strong, seed: `vdsiflc simulate --set`), a scenario "
+        "change, or a metric reading (metrics.json has ise_q_blocks beside ise_q; "
+        "mission_metrics(..., band_of='final')). docs/paper.md says the same.")
+
+
+def _differences_section(doc: Document, found: list[Finding], orders: list[list[str]], about: float) -> None:
+    """One table per difference: the literal reading (ours before), each hypothesis (ours after),
+    the paper; with the verdict computed from them, and what stays unexplained said plainly."""
+    doc.add(Heading("The four differences from the paper, tested"), Paragraph(
+        "Each table holds the numbers a difference concerns: ours under the literal reading (the default), ours "
+        "under each hypothesis, and the paper's, all recomputed from runs of the FMUs on every reproduce. A number "
+        f"'matches' within {about:.0%} of the paper's (a count: when equal) and is 'closer' when its gap to the "
+        "paper is at most half the literal reading's. A hypothesis 'explains' a difference when every number the "
+        "literal reading misses then matches and none it matched is lost; 'partly' when some move to or toward the "
+        "paper."))
+    for f in found:
+        rows = [["literal reading (the default)", *(fmt(n, v) for n, v in zip(f.numbers, f.literal)), ""]]
+        rows += [[h.label, *(fmt(n, v) for n, v in zip(f.numbers, h.values)), hypothesis_verdict(f, h.values, about)]
+                 for h in f.hypotheses]
+        rows.append(["the paper", *(fmt(n, n.paper) for n in f.numbers), ""])
+        doc.add(Heading(f"({f.key}) {f.title}", 3), Table(["reading", *(n.label for n in f.numbers), "verdict"], rows),
+                Bullets([f"{h.label}: {h.why}." for h in f.hypotheses]), Paragraph(" ".join(f.notes)))
+        if f.key == "a":
+            doc.add(Table(["SIFLC order", "K_s (ITAE = VD-SIFLC's)", "q, step 1 [rad/s]", "theta, step 1 [deg]",
+                           "t_s, step 1 [s]"], orders, "SIFLC-A over its fixed order, each with K_s root-found to "
+                          "VD-SIFLC's mission ITAE."))
+        missing = unexplained(f, about)
+        doc.add(Paragraph("Unexplained: " + "; ".join(missing) + "." if missing else
+                          "Each number of this difference is matched by some reading that loses no other; the "
+                          "verdicts say which."))
+    doc.add(Paragraph(_shipped(found, about)))
 
 
 def _step_summary(r, scenario) -> dict:

@@ -25,9 +25,11 @@ from vdsiflc.scenario import load_scenario
 
 def baseline_of(params: dict) -> dict:
     """SIFLC-B of the paper (its one definition): the same controller parameters, SIFLC mode
-    with fixed order 1 and K_s = b, the b of this parameter set or, if it sets none, the FMU's."""
+    with K_s = b, the b of this parameter set or, if it sets none, the FMU's, and the fixed order
+    alpha_siflc of this parameter set (1, the FMU's default, unless it sets one: the reproduce
+    report tests SIFLCs below order 1)."""
     b = params.get("b", CONTROLLER.variable("b").start)
-    return {**params, "mode": 1, "K_s": b, "alpha_siflc": 1.0}
+    return {**params, "mode": 1, "K_s": b, "alpha_siflc": params.get("alpha_siflc", 1.0)}
 
 
 class Progress:

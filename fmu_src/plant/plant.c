@@ -3,10 +3,11 @@
    State X = [w, q, theta, z, wave x1, wave x2, strong x1, strong x2]. Each wave filter is
    h(s) = K s / (s^2 + 2 zeta w0 s + w0^2) in the realisation x1' = x2,
    x2' = -w0^2 x1 - 2 zeta w0 x2 + n, output K x2, with K = 2 zeta w0 sigma. The disturbance
-   d = K_w x2_wave + strong K_s x2_strong enters dz/dt (E = [0, 0, 0, 1]).
+   d = K_w x2_wave + strong K_s x2_strong + current enters dz/dt (E = [0, 0, 0, 1]); `current`
+   is a constant vertical current (default 0).
 
    Integration is exact: over an internal step of length dt the held inputs V = [u, n_wave,
-   n_strong] and the state advance as X+ = Phi X + Gamma V, where [[Phi, Gamma], [0, I]] =
+   n_strong, 1] (the last one carries the constant current) and the state advance as X+ = Phi X + Gamma V, where [[Phi, Gamma], [0, I]] =
    expm([[F, G], [0, 0]] dt). The exponential is computed by scaling and squaring with a
    degree-18 Taylor core: the scaled matrix has 1-norm <= 1/2, so the truncation error is below
    0.5^19 / 19! * e^0.5 ~ 3e-23 relative, far under rounding; what remains is rounding, about
@@ -26,7 +27,7 @@
 #include "model.h"
 
 #define NX 8
-#define NV 3
+#define NV 4
 #define NA (NX + NV)
 #define N_CACHE 4
 #define TAYLOR_DEGREE 18
@@ -146,6 +147,7 @@ static void augmented_matrix(const ModelVariables *v, double gate, double m[NA][
     }
     m[5][NX + 1] = 1.0;
     m[7][NX + 2] = 1.0;
+    m[3][NX + 3] = v->current; /* with current = 0 the column is zero, and so is its Gamma column */
 }
 
 static const Transition *transition(ModelState *m, const ModelVariables *v, double gate, double dt) {
@@ -178,7 +180,7 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
 
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double held[NV] = { m->u_applied, 0.0, 0.0 }, next[NX];
+    double held[NV] = { m->u_applied, 0.0, 0.0, 1.0 }, next[NX];
     if (v->waves) {
         double sd = sqrt(v->noise_psd / dt);
         normal_pair(m->rng, &held[1], &held[2]);
@@ -206,7 +208,7 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->z = m->x[3];
     v->d_wave = wave_gain(v, v->sigma_w) * m->x[5];
     v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[7];
-    v->d = v->d_wave + m->gate * v->d_strong;
+    v->d = v->d_wave + m->gate * v->d_strong + v->current;
     v->u_applied = m->u_applied;
 }
 

@@ -46,7 +46,7 @@ VARIABLES = (
     _output("theta", "pitch angle", "rad", display_unit="deg"),
     _output("theta_deg", "pitch angle", "deg"),
     _output("z", "depth (positive down)", "m"),
-    _output("d", "disturbance on dz/dt: d_wave + strong * d_strong", "m/s"),
+    _output("d", "disturbance on dz/dt: d_wave + strong * d_strong + current", "m/s"),
     _output("d_wave", "conventional-wave disturbance", "m/s"),
     _output("d_strong", "internal-wave disturbance before the gate", "m/s"),
     _output("u_applied", "command applied over the last step, after the limit u_max", "rad"),
@@ -65,6 +65,8 @@ VARIABLES = (
     _param("sigma_w", 0.5, "conventional wave strength", lo=0.0),
     _param("sigma_w_strong", 5.0, "internal-wave strength", lo=0.0),
     _param("seed", 1, "seed of the instance's noise generator", type="Integer", lo=0, hi=2**31 - 1),
+    _param("current", 0.0, "constant vertical current added to dz/dt (positive down; on whatever `waves` says)",
+           unit="m/s", lo=-10.0, hi=10.0),
 )
 
 PLANT = ModelDeclaration(
@@ -92,8 +94,8 @@ PLANT = ModelDeclaration(
         "Taylor core: truncation below 1e-22 relative; the rest is rounding, ~1e-15).",
         "Sea: two independent wave filters K s / (s^2 + 2 zeta w0 s + w0^2), K = 2 zeta w0 sigma, each driven "
         "by one N(0, noise_psd / dt) sample per internal step from the instance's seeded xoshiro256** "
-        "generator. d = d_wave + strong * d_strong enters dz/dt. The samples are drawn whatever the gate, so "
-        "the same seed gives the same sea for any mission; the generator is part of the FMU state.",
+        "generator. d = d_wave + strong * d_strong + current enters dz/dt. The samples are drawn whatever the "
+        "gate, so the same seed gives the same sea for any mission; the generator is part of the FMU state.",
         "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
         "FMI 3.0: A (4 x 4) and B (4) are array variables (Dimension), row-major, with the value references "
         "of A[1,1] and B[1]; x0 stays four scalars x0[1] .. x0[4], whose units differ.",

@@ -1,0 +1,86 @@
+"""vdsiflc.fidelity's verdicts on hand-made numbers (their rules, stated in the reproduce report),
+its root finder on a function with a known root, and one hypothesis of (a) re-run through
+DepthLoop from the gain it reports."""
+
+import math
+
+import pytest
+
+from vdsiflc.fidelity import (Finding, Hypothesis, Number, matched_gain, number_verdict, hypothesis_verdict,
+                              siflc_a_gain, siflc_a_candidate, unexplained)
+
+ABOUT = 0.15
+Q = Number("q", -1.4)
+TS = Number("t_s", 50.0)
+N = Number("windows", 4, count=True)
+
+
+def finding(*hypotheses: list[float]) -> Finding:
+    # the literal reading misses q and the count, and matches t_s
+    return Finding("x", "test", [Q, TS, N], [-0.7, 52.0, 1],
+                   [Hypothesis(f"h{i}", "", v) for i, v in enumerate(hypotheses)])
+
+
+def test_number_verdicts():
+    assert number_verdict(Q, -0.7, -1.25, ABOUT) == "match"      # 10.7 % off
+    assert number_verdict(Q, -0.7, -1.15, ABOUT) == "closer"     # gap 0.25 <= half of 0.7
+    assert number_verdict(Q, -0.7, -1.0, ABOUT) == "no"          # gap 0.4 > 0.35
+    assert number_verdict(Q, -0.7, +1.4, ABOUT) == "no"          # the sign counts
+    assert number_verdict(N, 1, 4, ABOUT) == "match"
+    assert number_verdict(N, 1, 3.9, ABOUT) == "closer"          # a count matches only when equal
+    assert number_verdict(N, 0, 2, ABOUT) == "closer" and number_verdict(N, 1, 0, ABOUT) == "no"
+
+
+def test_hypothesis_verdicts():
+    f = finding([-1.4, 51.0, 4], [-1.4, 51.0, 2], [-1.4, 30.0, 4], [-0.7, 52.0, 1], [-0.8, 20.0, 1])
+    v = [hypothesis_verdict(f, h.values, ABOUT) for h in f.hypotheses]
+    assert v[0] == "explains (matches: q, windows)"
+    assert v[1] == "partly (matches: q; not: windows)"
+    assert v[2] == "partly (matches: q, windows; loses: t_s)"
+    assert v[3] == "no"
+    assert v[4] == "no (loses: t_s)"
+
+
+def test_unexplained_names_the_nearest_reading_and_its_price():
+    f = finding([-1.4, 30.0, 1], [-1.1, 52.0, 3])
+    # q is matched only by h0, which loses t_s; the count by nobody (nearest: h1's 3)
+    assert unexplained(f, ABOUT) == ["q (paper -1.4000; nearest ours -1.4000, h0, which loses t_s)",
+                                     "windows (paper 4; nearest ours 3, h1)"]
+    assert unexplained(finding([-1.4, 50.0, 4]), ABOUT) == []
+
+
+class SquareLoop:
+    """run() returns g, the measure squares it: the gain with measure = target is sqrt(target)."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def run(self, scenario, params):
+        self.calls += 1
+        return params["g"]
+
+
+def test_matched_gain_widens_its_bracket_and_finds_the_root():
+    loop = SquareLoop()
+    g, runs = matched_gain(loop, None, lambda g: {"g": g}, lambda r: r * r, 45.0**2)  # beyond hi = 10
+    assert g == pytest.approx(45.0, abs=1e-6) and runs == loop.calls  # brentq: xtol = 1e-6
+    with pytest.raises(RuntimeError, match="no gain in"):
+        matched_gain(SquareLoop(), None, lambda g: {"g": g}, lambda r: r * r, 1e6)  # sqrt = 1000 > 100
+
+
+@pytest.mark.slow
+def test_siflc_a_below_order_1_has_vd_siflcs_itae():
+    """The gain (a) reports for a SIFLC of order 0.6 gives, run again, VD-SIFLC's mission ITAE."""
+    from vdsiflc.depth_loop import DepthLoop, default_parameters
+    from vdsiflc.metrics import mission_metrics
+    from vdsiflc.scenario import load_scenario
+
+    mission, params = load_scenario("paper_mission"), default_parameters()
+    with DepthLoop() as loop:
+        vd = mission_metrics(loop.run(mission, params), mission)
+        k_s, runs = siflc_a_gain(loop, mission, params, vd["itae"], order=0.6)
+        p = siflc_a_candidate(params, 0.6)(k_s)
+        assert p["mode"] == 1 and p["alpha_siflc"] == 0.6 and p["K_s"] == k_s
+        a = mission_metrics(loop.run(mission, p), mission)
+    assert math.log(a["itae"]) == pytest.approx(vd["log_itae"], abs=1e-6) and runs < 30
+    assert 5.0 < k_s < 6.0 and abs(a["blocks"][0]["q_extremum"]) > 2 * abs(vd["blocks"][0]["q_extremum"])
