@@ -47,6 +47,10 @@ def test_unexplained_names_the_nearest_reading_and_its_price():
     assert unexplained(f, ABOUT) == ["q (paper -1.4000; nearest ours -1.4000, h0, which loses t_s)",
                                      "windows (paper 4; nearest ours 3, h1)"]
     assert unexplained(finding([-1.4, 50.0, 4]), ABOUT) == []
+    fitted = finding([-1.4, 50.0, 4])
+    fitted.hypotheses[0].fitted = True  # a match that was chosen to happen explains nothing
+    assert unexplained(fitted, ABOUT) == ["q (matched only by readings fitted to the paper: h0)",
+                                          "windows (matched only by readings fitted to the paper: h0)"]
 
 
 class SquareLoop:

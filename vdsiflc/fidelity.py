@@ -28,6 +28,7 @@ from vdsiflc.tuning.evaluator import candidate_metrics
 SIFLC_ORDERS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.3)  # SIFLC-A's fixed order, swept for (a)
 SEA_SEEDS = range(1, 9)  # the other seas of (b)
 CURRENTS = (0.01, 0.015)  # m/s: (b)'s bias, below and just past where every step stays off the band
+WAVE_OFFSETS = range(10, 105, 5)  # s after step 3: where (b) tries its internal wave
 SLACK = 0.01  # (c): a change of alpha3 'betters' a solution when no objective gets worse by more than 1 %
 
 
@@ -43,6 +44,7 @@ class Hypothesis:
     label: str
     why: str  # what in the paper suggests it
     values: list[float]
+    fitted: bool = False  # a value of it was chosen to meet one of the paper's numbers
 
 
 @dataclass
@@ -96,17 +98,21 @@ def hypothesis_verdict(finding: Finding, values: list[float], about: float) -> s
 
 
 def unexplained(finding: Finding, about: float) -> list[str]:
-    """The numbers that neither the literal reading nor any hypothesis brings to the paper's
-    without losing another, each with the nearest value we reached, under which reading, and at
-    what price."""
+    """The numbers that neither the literal reading nor any hypothesis that was not fitted brings
+    to the paper's without losing another: each with the nearest value we reached, under which
+    reading and at what price, or with the fitted readings that alone match it."""
     out = []
     for i, n in enumerate(finding.numbers):
-        tried = [("the literal reading", finding.literal)] + [(h.label, h.values) for h in finding.hypotheses]
-        if any(matches(n, v[i], about) and not _lost(finding, v, about) for _, v in tried):
+        tried = [Hypothesis("the literal reading", "", finding.literal)] + finding.hypotheses
+        clean = [h for h in tried if matches(n, h.values[i], about) and not _lost(finding, h.values, about)]
+        if any(not h.fitted for h in clean):
             continue
-        label, v = min(tried, key=lambda lv: abs(lv[1][i] - n.paper))
-        lost = _lost(finding, v, about)
-        out.append(f"{n.label} (paper {fmt(n, n.paper)}; nearest ours {fmt(n, v[i])}, {label}"
+        if clean:
+            out.append(f"{n.label} (matched only by readings fitted to the paper: {', '.join(h.label for h in clean)})")
+            continue
+        h = min(tried, key=lambda h: abs(h.values[i] - n.paper))
+        lost = _lost(finding, h.values, about)
+        out.append(f"{n.label} (paper {fmt(n, n.paper)}; nearest ours {fmt(n, h.values[i])}, {h.label}"
                    + (f", which loses {', '.join(lost)})" if lost else ")"))
     return out
 
@@ -215,9 +221,9 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> tupl
         Hypothesis(f"order {best:g}, below 1 (K_s = {sweep[best][0]:.4f}; fitted over the sweep)", "section 2.1.2: "
                    "'smaller orders will perform better on ITAE', orders above 1 reverse the propeller, and "
                    "0 < alpha1 <= 1: a fixed-order SIFLC tuned for ITAE would sit below 1 (the text does not give "
-                   "its order)", values(sweep[best][1])),
+                   "its order)", values(sweep[best][1]), fitted=True),
         Hypothesis(f"order 1, K_s = {k_q:.4f} for the paper's q", "a larger gain instead of another order: "
-                   "K_s root-found to Table 6's q of step 1, ITAE left free", values(m_q)),
+                   "K_s root-found to Table 6's q of step 1, ITAE left free", values(m_q), fitted=True),
         Hypothesis("the loop at h = 0.005 s", "VD-SIFLC's theta is short by a third at a matching q; the "
                    "sampling of the first second could do that", values(a_fine, vd_fine)),
         Hypothesis("VD-SIFLC's PWM low phase first (alpha2 before alpha1)", "section 2.1.2 puts alpha1 first; the "
@@ -252,64 +258,108 @@ def _extremum_time(r, a: float, b: float) -> float:
 # ------------------------------------------------------------------ (b) the third step
 
 def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Finding:
-    """(b): why the paper's ascent (step 3) settles in 69 s with a larger q while its dives do not."""
+    """(b): why the paper's ascent (step 3) settles in 69 s with a larger q, for VD-SIFLC and
+    SIFLC-A alike, while its dives do not. SIFLC-A is Table 6's (K_s of the literal reading) in
+    every row."""
     t6 = paper["table6"]
+    dives = (0, 1, 3)
 
-    def asymmetry(ts: list[float], q: list[float]) -> list[float]:
-        """Step 3 against the dives (steps 1, 2, 4), and the later dives against the first."""
-        dives = (0, 1, 3)
-        return [ts[2] - float(np.mean([ts[i] for i in dives])),
-                abs(q[2]) / float(np.mean([abs(q[i]) for i in dives])) - 1, (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
+    def excess(x: list[float]) -> float:
+        return abs(x[2]) / float(np.mean([abs(x[i]) for i in dives])) - 1
 
-    def values(m: dict) -> list[float]:
-        return asymmetry([b["settling_time"] for b in m["blocks"]], [b["q_extremum"] for b in m["blocks"]])
+    def asymmetry(ts: list[float], q_vd: list[float], q_a: list[float]) -> list[float]:
+        """Step 3 against the dives (steps 1, 2, 4), the later dives against the first, step 1."""
+        return [ts[2] - float(np.mean([ts[i] for i in dives])), excess(q_vd), excess(q_a),
+                (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
 
     numbers = [Number(label, x) for label, x in zip(
         ("t_s of step 3 - the dives' mean [s]", "|q| of step 3 / the dives' mean - 1",
-         "t_s of steps 2 and 4 - step 1 [s]", "t_s, step 1 [s]"),
-        asymmetry(t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"]))]
-    literal_run = loop.run(mission, params)
-    literal = mission_metrics(literal_run, mission)
-    full = mission_metrics(loop.run(mission, {**params, "memory": 0.0}), mission)
-    seas = [values(mission_metrics(loop.run(mission, params, plant={"seed": s, "noise_psd": 0.1}), mission))
-            for s in SEA_SEEDS]
+         "the same, SIFLC-A", "t_s of steps 2 and 4 - step 1 [s]", "t_s, step 1 [s]"),
+        asymmetry(t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"]))]
+    vd_literal = mission_metrics(loop.run(mission, params), mission)
+    k_a, _ = siflc_a_gain(loop, mission, params, vd_literal["itae"])
+    siflc = siflc_a_candidate(params)(k_a)
+
+    def runs(scenario=mission, extra: dict | None = None, plant: dict | None = None) -> tuple:
+        """(VD-SIFLC's result, SIFLC-A's result) under one reading."""
+        return tuple(loop.run(scenario, {**p, **(extra or {})}, plant=plant) for p in (params, siflc))
+
+    def values(pair: tuple, scenario=mission, band_of: str = "step", ts: list[float] | None = None) -> list[float]:
+        mv, ma = (mission_metrics(r, scenario, band_of) for r in pair)
+        return asymmetry(ts or [b["settling_time"] for b in mv["blocks"]],
+                         [b["q_extremum"] for b in mv["blocks"]], [b["q_extremum"] for b in ma["blocks"]])
+
+    literal = runs()
+    seas = [values(runs(plant={"seed": s, "noise_psd": 0.1})) for s in SEA_SEEDS]
     nearest_sea = [min((v[i] for v in seas), key=lambda x: abs(x - n.paper)) for i, n in enumerate(numbers)]
-    final_band = mission_metrics(literal_run, mission, band_of="final")
-    # the internal wave of block 3 moved into the ascent's response, settling read to the block's end
-    offset = 50.0
     t3 = mission.times[2]
-    windows = list(mission.windows)
-    windows[2] = (t3 + offset, t3 + offset + (windows[2][1] - windows[2][0]))
-    moved = replace(mission, windows=tuple(windows))
-    r = loop.run(moved, params)
-    m_moved = mission_metrics(r, moved)
-    e = r["mission.z_ref"] - r["plant.z"]
-    ts_moved = [b["settling_time"] for b in m_moved["blocks"]]
-    ts_moved[2] = settling_time(r["time"], e, t3, mission.times[3], mission.depths[2] - mission.depths[1])
+
+    def wave_at(scenario, offset: float):
+        """Block 3's internal wave moved to `offset` s after the ascent's step: (scenario, VD-SIFLC's run,
+        its settling times with step 3's read to the block's end, past the wave)."""
+        windows = list(scenario.windows)
+        windows[2] = (t3 + offset, t3 + offset + (windows[2][1] - windows[2][0]))
+        moved = replace(scenario, windows=tuple(windows))
+        r = loop.run(moved, params)
+        ts = [b["settling_time"] for b in mission_metrics(r, moved)["blocks"]]
+        ts[2] = settling_time(r["time"], r["mission.z_ref"] - r["plant.z"], t3, scenario.times[3],
+                              scenario.depths[2] - scenario.depths[1])
+        return moved, r, ts
+
+    def wave_in_ascent(scenario):
+        """wave_at the offset of WAVE_OFFSETS that brings step 3's extra settling time nearest the paper's:
+        (offset, scenario, both runs, VD-SIFLC's settling times)."""
+        def gap(offset: float) -> float:
+            ts = wave_at(scenario, offset)[2]
+            return abs(ts[2] - float(np.mean([ts[i] for i in dives])) - numbers[0].paper)
+
+        offset = float(min(WAVE_OFFSETS, key=gap))
+        moved, r, ts = wave_at(scenario, offset)
+        return offset, moved, (r, loop.run(moved, siflc)), ts
+
+    def profile(d3: float):
+        """The mission with its ascent to d3 and a last dive as long as the first ones."""
+        return replace(mission, depths=(*mission.depths[:2], d3, d3 + mission.depths[3] - mission.depths[2]))
+
+    # the ascent's depth root-found to VD-SIFLC's excess |q| of step 3
+    d3 = brentq(lambda d: excess([b["q_extremum"] for b in mission_metrics(
+        loop.run(profile(d), params), profile(d))["blocks"]]) - numbers[1].paper, 5.0, mission.depths[2], xtol=1e-4)
+    longer = profile(d3)
+    offset, moved, moved_runs, ts_moved = wave_in_ascent(mission)
+    offset_both, both, both_runs, ts_both = wave_in_ascent(longer)
+    longer_values = values(runs(longer), longer)
     hypotheses = [
         Hypothesis("full fractional memory (memory = 0)", "section 2.1.1: the Riemann-Liouville derivative runs "
                    "from its lower terminal, the start of the mission, so the ascent remembers both dives",
-                   values(full)),
+                   values(runs(extra={"memory": 0.0}))),
         Hypothesis(f"another sea: of {len(SEA_SEEDS)} seeds at noise_psd = 0.1, the nearest the paper, number by "
                    "number", "Table 6's dives differ by up to 5 s, and both controllers are slowest on step 3: one "
                    "sea could be behind it", nearest_sea),
         Hypothesis("settling band 2 % of the final depth", "the textbook 'within 2 % of the final value': the "
-                   "dives to 40 m get a 0.8 m band, the steps to 20 m keep 0.4 m", values(final_band)),
+                   "dives to 40 m get a 0.8 m band, the steps to 20 m keep 0.4 m", values(literal, band_of="final")),
         *(Hypothesis(f"a steady vertical current of {c:g} m/s (plant current)", "section 2.3.1: the disturbance acts "
                      "on the depth only; a non-zero mean (a current, a buoyancy mismatch) is the simplest bias: "
                      "the controller has no integral action, so the vehicle settles off the reference on one side",
-                     values(mission_metrics(loop.run(mission, params, plant={"current": c}), mission)))
-          for c in CURRENTS),
-        Hypothesis(f"block 3's internal wave {offset:g} s after the step (fitted, not in the paper)", "the paper "
+                     values(runs(plant={"current": c}))) for c in CURRENTS),
+        Hypothesis(f"block 3's internal wave {offset:g} s after the step (fitted on a 5 s grid)", "the paper "
                    "does not place its internal waves in time; one during the ascent delays its settling",
-                   asymmetry(ts_moved, [b["q_extremum"] for b in m_moved["blocks"]])),
+                   values(moved_runs, moved, ts=ts_moved), fitted=True),
+        Hypothesis(f"a {mission.depths[1] - d3:.1f} m ascent, to {d3:.1f} m, then a 20 m dive (fitted to VD-SIFLC's "
+                   "q)", "the paper gives no depth profile; a larger step scales the pitch rate of both controllers, "
+                   "as Table 6's step 3 has it", longer_values, fitted=True),
+        Hypothesis(f"the two together (the wave {offset_both:g} s after the step)", "a mission that the paper "
+                   "does not give, fitted on two numbers", values(both_runs, both, ts=ts_both), fitted=True),
     ]
     notes = ["Our loop is odd-symmetric: the plant is linear and every part of the controller uses |e|, |x| and "
              "odd fuzzy sets, so an ascent is a dive mirrored. Only something that is not (the sea, a bias, the "
-             "metric, the history or the mission's timing) can make step 3 differ; the rows test one of each that "
+             "metric, the history or the mission itself) can make step 3 differ; the rows test one of each that "
              "the paper's text leaves room for.",
-             "The literal reading's steps settle in "
-             + ", ".join(f"{blk['settling_time']:.2f}" for blk in literal["blocks"]) + " s."]
+             f"Table 6's step 3 has a pitch rate {numbers[1].paper:.1%} above its dives' for VD-SIFLC and "
+             f"{numbers[2].paper:.1%} for SIFLC-A: nearly one excess for two controllers whose q differ by a factor "
+             f"of two. A larger step does that (fitted on VD-SIFLC, the longer ascent gives SIFLC-A "
+             f"{longer_values[2]:.1%}); a sea, a current or the memory do not.",
+             f"SIFLC-A is Table 6's in every row (order 1, K_s = {k_a:.4f}). The literal reading's steps settle in "
+             + ", ".join(f"{blk['settling_time']:.2f}" for blk in vd_literal["blocks"]) + " s."]
     return Finding("b", "the asymmetric third step (the ascent)", numbers, values(literal), hypotheses, notes)
 
 

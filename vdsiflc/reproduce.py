@@ -303,7 +303,7 @@ def _finding_data(f: Finding, about: float) -> dict:
     return {"key": f.key, "title": f.title,
             "numbers": [{"label": n.label, "paper": n.paper, "count": n.count} for n in f.numbers],
             "literal": f.literal,
-            "hypotheses": [{"label": h.label, "why": h.why, "values": h.values,
+            "hypotheses": [{"label": h.label, "why": h.why, "values": h.values, "fitted": h.fitted,
                             "verdict": hypothesis_verdict(f, h.values, about)} for h in f.hypotheses],
             "unexplained": unexplained(f, about), "notes": f.notes}
 
@@ -335,7 +335,8 @@ def _differences_section(doc: Document, found: list[Finding], orders: list[list[
         f"'matches' within {about:.0%} of the paper's (a count: when equal) and is 'closer' when its gap to the "
         "paper is at most half the literal reading's. A hypothesis 'explains' a difference when every number the "
         "literal reading misses then matches and none it matched is lost; 'partly' when some move to or toward the "
-        "paper."))
+        "paper. A reading marked fitted had one of its values chosen to meet a number of the paper's; it shows "
+        "what could explain a difference, and a number only it matches stays unexplained."))
     for f in found:
         rows = [["literal reading (the default)", *(fmt(n, v) for n, v in zip(f.numbers, f.literal)), ""]]
         rows += [[h.label, *(fmt(n, v) for n, v in zip(f.numbers, h.values)), hypothesis_verdict(f, h.values, about)]
