@@ -180,18 +180,19 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
 
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double held[NV] = { m->u_applied, 0.0, 0.0, 1.0 }, next[NX];
+    double held[NV - 1] = { m->u_applied, 0.0, 0.0 }, next[NX];
     if (v->waves) {
         double sd = sqrt(v->noise_psd / dt);
         normal_pair(m->rng, &held[1], &held[2]);
         held[1] *= sd;
         held[2] *= sd;
     }
+    const int current = v->current != 0.0; /* its input is 1: Gamma's last column, added as it is */
     for (int i = 0; i < NX; i++) {
         double sum = 0.0;
         for (int j = 0; j < NX; j++) sum += tr->phi[i][j] * m->x[j];
-        for (int j = 0; j < NV; j++) sum += tr->gamma[i][j] * held[j];
-        next[i] = sum;
+        for (int j = 0; j < NV - 1; j++) sum += tr->gamma[i][j] * held[j];
+        next[i] = current ? sum + tr->gamma[i][NV - 1] : sum;
     }
     memcpy(m->x, next, sizeof next);
 }
