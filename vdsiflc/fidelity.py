@@ -365,12 +365,13 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
 
 # ------------------------------------------------------------------ (c) alpha3 in NSGA-II
 
-def alpha3_finding(loop: DepthLoop, mission, paper: dict, front: list[dict]) -> Finding:
+def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list[dict]]) -> Finding:
     """(c): does alpha3 at its lower bound better the paper's Pareto solutions under each reading
     (no objective worse by more than SLACK, one better)? Where it does, a front collapses onto the
-    bound. `front` is this report's own Pareto set (pareto.csv rows), for the note."""
+    bound. `fronts`: label -> the Pareto set (pareto.csv rows) of an NSGA-II run, for the notes."""
     config = load_config("paper")
     bound = config.variables["alpha3"][0]
+    short_l = load_config("paper_L20").fixed  # d_range = 20 m
     tuning = load_scenario("tuning")
     t5 = paper["table5"]
     row1 = dict(zip(t5["columns"], t5["rows"][0]))
@@ -393,8 +394,8 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, front: list[dict]) -> 
     hypotheses = [
         Hypothesis("objectives over the whole mission", "Table 5's ITAE and |q|_max of solution 1 are Table 6's "
                    "mission values (e^14.5256 against e^14.5276; 0.7244 = step 3's q)", values(mission)),
-        Hypothesis("range of the fractional distance L = 20 m", "L is not stated (docs/models.md 2.3)",
-                   values(tuning, {"d_range": 20.0})),
+        Hypothesis(f"range of the fractional distance L = {short_l['d_range']:g} m", "L is not stated "
+                   "(docs/models.md 2.3)", values(tuning, short_l)),
         Hypothesis("L = 100 m", "the same, the other way", values(tuning, {"d_range": 100.0})),
         Hypothesis("full fractional memory", "the Riemann-Liouville derivative from t = 0 (section 2.1.1)",
                    values(tuning, {"memory": 0.0})),
@@ -412,10 +413,11 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, front: list[dict]) -> 
              "|q|_max, while a lower alpha3 lowers t_s and ITAE ('smaller orders will perform better on ITAE', "
              "the paper's own section 2.1.2). A lower bound that betters every solution makes NSGA-II's front "
              "collapse onto it.",
-             f"This report's own NSGA-II run (Table 5 above) has alpha3 in [{min(r['alpha3'] for r in front):.4f}, "
-             f"{max(r['alpha3'] for r in front):.4f}]: {sum(r['alpha3'] <= 2 * bound for r in front)} of its "
-             f"{len(front)} solutions at the bound (alpha3 <= {2 * bound:g}). A short run (--quick) has not yet "
-             "found it; a full one (100 x 100) does."]
+             *(f"{label} has alpha3 in [{min(r['alpha3'] for r in front):.4f}, "
+               f"{max(r['alpha3'] for r in front):.4f}], {sum(r['alpha3'] <= 2 * bound for r in front)} of its "
+               f"{len(front)} solutions at the bound (alpha3 <= {2 * bound:g})." for label, front in fronts.items()),
+             "In a full reproduce the Table 5 run is 100 x 100 at L = 50 m, and a second one at L = 20 m follows; "
+             "a --quick one has a 12 x 4 run only, too short to find the bound."]
     return Finding("c", "alpha3 at its lower bound in NSGA-II", numbers,
                    values(tuning), hypotheses, notes)
 
@@ -466,12 +468,12 @@ def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
     return Finding("d", "Table 7: the ISE of q during the internal waves", numbers, values(vd, b), hypotheses, notes)
 
 
-def findings(loop: DepthLoop, params: dict, paper: dict, front: list[dict],
+def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[dict]],
              progress=print) -> tuple[list[Finding], list[list[str]]]:
     """All four, on the paper mission; with (a)'s sweep of SIFLC-A over its order."""
     mission = load_scenario("paper_mission")
     progress("differences from the paper: (a) SIFLC-A")
     a, sweep = siflc_a_finding(loop, mission, params, paper)
     progress("differences from the paper: (b) the ascent, (c) alpha3, (d) Table 7")
-    return [a, ascent_finding(loop, mission, params, paper), alpha3_finding(loop, mission, paper, front),
+    return [a, ascent_finding(loop, mission, params, paper), alpha3_finding(loop, mission, paper, fronts),
             table7_finding(loop, mission, params, paper)], sweep

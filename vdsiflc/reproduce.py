@@ -27,6 +27,7 @@ from vdsiflc.simulate import baseline_of, strict_json
 
 ORDERS = (0.5, 0.8, 1.0, 1.1, 1.3, 1.6)
 SCALES = (5.0, 10.0, 15.0, 20.0, 25.0)
+L20_CONFIG = "paper_L20"  # models/tuning/: the reading of difference (c) under which alpha3 pays
 STRONG_X10 = 50.0  # sigma_w_strong that matches Table 7's magnitude (docs/models.md 1.2)
 REPRO_RECORD = [*RECORD, "plant.d_wave", "plant.d_strong"]
 
@@ -82,10 +83,15 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
         figures = _fixed_order_and_scale_experiments(loop, params, out, data, progress)
         figures.update(_mission_experiments(loop, params, mission, out, data, progress))
+    given = tune_dir is not None
     data["pareto"], tune_dir = _table5_run(out, quick, tune_dir, progress)
     data["claims"] = claims(data, paper_tables())
+    fronts = {"This report's own NSGA-II run (Table 5 above)": data["pareto"]}
+    if not (quick or given):  # (c)'s proxy checked by a full run under the one reading that makes alpha3 pay
+        fronts[f"A full NSGA-II run with L = 20 m ({L20_CONFIG}, in tune_L20/)"] = _tune_run(
+            out / "tune_L20", L20_CONFIG, 100, 100, None, progress)
     with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
-        found, data["siflc_a_orders"] = findings(loop, params, paper_tables(), data["pareto"], progress)
+        found, data["siflc_a_orders"] = findings(loop, params, paper_tables(), fronts, progress)
     about = paper_tables()["claims"]["about"]
     data["differences"] = [_finding_data(f, about) for f in found]
     data["elapsed"] = time.perf_counter() - started
@@ -147,14 +153,23 @@ def _table5_run(out: Path, quick: bool, tune_dir: Path | None, progress) -> tupl
     """Table 5: the Pareto set of a vdsiflc tune run (made here unless tune_dir names one)."""
     progress("table 5: Pareto set" + (f" from {tune_dir}" if tune_dir else " (running NSGA-II)"))
     if tune_dir is None:
-        from vdsiflc.tuning.command import tune
-
         tune_dir = out / "tune"
         pop, gens = (12, 4) if quick else (100, 100)
-        tune("paper", pop, gens, 1, None, None, tune_dir, force=True)  # its own folder, replaced
+        return _tune_run(tune_dir, "paper", pop, gens, 1 if quick else None, progress), tune_dir
     from vdsiflc.tuning.outputs import read_pareto
 
     return read_pareto(tune_dir), tune_dir
+
+
+def _tune_run(run_dir: Path, config: str, pop: int, gens: int, workers: int | None, progress) -> list[dict]:
+    """A vdsiflc tune run into its own folder (replaced), and its Pareto set. The result does not
+    depend on the number of workers."""
+    from vdsiflc.tuning.command import tune
+    from vdsiflc.tuning.outputs import read_pareto
+
+    progress(f"NSGA-II: {config}, {pop} x {gens}, into {run_dir}")
+    tune(config, pop, gens, 1, workers, None, run_dir, force=True)
+    return read_pareto(run_dir)
 
 
 def _percent_span(xs: list[float]) -> str:
