@@ -7,10 +7,11 @@
    is a constant vertical current (default 0).
 
    Integration is exact: over an internal step of length dt the held inputs V = [u, n_wave,
-   n_strong, 1] (the last one carries the constant current) and the state advance as X+ = Phi X + Gamma V, where [[Phi, Gamma], [0, I]] =
-   expm([[F, G], [0, 0]] dt). The exponential is computed by scaling and squaring with a
-   degree-18 Taylor core: the scaled matrix has 1-norm <= 1/2, so the truncation error is below
-   0.5^19 / 19! * e^0.5 ~ 3e-23 relative, far under rounding; what remains is rounding, about
+   n_strong, 1] (the last carries the constant current) and the state advance as
+   X+ = Phi X + Gamma V, where [[Phi, Gamma], [0, I]] = expm([[F, G], [0, 0]] dt). The
+   exponential is computed by scaling and squaring with a degree-18 Taylor core: the scaled
+   matrix has 1-norm <= 1/2, so the truncation error is below 0.5^19 / 19! * e^0.5 ~ 3e-23
+   relative, far under rounding; what remains is rounding, about
    (squarings + 18) unit roundoffs times the growth of the squarings, ~1e-15 here. F depends on
    the gate `strong`, so transitions are cached per (gate, dt): a new pair costs one
    exponential (no heap), the common case none.
