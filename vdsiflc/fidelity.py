@@ -25,6 +25,7 @@ from vdsiflc.simulate import baseline_of
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.evaluator import candidate_metrics
 
+STRONG_X10 = 50.0  # sigma_w_strong that matches Table 7's magnitude (docs/models.md 1.2)
 SIFLC_ORDERS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.3)  # SIFLC-A's fixed order, swept for (a)
 SEA_SEEDS = range(1, 9)  # the other seas of (b)
 CURRENTS = (0.01, 0.015)  # m/s: (b)'s bias, below and just past where every step stays off the band
@@ -45,6 +46,17 @@ class Hypothesis:
     why: str  # what in the paper suggests it
     values: list[float]
     fitted: bool = False  # a value of it was chosen to meet one of the paper's numbers
+
+
+@dataclass(frozen=True)
+class MissionRuns:
+    """The literal reading on the paper mission as `vdsiflc reproduce` ran it for Tables 6-7: the
+    results and their metrics by name (vdsiflc, siflc_a, siflc_b, vdsiflc_strong50 and
+    siflc_b_strong50 at sigma_w_strong = STRONG_X10, vdsiflc_lag and vdsiflc_lag_strong50 at
+    scale_tau = 1), and SIFLC-A's K_s. The findings start from these instead of running them again."""
+    results: dict
+    metrics: dict
+    k_a: float
 
 
 @dataclass
@@ -168,12 +180,12 @@ def siflc_a(loop: DepthLoop, mission, params: dict, target_itae: float, order: f
 
 # ------------------------------------------------------------------ (a) SIFLC-A
 
-def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> tuple[Finding, list[list[str]]]:
+def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
+                    known: MissionRuns) -> tuple[Finding, list[list[str]]]:
     """(a): the pitch rate and angle of SIFLC-A against the order, gain and step of its reading.
     Also returns the sweep of SIFLC-A over its fixed order as table rows."""
     t6 = paper["table6"]
-    vd_run = loop.run(mission, params)
-    vd = mission_metrics(vd_run, mission)
+    vd = known.metrics["vdsiflc"]
 
     def values(a: dict, v: dict = vd) -> list[float]:
         va, vv = a["blocks"][0], v["blocks"][0]
@@ -187,7 +199,8 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> tupl
                       abs(t6["q_extremum_vdsiflc"][0]) / abs(t6["q_extremum_siflc_a"][0])),
                Number("VD-SIFLC q, step 1 [rad/s]", t6["q_extremum_vdsiflc"][0]),
                Number("VD-SIFLC theta, step 1 [deg]", t6["theta_extremum_deg_vdsiflc"][0])]
-    sweep = {order: siflc_a(loop, mission, params, vd["itae"], order) for order in SIFLC_ORDERS}
+    sweep = {order: (known.k_a, known.metrics["siflc_a"]) if order == 1.0 else
+             siflc_a(loop, mission, params, vd["itae"], order) for order in SIFLC_ORDERS}
     sweep_rows = [[f"{o:g}", f"{k:.4f}", *(f"{x:.4f}" for x in values(m)[:3])] for o, (k, m) in sweep.items()]
     # the order below 1 nearest the paper on SIFLC-A's three numbers (largest relative gap)
     best = min((o for o in SIFLC_ORDERS if o < 1), key=lambda o: max(
@@ -230,7 +243,7 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> tupl
                    "reverse order is the other reading of y_PWM, tried because it acts on the first second",
                    values(a_low, vd_low)),
     ]
-    t_peak = _extremum_time(vd_run, 0.0, mission.times[1])
+    t_peak = _extremum_time(known.results["vdsiflc"], 0.0, mission.times[1])
     lit = values(sweep[1.0][1])
 
     def ratio(theta: float, q: float) -> str:
@@ -257,7 +270,7 @@ def _extremum_time(r, a: float, b: float) -> float:
 
 # ------------------------------------------------------------------ (b) the third step
 
-def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Finding:
+def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
     """(b): why the paper's ascent (step 3) settles in 69 s with a larger q, for VD-SIFLC and
     SIFLC-A alike, while its dives do not. SIFLC-A is Table 6's (K_s of the literal reading) in
     every row."""
@@ -267,18 +280,19 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
     def excess(x: list[float]) -> float:
         return abs(x[2]) / float(np.mean([abs(x[i]) for i in dives])) - 1
 
+    def later(ts: list[float]) -> float:
+        """How much longer step 3 settles than the dives, on average."""
+        return ts[2] - float(np.mean([ts[i] for i in dives]))
+
     def asymmetry(ts: list[float], q_vd: list[float], q_a: list[float]) -> list[float]:
         """Step 3 against the dives (steps 1, 2, 4), the later dives against the first, step 1."""
-        return [ts[2] - float(np.mean([ts[i] for i in dives])), excess(q_vd), excess(q_a),
-                (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
+        return [later(ts), excess(q_vd), excess(q_a), (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
 
     numbers = [Number(label, x) for label, x in zip(
         ("t_s of step 3 - the dives' mean [s]", "|q| of step 3 / the dives' mean - 1",
          "the same, SIFLC-A", "t_s of steps 2 and 4 - step 1 [s]", "t_s, step 1 [s]"),
         asymmetry(t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"]))]
-    vd_literal = mission_metrics(loop.run(mission, params), mission)
-    k_a, _ = siflc_a_gain(loop, mission, params, vd_literal["itae"])
-    siflc = siflc_a_candidate(params)(k_a)
+    siflc = siflc_a_candidate(params)(known.k_a)
 
     def runs(scenario=mission, extra: dict | None = None, plant: dict | None = None) -> tuple:
         """(VD-SIFLC's result, SIFLC-A's result) under one reading."""
@@ -289,7 +303,7 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
         return asymmetry(ts or [b["settling_time"] for b in mv["blocks"]],
                          [b["q_extremum"] for b in mv["blocks"]], [b["q_extremum"] for b in ma["blocks"]])
 
-    literal = runs()
+    literal = (known.results["vdsiflc"], known.results["siflc_a"])
     seas = [values(runs(plant={"seed": s, "noise_psd": 0.1})) for s in SEA_SEEDS]
     nearest_sea = [min((v[i] for v in seas), key=lambda x: abs(x - n.paper)) for i, n in enumerate(numbers)]
     t3 = mission.times[2]
@@ -309,12 +323,13 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
     def wave_in_ascent(scenario):
         """wave_at the offset of WAVE_OFFSETS that brings step 3's extra settling time nearest the paper's:
         (offset, scenario, both runs, VD-SIFLC's settling times)."""
-        def gap(offset: float) -> float:
-            ts = wave_at(scenario, offset)[2]
-            return abs(ts[2] - float(np.mean([ts[i] for i in dives])) - numbers[0].paper)
-
-        offset = float(min(WAVE_OFFSETS, key=gap))
-        moved, r, ts = wave_at(scenario, offset)
+        best = None
+        for offset in WAVE_OFFSETS:
+            trial = wave_at(scenario, offset)
+            gap = abs(later(trial[2]) - numbers[0].paper)
+            if best is None or gap < best[0]:
+                best = (gap, float(offset), *trial)
+        _, offset, moved, r, ts = best
         return offset, moved, (r, loop.run(moved, siflc)), ts
 
     def profile(d3: float):
@@ -358,8 +373,9 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
              f"{numbers[2].paper:.1%} for SIFLC-A: nearly one excess for two controllers whose q differ by a factor "
              f"of two. A larger step does that (fitted on VD-SIFLC, the longer ascent gives SIFLC-A "
              f"{longer_values[2]:.1%}); a sea, a current or the memory do not.",
-             f"SIFLC-A is Table 6's in every row (order 1, K_s = {k_a:.4f}). The literal reading's steps settle in "
-             + ", ".join(f"{blk['settling_time']:.2f}" for blk in vd_literal["blocks"]) + " s."]
+             f"SIFLC-A is Table 6's in every row (order 1, K_s = {known.k_a:.4f}). The literal reading's steps "
+             "settle in " + ", ".join(f"{blk['settling_time']:.2f}" for blk in known.metrics["vdsiflc"]["blocks"])
+             + " s."]
     return Finding("b", "the asymmetric third step (the ascent)", numbers, values(literal), hypotheses, notes)
 
 
@@ -405,7 +421,7 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
                    values(tuning, plant={"noise_psd": 1.0})),
         Hypothesis("the mission with 10 x internal waves (sigma_w_strong = 50)", "the strength Table 7's magnitude "
                    "asks for, so that the internal waves count in the objectives",
-                   values(mission, plant={"sigma_w_strong": 50.0})),
+                   values(mission, plant={"sigma_w_strong": STRONG_X10})),
     ]
     t_peak = _extremum_time(loop.run(tuning, pareto_solution(1)), 0.0, tuning.stop_time)
     notes = [f"alpha3 acts only outside the order selector's window [t_c, t_c + tau], tau = 1 s (section 2.1.2). "
@@ -424,7 +440,7 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
 
 # ------------------------------------------------------------------ (d) Table 7
 
-def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Finding:
+def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
     """(d): Table 7's ISE of q, VD-SIFLC below SIFLC-B in every window, at the paper's magnitude."""
     t6, t7 = paper["table6"], paper["table7"]
     numbers = [Number("ISE of q, VD-SIFLC (mean of 4)", float(np.mean(t7["ise_q_vdsiflc"]))),
@@ -442,17 +458,16 @@ def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
     def run(p: dict, plant: dict | None = None) -> dict:
         return mission_metrics(loop.run(mission, p, plant=plant), mission)
 
-    strong, sea = {"sigma_w_strong": 50.0}, {"noise_psd": 1.0}
-    lag = {**params, "scale_tau": 1.0}
+    strong, sea = {"sigma_w_strong": STRONG_X10}, {"noise_psd": 1.0}
     fixed_b = {**params, "a1": params["b"], "a2": params["b"]}  # r_c = b for every x: no scale-factor selector
-    vd, b = run(params), run(baseline_of(params))
-    vd50, b50 = run(params, strong), run(baseline_of(params), strong)
+    vd, b, vd50, b50, lag, lag50 = (known.metrics[name] for name in (
+        "vdsiflc", "siflc_b", "vdsiflc_strong50", "siflc_b_strong50", "vdsiflc_lag", "vdsiflc_lag_strong50"))
     hypotheses = [
-        Hypothesis("internal waves 10 x (sigma_w_strong = 50)", "the noise scaling is not stated; this strength "
-                   "gives Table 7's magnitude (docs/models.md 1.2)", values(vd50, b50)),
+        Hypothesis(f"internal waves 10 x (sigma_w_strong = {STRONG_X10:g})", "the noise scaling is not stated; "
+                   "this strength gives Table 7's magnitude (docs/models.md 1.2)", values(vd50, b50)),
         Hypothesis("a 1 s lag on the scale factor (scale_tau = 1)", "section 2.1.3: 'the change in the scale factor "
-                   "should preferably be gentle'", values(run(lag), b)),
-        Hypothesis("both", "the two above together", values(run(lag, strong), b50)),
+                   "should preferably be gentle'", values(lag, b)),
+        Hypothesis("both", "the two above together", values(lag50, b50)),
         Hypothesis("a 10 x stronger sea (noise_psd = 1)", "the noise scaling again, for both wave processes",
                    values(run(params, sea), run(baseline_of(params), sea))),
         Hypothesis("ISE over each whole block", "Table 7's rows are labelled 0-360, 360-720, ... s, the blocks, "
@@ -468,12 +483,13 @@ def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict) -> Findi
     return Finding("d", "Table 7: the ISE of q during the internal waves", numbers, values(vd, b), hypotheses, notes)
 
 
-def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[dict]],
+def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[dict]], known: MissionRuns,
              progress=print) -> tuple[list[Finding], list[list[str]]]:
-    """All four, on the paper mission; with (a)'s sweep of SIFLC-A over its order."""
+    """All four, on the paper mission, from the literal runs `known`; with (a)'s sweep of SIFLC-A
+    over its order."""
     mission = load_scenario("paper_mission")
     progress("differences from the paper: (a) SIFLC-A")
-    a, sweep = siflc_a_finding(loop, mission, params, paper)
+    a, sweep = siflc_a_finding(loop, mission, params, paper, known)
     progress("differences from the paper: (b) the ascent, (c) alpha3, (d) Table 7")
-    return [a, ascent_finding(loop, mission, params, paper), alpha3_finding(loop, mission, paper, fronts),
-            table7_finding(loop, mission, params, paper)], sweep
+    return [a, ascent_finding(loop, mission, params, paper, known), alpha3_finding(loop, mission, paper, fronts),
+            table7_finding(loop, mission, params, paper, known)], sweep

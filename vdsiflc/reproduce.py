@@ -16,8 +16,8 @@ import numpy as np
 
 from cosim.results import save_csv
 from vdsiflc.depth_loop import RECORD, DepthLoop, default_parameters
-from vdsiflc.fidelity import (Finding, findings, fmt, hypothesis_verdict, siflc_a_candidate, siflc_a_gain,
-                              unexplained)
+from vdsiflc.fidelity import (STRONG_X10, Finding, MissionRuns, findings, fmt, hypothesis_verdict,
+                              siflc_a_candidate, siflc_a_gain, unexplained)
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.plots import mission_figure
 from vdsiflc.report import Bullets, Document, Figure, Heading, Paragraph, Table
@@ -28,7 +28,6 @@ from vdsiflc.simulate import baseline_of, strict_json
 ORDERS = (0.5, 0.8, 1.0, 1.1, 1.3, 1.6)
 SCALES = (5.0, 10.0, 15.0, 20.0, 25.0)
 L20_CONFIG = "paper_L20"  # models/tuning/: the reading of difference (c) under which alpha3 pays
-STRONG_X10 = 50.0  # sigma_w_strong that matches Table 7's magnitude (docs/models.md 1.2)
 REPRO_RECORD = [*RECORD, "plant.d_wave", "plant.d_strong"]
 
 
@@ -82,7 +81,8 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     data: dict = {"quick": quick}
     with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
         figures = _fixed_order_and_scale_experiments(loop, params, out, data, progress)
-        figures.update(_mission_experiments(loop, params, mission, out, data, progress))
+        mission_figures, known = _mission_experiments(loop, params, mission, out, data, progress)
+        figures.update(mission_figures)
     given = tune_dir is not None
     data["pareto"], tune_dir = _table5_run(out, quick, tune_dir, progress)
     data["claims"] = claims(data, paper_tables())
@@ -91,7 +91,7 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
         fronts[f"A full NSGA-II run with L = 20 m ({L20_CONFIG}, in tune_L20/)"] = _tune_run(
             out / "tune_L20", L20_CONFIG, 100, 100, None, progress)
     with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
-        found, data["siflc_a_orders"] = findings(loop, params, paper_tables(), fronts, progress)
+        found, data["siflc_a_orders"] = findings(loop, params, paper_tables(), fronts, known, progress)
     about = paper_tables()["claims"]["about"]
     data["differences"] = [_finding_data(f, about) for f in found]
     data["elapsed"] = time.perf_counter() - started
@@ -122,10 +122,10 @@ def _fixed_order_and_scale_experiments(loop, params, out: Path, data: dict, prog
     return {"fig56": fig56, "fig89": fig89}
 
 
-def _mission_experiments(loop, params, mission, out: Path, data: dict, progress) -> dict:
+def _mission_experiments(loop, params, mission, out: Path, data: dict, progress) -> tuple[dict, MissionRuns]:
     """Figure 12 and Tables 6-7: VD-SIFLC, SIFLC-A (K_s root-found to VD-SIFLC's ITAE) and SIFLC-B
     on the mission, at the stated internal-wave strength and at STRONG_X10, literal and lagged
-    scale factor; every run kept as CSV beside the report."""
+    scale factor; every run kept as CSV beside the report, and handed on to the findings."""
     progress("figure 12, tables 6-7: VD-SIFLC, SIFLC-A (root-found K_s), SIFLC-B")
     t0 = time.perf_counter()
     vd = loop.run(mission, params)
@@ -146,7 +146,8 @@ def _mission_experiments(loop, params, mission, out: Path, data: dict, progress)
                  "metrics": {name: mission_metrics(r, mission) for name, r in runs.items()}})
     fig12 = mission_figure({"VD-SIFLC": vd, f"SIFLC-A (K_s = {k_a:.4f})": runs["siflc_a"]}, out / "fig12_mission.png",
                            title="Figure 12: VD-SIFLC (Pareto solution 1) against SIFLC-A on the mission")
-    return {"fig12": fig12, "fig11": _wave_figure(vd, out / "fig11_waves.png")}
+    return ({"fig12": fig12, "fig11": _wave_figure(vd, out / "fig11_waves.png")},
+            MissionRuns(runs, data["metrics"], k_a))
 
 
 def _table5_run(out: Path, quick: bool, tune_dir: Path | None, progress) -> tuple[list[dict], Path]:
