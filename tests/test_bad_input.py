@@ -182,8 +182,11 @@ def _running(pids: set[int]) -> set[int]:
                                          (signal.SIGINT, ["--dask", "local"])])
 def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_path, sig, backend):
     out = tmp_path / f"run-{sig.name}"
+    # a shell's background job inherits SIGINT ignored, and a Python started so keeps ignoring it:
+    # the run under test gets the default disposition whatever launched pytest
     p = subprocess.Popen([*VDSIFLC, "tune", "--pop", "12", "--gens", "400", *backend, "--out", str(out)],
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for line in p.stderr:  # a few generations in, so that there is a checkpoint
         if line.startswith("gen   3/"):
             break
