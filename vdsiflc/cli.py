@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # the commands write figures to files; no window
-    from vdsiflc.tuning.command import Interrupted
+    from vdsiflc.tuning import Interrupted
 
     try:
         return args.func(args)

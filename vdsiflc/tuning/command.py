@@ -11,18 +11,11 @@ from pathlib import Path
 
 from vdsiflc.builder import DEFAULT_OUT, build_all
 from vdsiflc.paper import table5_spans
+from vdsiflc.tuning import Interrupted
 from vdsiflc.tuning.backends import DaskBackend, PoolBackend, SerialBackend
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.nsga2 import CHECKPOINT, load_checkpoint, new_run, run
 from vdsiflc.tuning.outputs import write_outputs
-
-
-class Interrupted(Exception):
-    """SIGINT or SIGTERM stopped a run; the message says what the checkpoint holds and how to go on."""
-
-    def __init__(self, message: str, signum: int):
-        super().__init__(message)
-        self.exit_code = 128 + signum
 
 
 def _raise_interrupt(signum, frame):
