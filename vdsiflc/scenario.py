@@ -5,7 +5,6 @@ FMU's breakpoints (`mission_start_values`), the plant's and the controller's z_i
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from cosim.system import checked_value
 from vdsiflc.declarations.mission import CAPACITY
 from vdsiflc.declarations.plant import PLANT
 from vdsiflc.paths import MODELS
+from vdsiflc.toml_input import check_keys, check_tables, read_toml
 
 SCENARIOS = MODELS / "scenarios"
 
@@ -104,13 +104,6 @@ def _numbers(value, where: str) -> tuple[float, ...]:
     return tuple(_number(x, f"{where}[{i}]") for i, x in enumerate(value))
 
 
-def _known(table: dict, known: set[str], where: str) -> None:
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ValueError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
-                         f"(known: {', '.join(sorted(known))})")
-
-
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A scenario by name (models/scenarios/NAME.toml) or by path, read strictly: an unknown key
     or table, a missing one, a value of the wrong type or a plant value outside the plant FMU's
@@ -121,16 +114,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.toml")))
         raise FileNotFoundError(f"no scenario {name_or_path!r} (known: {known})")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
-    _known(data, _TOP, str(path))
-    for table, keys in _TABLES.items():
-        if table in data:
-            if not isinstance(data[table], dict):
-                raise ValueError(f"{path}: {table} must be a table [{table}]")
-            _known(data[table], keys, f"{path}: [{table}]")
+    data = read_toml(path)
+    check_keys(data, _TOP, str(path))
+    check_tables(data, _TABLES, str(path))
     for required in ("stop_time", "reference"):
         if required not in data:
             raise ValueError(f"{path}: missing {required!r}")

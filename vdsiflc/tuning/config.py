@@ -4,13 +4,13 @@ values, optional constraints, penalties and the hypervolume reference point."""
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.system import SystemDescriptionError, checked_value
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.paths import MODELS
+from vdsiflc.toml_input import check_keys, check_tables, read_toml
 
 TUNING = MODELS / "tuning"
 OBJECTIVES = ("settling_time", "itae", "q_max")  # all minimised (docs/models.md 4)
@@ -83,22 +83,10 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         path = TUNING / f"{name_or_path}.toml"
     if not path.is_file():
         raise FileNotFoundError(f"no tuning configuration {name_or_path!r}")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
-    known = {"name": None, "scenario": None, "step": None, "variables": None, "fixed": None, "constraints": None,
-             "penalty": None, "hypervolume": {"reference"}, "divergence": {"max_depth_error"}}
-    unknown = sorted(set(data) - set(known))
-    if unknown:
-        raise ValueError(f"{path}: unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))} "
-                         f"(known: {', '.join(sorted(known))})")
-    for table, keys in known.items():
-        if keys and table in data:
-            extra = sorted(set(data[table]) - keys) if isinstance(data[table], dict) else ["(not a table)"]
-            if extra:
-                raise ValueError(f"{path}: [{table}]: unknown key {', '.join(map(repr, extra))} "
-                                 f"(known: {', '.join(sorted(keys))})")
+    data = read_toml(path)
+    tables = {"hypervolume": {"reference"}, "divergence": {"max_depth_error"}}
+    check_keys(data, {"name", "scenario", "step", "variables", "fixed", "constraints", "penalty", *tables}, str(path))
+    check_tables(data, tables, str(path))
     if "variables" not in data:
         raise ValueError(f"{path}: missing [variables]")
     ref = tuple(float(x) for x in data.get("hypervolume", {}).get("reference", (120.0, 2.0e4, 3.0)))
