@@ -62,7 +62,8 @@ enum { KERNEL_OK = 0, KERNEL_SET = 1, KERNEL_STEP = 2, KERNEL_GET = 3, KERNEL_CO
 
 typedef struct {
     uint64_t i;        /* in: the next step; out: the step that failed, or end */
-    uint64_t prev_row; /* the row written by the last step (0 after initialisation) */
+    uint64_t prev_row; /* the row written by the last step (0 after initialisation); after a
+                          failure the run is over and it is not kept */
     int64_t what;      /* KERNEL_*: what failed */
     int64_t status;    /* the FMI status it returned */
     int64_t component; /* its index in plan->components */
@@ -104,7 +105,6 @@ KERNEL_EXPORT int64_t cosim_kernel_run(const Plan *p, State *s, uint64_t end) {
                 if (p->check_finite && !isfinite(v)) {
                     s->slot = c->feed_slot[f];
                     s->value = v;
-                    s->prev_row = prev_row;
                     return fail(s, i, KERNEL_CONNECTION, 0, k, t);
                 }
                 c->in_buf[c->feed_slot[f]] = v;
@@ -112,21 +112,21 @@ KERNEL_EXPORT int64_t cosim_kernel_run(const Plan *p, State *s, uint64_t end) {
             int st;
             if (c->version == 2) {
                 if (c->n_in && (st = c->set2(c->instance, c->in_vr, c->n_in, c->in_buf)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_SET, st, k, t);
+                    return fail(s, i, KERNEL_SET, st, k, t);
                 if ((st = c->step2(c->instance, t, h, 1)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_STEP, st, k, t);
+                    return fail(s, i, KERNEL_STEP, st, k, t);
                 if (c->n_out && (st = c->get2(c->instance, c->out_vr, c->n_out, row_ptr + c->col0)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_GET, st, k, t);
+                    return fail(s, i, KERNEL_GET, st, k, t);
             } else {
                 bool event = false, terminate = false, early = false;
                 double last = 0.0;
                 if (c->n_in && (st = c->set3(c->instance, c->in_vr, c->n_in, c->in_buf, c->n_in)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_SET, st, k, t);
+                    return fail(s, i, KERNEL_SET, st, k, t);
                 if ((st = c->step3(c->instance, t, h, true, &event, &terminate, &early, &last)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_STEP, st, k, t);
-                if (terminate) return s->prev_row = prev_row, fail(s, i, KERNEL_TERMINATE, st, k, t);
+                    return fail(s, i, KERNEL_STEP, st, k, t);
+                if (terminate) return fail(s, i, KERNEL_TERMINATE, st, k, t);
                 if (c->n_out && (st = c->get3(c->instance, c->out_vr, c->n_out, row_ptr + c->col0, c->n_out)) > 1)
-                    return s->prev_row = prev_row, fail(s, i, KERNEL_GET, st, k, t);
+                    return fail(s, i, KERNEL_GET, st, k, t);
             }
         }
         prev_row = row;

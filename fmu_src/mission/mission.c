@@ -12,8 +12,6 @@
 
 #include "model.h"
 
-#define CAPACITY 16
-
 struct ModelState {
     Host host;
     int initialised;
