@@ -6,17 +6,20 @@ recorded variable)."""
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation
+from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation, step_count
+from cosim.numbers import format_number, option_number
+from cosim.progress import Progress
+from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import load_csv, save_csv
 from cosim.signals import Timeline
 from cosim.ssp import read_system
-from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port, parse_value
+from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text
 
 
 def _version() -> str:
@@ -32,9 +35,18 @@ class UsageError(ValueError):
     """A command-line value that cannot be used; the message names the option."""
 
 
+def error_text(exc: BaseException) -> str:
+    """What went wrong, for a person: an OSError as 'path: reason' (not '[Errno 17] ...')."""
+    if isinstance(exc, OSError) and exc.strerror:
+        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
+        return f"{where}: {exc.strerror}" if where else exc.strerror
+    return str(exc)
+
+
 def typed_value(system: System, key: str, text: str, option: str = "--start"):
-    """'comp.var=TEXT' -> the value in the variable's own type (cosim.system.checked_value: a
-    value the type cannot hold exactly, 1.5 for an Integer or 'yes' for a Boolean, is refused)."""
+    """'comp.var=TEXT' -> the value in the variable's own type (cosim.system.value_from_text: a
+    value the type cannot hold exactly, 1.5 for an Integer or 'yes' for a Boolean, is refused;
+    numbers by cosim.numbers' grammar)."""
     comp, var = parse_port(key)
     if comp not in system.components:
         raise UsageError(f"{option} {key}={text}: no component {comp!r} (components: {', '.join(system.components)})")
@@ -42,20 +54,26 @@ def typed_value(system: System, key: str, text: str, option: str = "--start"):
     if found is None:
         raise UsageError(f"{option} {key}={text}: {comp} has no variable {var!r}")
     variable, _ = found
+    if variable.causality not in ("parameter", "input"):
+        raise UsageError(f"{option} {key}={text}: {key} is {'an' if variable.causality[0] in 'aeiou' else 'a'} "
+                         f"{variable.causality}, which takes no start value (parameters and inputs do)")
     try:
-        return checked_value(kind(variable), variable.min, variable.max, parse_value(kind(variable), text),
-                             f"{option} {key}")
+        return value_from_text(kind(variable), variable.min, variable.max, text, f"{option} {key}")
     except SystemDescriptionError as exc:
         raise UsageError("; ".join(exc.problems)) from None
 
 
 def _start_values(system: System, items: list[str]) -> dict:
-    values = {}
+    values, given = {}, {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep:
             raise UsageError(f"--start {item!r}: expected component.variable=value")
-        values[key.strip()] = typed_value(system, key.strip(), text.strip())
+        key = key.strip()
+        if key in given:
+            raise UsageError(f"--start {key} is given twice ({given[key]}, {item}): give each name once")
+        given[key] = item
+        values[key] = typed_value(system, key, text.strip())
     return values
 
 
@@ -65,13 +83,20 @@ def _inputs(system: System, path: str | None) -> dict[str, Timeline]:
     their row's time until the next row (two rows with one time: a step there)."""
     if path is None:
         return {}
+    need = "a header (time, then one column per signal) and at least one row of numbers"
+    try:
+        lines = [line for line in Path(path).read_text().splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--input-file {path}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    if len(lines) < 2:
+        raise UsageError(f"--input-file {path}: {'empty' if not lines else 'a header and no rows'}; it needs {need}")
     try:
         table = load_csv(path)
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"--input-file {path}: cannot be read as CSV ({exc})") from exc
+    except (OSError, ValueError, IndexError, TypeError) as exc:
+        raise UsageError(f"--input-file {path}: cannot be read as CSV ({exc}); it needs {need}") from None
     names = table.dtype.names or ()
     if len(names) < 2 or table.size < 1:
-        raise UsageError(f"--input-file {path}: needs a time column and at least one signal column, and one row")
+        raise UsageError(f"--input-file {path}: it needs {need}")
     fed = {c.target for c in system.connections} | {p for ports in system.inputs.values() for p in ports}
     signals = {}
     for name in names[1:]:
@@ -103,18 +128,28 @@ def run(args: argparse.Namespace) -> Path:
     if step is None:
         raise UsageError(f"{args.file} has no fixed-step annotation (osp:FixedStepAlgorithm or "
                          "oms:FixedStepMaster): give --step")
-    for option, value in (("--stop-time", stop), ("--step", step), ("--start-time", start)):
-        if not math.isfinite(value):
-            raise UsageError(f"{option} {value} is not a finite number")
-    if step <= 0:
-        raise UsageError(f"--step {step}: must be positive")
     if stop <= start:
-        raise UsageError(f"--stop-time {stop} is not after the start time {start}")
+        raise UsageError(f"--stop-time {format_number(stop)} is not after the start time {format_number(start)}")
+    options = f"--step {format_number(step)} from {format_number(start)} s to --stop-time {format_number(stop)} s"
+    try:
+        step_count(start, stop, step)
+    except ValueError as exc:
+        raise UsageError(f"{options}: {exc}") from None
     start_values = _start_values(system, args.start)
     inputs = _inputs(system, args.input_file)
     out = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
     with Simulation(system, step, method=args.method, record=args.record or None) as sim:
-        result = sim.run(stop, start_time=start, inputs=inputs, start_values=start_values)
+        n_steps = step_count(start, stop, step)
+        try:
+            require_memory(sim.memory_needed(n_steps), f"a run of {n_steps} steps")
+            require_disk(out.parent, (n_steps + 1) * (len(sim.record) + len(sim.record_inputs) + 1) * 20,
+                         f"the result file of {n_steps + 1} rows")
+            progress = Progress(f"{system.name}: {n_steps} steps of {format_number(step)} s")
+            result = sim.run(stop, start_time=start, inputs=inputs, start_values=start_values, progress=progress)
+            progress.done()
+        except ResourceError as exc:
+            raise UsageError(f"{options}: {exc}: use a larger --step, a shorter run or fewer --record "
+                             "variables") from None
     return save_csv(result, out)  # a complete file or none
 
 
@@ -122,9 +157,11 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description=__doc__)
     p.add_argument("--version", action="version", version=f"cosim (vdsiflc {_version()})")
     p.add_argument("file", help="the system: an SSP archive (.ssp) or a system structure file (.ssd)")
-    p.add_argument("--start-time", type=float, help="start time [s] (default: the file's DefaultExperiment, else 0)")
-    p.add_argument("--stop-time", type=float, help="stop time [s] (default: the file's DefaultExperiment)")
-    p.add_argument("--step", type=float, help="communication step [s] (default: the file's fixed-step annotation)")
+    p.add_argument("--start-time", type=option_number(), help="start time [s] (default: the file's DefaultExperiment, "
+                   "else 0)")
+    p.add_argument("--stop-time", type=option_number(), help="stop time [s] (default: the file's DefaultExperiment)")
+    p.add_argument("--step", type=option_number(positive=True),
+                   help="communication step [s] (default: the file's fixed-step annotation)")
     p.add_argument("--method", choices=(GAUSS_SEIDEL, JACOBI), default=GAUSS_SEIDEL,
                    help="Gauss-Seidel in the file's component order (default), or Jacobi")
     p.add_argument("--start", action="extend", nargs="+", default=[], metavar="COMP.VAR=VALUE",
@@ -140,12 +177,14 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        out = run(args)
+        with terminate_as_interrupt():
+            out = run(args)
     except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError, RuntimeError) as exc:
-        print(f"cosim: {exc}", file=sys.stderr)
+        print(f"cosim: {error_text(exc)}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("cosim: interrupted; no result written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        sig = interrupt_signal(exc)
+        print(f"cosim: interrupted ({sig.name}); no result written", file=sys.stderr)
+        return 128 + sig
     print(out)
     return 0

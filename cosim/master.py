@@ -26,12 +26,13 @@ import ctypes
 import math
 import shutil
 import tempfile
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
-from fmpy import extract
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
@@ -39,13 +40,20 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy import calloc, free
 
 from cosim import kernel as native
+from cosim.archives import ArchiveError, unpack_all
+from cosim.numbers import format_number
+from cosim.resources import require_memory
 from cosim.signals import Timeline
 from cosim.system import Component, Port, System, SystemDescriptionError, checked_value, kind, parse_port
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 GAUSS_SEIDEL, JACOBI = "gauss-seidel", "jacobi"
 NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the readable reference loop
-_KERNEL_STRETCH = 100_000
+# A run is stepped in stretches between input events, each planned to take about STRETCH_SECONDS
+# (from the speed of the ones before): Ctrl-C is seen and progress reported at least that often,
+# however slow a step is; the results do not depend on where stretches end.
+STRETCH_SECONDS = 0.05
+_MAX_STRETCH = 1_000_000
 _TERMINATE = " (terminateSimulation = true: the FMU asks to end the simulation before the stop time)"
 
 
@@ -60,6 +68,17 @@ class CosimError(RuntimeError):
         if self.log:
             text += "\n  FMU log:\n    " + "\n    ".join(self.log)
         super().__init__(text)
+
+
+def step_count(start_time: float, stop_time: float, step: float) -> int:
+    """The number of communication steps of `step` from start_time to stop_time; ValueError if
+    that is not a whole number (within 1e-9 relative) or not at least one."""
+    n = (stop_time - start_time) / step
+    n_steps = int(round(n)) if math.isfinite(n) else 0
+    if n_steps < 1 or abs(n_steps * step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
+        raise ValueError(f"the run from {format_number(start_time)} s to {format_number(stop_time)} s is not a whole "
+                         f"number of steps of {format_number(step)} s ({n:.10g} steps)")
+    return n_steps
 
 
 def derive_order(system: System) -> list[str]:
@@ -120,6 +139,11 @@ class _Instance:
 
     def log_lines(self) -> list[str]:
         return [f"[{_STATUS.get(s, s)}] {cat}: {msg}" for s, cat, msg in self.log]
+
+    def last_error(self) -> str:
+        """The FMU's own first Error or Fatal message of this run (why it refused; what follows
+        it is the wrapper's echo), or ''."""
+        return next((msg for status, _, msg in self.log if status >= 3), "")
 
     def get_reals(self, vrs: list[int]) -> list[float]:
         return self.fmu.getReal(vrs) if self.version == 2 else self.fmu.getFloat64(vrs)
@@ -250,7 +274,10 @@ class Simulation:
     def _instantiate(self, name: str) -> _Instance:
         comp = self.system.components[name]
         md = comp.model_description
-        unzipdir = extract(str(comp.fmu), unzipdir=f"{self._tmp}/{name}")
+        try:  # an FMU is an archive from elsewhere: unpacked within cosim.archives' limits
+            unzipdir = str(unpack_all(Path(comp.fmu), Path(self._tmp) / name, "FMU"))
+        except ArchiveError as exc:
+            raise SystemDescriptionError([f"component {name}: {exc}"], "an FMU cannot be used") from None
         log: deque = deque(maxlen=40)
         kwargs = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=name)
@@ -307,8 +334,9 @@ class Simulation:
     def _fail(self, inst: _Instance, function: str, t: float, status: int | None = None,
               detail: str = "") -> CosimError:
         what = f"returned {_STATUS.get(status, status)}" if status is not None else "failed"
-        return CosimError(f"{inst.name}: {function} {what} at t = {t:.17g}{detail}", inst.name, function, t,
-                          inst.log_lines())
+        cause = inst.last_error()
+        return CosimError(f"{inst.name}: {function} {what} at t = {t:.17g}{detail}" + (f": {cause}" if cause else ""),
+                          inst.name, function, t, inst.log_lines())
 
     def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
             start_values: dict[str, float | int | bool] | None = None,
@@ -318,9 +346,7 @@ class Simulation:
         per recorded variable. inputs: a Timeline or a constant per system input (a missing one
         is an error). start_values: 'comp.var' -> value, applied over the system's start values
         for this run only."""
-        n_steps = int(round((stop_time - start_time) / self.step))
-        if n_steps < 1 or abs(n_steps * self.step - (stop_time - start_time)) > 1e-9 * max(1.0, abs(stop_time)):
-            raise ValueError(f"[{start_time}, {stop_time}] is not a whole number of steps of {self.step}")
+        n_steps = step_count(start_time, stop_time, self.step)
         inputs = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
         missing = sorted(set(self.system.inputs) - set(inputs))
         unknown = sorted(set(inputs) - set(self.system.inputs))
@@ -328,6 +354,8 @@ class Simulation:
             raise SystemDescriptionError([f"system input {m} has no signal" for m in missing] +
                                          [f"{u} is not a system input" for u in unknown])
         overrides = self._overrides(start_values or {})
+        require_memory(self.memory_needed(n_steps), f"a run of {n_steps} steps of {self.step:g} s recording "
+                       f"{len(self.record) + len(self.record_inputs)} variables")
         h = self.step
         times = start_time + h * np.arange(n_steps + 1)
         every = self.record_every
@@ -349,6 +377,33 @@ class Simulation:
         for inst in self._instances.values():  # the run is over (the next one resets)
             self._call(inst, inst.fn("terminate"), float(times[-1]), inst.fmu.terminate)
         return self._result(frame[:n_rows], times[::every][:n_rows], inputs)
+
+    def memory_needed(self, n_steps: int) -> int:
+        """Bytes a run of n_steps allocates: its frame, its time grid and the result it returns."""
+        n_rows = n_steps // self.record_every + 1
+        return 8 * ((n_rows + 2) * max(1, len(self._col)) + (n_steps + 1)
+                    + n_rows * (1 + len(self.record) + len(self.record_inputs)))
+
+    def _stretches(self, n_steps: int, events: dict, progress):
+        """(i, end): the run's steps in stretches that start at every input event and last about
+        STRETCH_SECONDS each; the input events of step i are written before its stretch runs,
+        progress(end / n_steps) is called after it."""
+        event_steps = iter(sorted(e for e in events if e > 0))
+        next_event = next(event_steps, n_steps)
+        i, length = 0, 1  # the first step alone: its time sizes the next stretch (a step may take seconds)
+        while i < n_steps:
+            while next_event <= i:
+                next_event = next(event_steps, n_steps)
+            end = min(n_steps, i + length, next_event)
+            for buf, slot, value in events.get(i, ()):
+                buf[slot] = value
+            started = time.perf_counter()
+            yield i, end
+            per_step = (time.perf_counter() - started) / (end - i)
+            length = max(1, min(_MAX_STRETCH, int(STRETCH_SECONDS / per_step) if per_step > 0 else 2 * length))
+            if progress:
+                progress(end / n_steps)
+            i = end
 
     def _step_specs(self, bufs) -> list[_StepSpec]:
         """What each component's step needs, in stepping order (both loops use it)."""
@@ -397,20 +452,11 @@ class Simulation:
                          8 * sp.col0, sp.feeds))
         check = self.check_finite
         prev_row = 0
-        chunk = max(1, n_steps // 100) if progress else n_steps
-        event_steps = iter(sorted(events))
-        next_event = next(event_steps, -1)
         time_list = times.tolist()  # Python floats: no numpy scalar per step
         row_bytes = 8 * ncols
-        i = 0
         try:
-            while i < n_steps:
-                end = min(n_steps, i + chunk)
+            for i, end in self._stretches(n_steps, events, progress):
                 while i < end:
-                    if i == next_event:
-                        for buf, slot, value in events[i]:
-                            buf[slot] = value
-                        next_event = next(event_steps, -1)
                     t = time_list[i]
                     t_c.value = t
                     i += 1
@@ -435,15 +481,12 @@ class Simulation:
                             if (st := fget(*get_args)) > 1:
                                 raise self._fail(inst, inst.fn("get"), t + h, st)
                     prev_row = row
-                if progress:
-                    progress(i / n_steps)
         finally:
             del frame_ct  # release the export of frame's buffer
 
     def _run_native(self, specs, frame, times, events, n_steps, every, scratch, progress) -> None:
-        """The same loop in the compiled kernel (cosim/_kernel.c), called once per stretch
-        between input events (and progress reports); its failures raised as the Python loop
-        raises them."""
+        """The same loop in the compiled kernel (cosim/_kernel.c), called once per stretch; its
+        failures raised as the Python loop raises them."""
         run = native.load()
         keep = []  # the arrays the structs point into, alive for the run
 
@@ -469,20 +512,10 @@ class Simulation:
                            scratch[0], scratch[1], times.ctypes.data_as(native.P_DOUBLE), self.step, every,
                            int(self.check_finite))
         state = native.State(0, 0)
-        chunk = max(1, n_steps // 100) if progress else n_steps
-        # at most _KERNEL_STRETCH steps per call (~0.1 s): Ctrl-C is seen between calls
-        stops = sorted({*events, *range(chunk, n_steps, chunk), *range(_KERNEL_STRETCH, n_steps, _KERNEL_STRETCH),
-                        n_steps} - {0})
-        i = 0
-        for end in stops:
-            for buf, slot, value in events.get(i, ()):
-                buf[slot] = value
+        for i, end in self._stretches(n_steps, events, progress):
             state.i = i
             if run(ctypes.byref(plan), ctypes.byref(state), end) != native.OK:
                 raise self._kernel_failure(specs[state.component].inst, state)
-            i = end
-            if progress and (i % chunk == 0 or i == n_steps):
-                progress(i / n_steps)
 
     def _kernel_failure(self, inst: _Instance, state) -> CosimError:
         t = state.time
@@ -543,6 +576,7 @@ class Simulation:
         t = start_time
         for name in self.order:
             inst = self._instances[name]
+            inst.log.clear()  # a run's errors are its own, not an earlier run's
             if self._runs:
                 self._call(inst, inst.fn("reset"), t, inst.fmu.reset)
             if inst.version == 2:  # FMI 3.0 takes the times in fmi3EnterInitializationMode

@@ -14,16 +14,26 @@ from fmpy.util import read_csv, write_csv
 from cosim.files import replaced
 
 
-def csv_bytes(result: np.ndarray) -> bytes:
+CHUNK_ROWS = 65_536  # rows formatted at a time: the text of a long run is never held whole
+
+
+def _csv_chunks(result: np.ndarray):
     """The text fmpy.util.write_csv writes for a result of float64 columns, formatted in C
     (cosim/_csv.c: Python's shortest round-trip repr of each value, which is what str() of a
-    numpy float64 gives), without a Python object per value."""
+    numpy float64 gives), without a Python object per value, CHUNK_ROWS rows at a time."""
     from cosim import _csv
 
     names = result.dtype.names
-    header = (",".join(f'"{n}"' for n in names) + "\n").encode()
-    rows = np.ascontiguousarray(np.column_stack([result[n] for n in names]), dtype=np.float64)
-    return header + _csv.format_rows(rows, len(names))
+    yield (",".join(f'"{n}"' for n in names) + "\n").encode()
+    for start in range(0, len(result), CHUNK_ROWS):
+        part = result[start:start + CHUNK_ROWS]
+        rows = np.ascontiguousarray(np.column_stack([part[n] for n in names]), dtype=np.float64)
+        yield _csv.format_rows(rows, len(names))
+
+
+def csv_bytes(result: np.ndarray) -> bytes:
+    """The whole CSV text (see _csv_chunks)."""
+    return b"".join(_csv_chunks(result))
 
 
 def save_csv(result: np.ndarray, path: str | Path) -> Path:
@@ -37,7 +47,9 @@ def save_csv(result: np.ndarray, path: str | Path) -> Path:
         fast = False
     with replaced(path) as tmp:
         if fast:
-            tmp.write_bytes(csv_bytes(result))
+            with open(tmp, "wb") as f:
+                for chunk in _csv_chunks(result):
+                    f.write(chunk)
         else:
             write_csv(str(tmp), result)
     return path

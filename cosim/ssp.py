@@ -7,7 +7,9 @@ application/x-fmu-sharedlibrary, system-level input connectors, Connections, and
 ParameterBindings (an external .ssv via `source`, or inline ParameterValues) on components
 and on the system (there, names are 'component.parameter', as OMSimulator writes them).
 Anything else that would change the meaning (transformations, nested systems, system outputs
-or parameters) is reported as unsupported rather than ignored.
+or parameters) is reported as unsupported rather than ignored. A system file is its own world:
+every path it names (FMUs, parameter files) lies inside its archive or its folder
+(cosim.archives), and an archive is unpacked only as far as the system uses it.
 
 The DefaultExperiment gives the start and stop time; the fixed communication step is read
 from the vendor annotations that the fixed-step masters use (and `write_ssd` writes both):
@@ -19,7 +21,6 @@ zip of SystemStructure.ssd and resources/ (the FMUs and one .ssv per component).
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
@@ -27,7 +28,9 @@ from pathlib import Path, PurePosixPath
 import fmpy.ssp.ssd as fmpy_ssd
 from lxml import etree
 
+from cosim.archives import ArchiveError, Unpacker, confined, inside, why_not_confined
 from cosim.files import replaced, zip_member
+from cosim.numbers import NumberTextError, parse_number
 from cosim.system import Component, Connection, Experiment, System, SystemDescriptionError, kind
 
 NS = {
@@ -42,15 +45,18 @@ OMS = "org.openmodelica"
 OMS_NS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
 SSD_NAME = "SystemStructure.ssd"
 FILE_PROBLEM = "the system file cannot be used"
+PARAMETER_PROBLEM = "the parameter file cannot be used"
 _SCHEMA_DIR = Path(fmpy_ssd.__file__).parent / "schema"
 _TYPES = ("Real", "Integer", "Boolean")
 
 
-def _parse(path: Path, schema: str, validate: bool) -> etree._Element:
+def _parse(path: Path, schema: str, validate: bool, headline: str = FILE_PROBLEM) -> etree._Element:
+    if not path.is_file():
+        raise SystemDescriptionError([f"{path}: no such file"], headline)
     try:
         tree = etree.parse(str(path))
     except (OSError, etree.XMLSyntaxError) as exc:
-        raise SystemDescriptionError([f"{path}: cannot be read as XML ({exc})"], FILE_PROBLEM) from exc
+        raise SystemDescriptionError([f"{path}: cannot be read as XML ({exc})"], headline) from exc
     if validate:
         xsd = etree.XMLSchema(file=str(_SCHEMA_DIR / schema))
         if not xsd.validate(tree):
@@ -59,23 +65,29 @@ def _parse(path: Path, schema: str, validate: bool) -> etree._Element:
     return tree.getroot()
 
 
-def _value(type_: str, text: str, where: str) -> float | int | bool:
-    try:
-        if type_ == "Real":
-            return float(text)
-        if type_ == "Integer":
-            return int(text)
+def _value(type_: str, text: str | None, where: str) -> float | int | bool:
+    """An .ssv value attribute in its type, by cosim.numbers' grammar (no underscores, ASCII
+    digits, finite), as the SSP schema's xs:double, xs:int and xs:boolean write them."""
+    if type_ == "Boolean":
         if text not in ("true", "false", "1", "0"):
-            raise ValueError(text)
+            raise SystemDescriptionError([f"{where}: {text!r} is not a valid Boolean (true, false, 1, 0)"],
+                                         PARAMETER_PROBLEM)
         return text in ("true", "1")
-    except (TypeError, ValueError) as exc:
-        raise SystemDescriptionError([f"{where}: {text!r} is not a valid {type_}"], FILE_PROBLEM) from exc
+    try:
+        value = parse_number(text or "")
+    except NumberTextError as exc:
+        raise SystemDescriptionError([f"{where}: {exc}"], PARAMETER_PROBLEM) from None
+    if type_ == "Integer" and not isinstance(value, int):
+        raise SystemDescriptionError([f"{where}: {text!r} is not a valid Integer"], PARAMETER_PROBLEM)
+    return float(value) if type_ == "Real" else value
 
 
 def _parameter_set(element: etree._Element, where: str) -> dict[str, float | int | bool]:
     values: dict[str, float | int | bool] = {}
     for p in element.findall("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
+        if name in values:
+            raise SystemDescriptionError([f"{where}: parameter {name} is given twice"], PARAMETER_PROBLEM)
         for type_ in _TYPES:
             typed = p.find(f"ssv:{type_}", NS)
             if typed is not None:
@@ -83,14 +95,14 @@ def _parameter_set(element: etree._Element, where: str) -> dict[str, float | int
                 break
         else:
             raise SystemDescriptionError([f"{where}: parameter {name} has no Real, Integer or Boolean value"],
-                                         FILE_PROBLEM)
+                                         PARAMETER_PROBLEM)
     return values
 
 
 def read_ssv(path: str | Path, validate: bool = True) -> dict[str, float | int | bool]:
     """The parameter values of an SSP parameter-value file, by name."""
     path = Path(path)
-    return _parameter_set(_parse(path, "SystemStructureParameterValues.xsd", validate), str(path))
+    return _parameter_set(_parse(path, "SystemStructureParameterValues.xsd", validate, PARAMETER_PROBLEM), str(path))
 
 
 def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str = "parameters",
@@ -119,16 +131,35 @@ def _ssv_xml(values: dict[str, float | int | bool], name: str, description: str 
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool = True) -> System:
+class _Folder:
+    """The files a system file names, each inside its folder (cosim.archives.inside)."""
+
+    def __init__(self, base: Path):
+        self.base = base
+
+    def path(self, reference: str, what: str) -> Path:
+        return inside(self.base, reference, what)
+
+
+def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool = True, files=None) -> System:
     """A System from an SSP 1.0 system structure file. Component sources and parameter files
-    are relative to the .ssd; with fmu_dir, an FMU source is looked up there by file name
-    instead (for FMUs that are build outputs)."""
+    are paths inside the .ssd's folder (an absolute path, a backslash, a drive letter or a '..'
+    that leads outside is refused); with fmu_dir, an FMU source is looked up there by file
+    name instead (for FMUs that are build outputs). `files` resolves those paths (read_ssp
+    passes the archive's members)."""
     path = Path(path)
     root = _parse(path, "SystemStructureDescription.xsd", validate)
-    base = path.parent
+    files = files or _Folder(path.parent)
     sys_el = root.find("ssd:System", NS)
     system = System(name=sys_el.get("name") or root.get("name") or path.stem)
     problems: list[str] = []
+
+    def located(reference: str | None, what: str) -> Path | None:
+        try:
+            return files.path(reference or "", what)
+        except ArchiveError as exc:
+            problems.append(str(exc))
+            return None
 
     def bindings(element, where: str) -> dict[str, float | int | bool]:
         """The parameter values bound to an element, by name (a binding's prefix removed)."""
@@ -136,8 +167,10 @@ def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool
         for b in element.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             prefix = b.get("prefix", "")
             bound: dict[str, float | int | bool] = {}
-            if b.get("source"):
-                bound.update(read_ssv(base / b.get("source"), validate))
+            if b.get("source") is not None:
+                ssv = located(b.get("source"), f"{where}: parameter binding source")
+                if ssv is not None:
+                    bound.update(read_ssv(ssv, validate))
             for inline in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
                 bound.update(_parameter_set(inline, where))
             values.update({k[len(prefix):] if prefix and k.startswith(prefix) else k: v for k, v in bound.items()})
@@ -149,7 +182,17 @@ def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool
         if kind != "application/x-fmu-sharedlibrary":
             problems.append(f"component {name}: type {kind} is not an FMU")
             continue
-        fmu = Path(fmu_dir) / Path(source).name if fmu_dir is not None else base / source
+        what = f"component {name}: source"
+        if fmu_dir is not None:  # the file name only, but the reference must be a confined one too
+            if confined(source or "") is None:
+                problems.append(f"{what} {source!r} is not a path inside {path.parent}: "
+                                f"{why_not_confined(source or '')}")
+                continue
+            fmu = Path(fmu_dir) / PurePosixPath(source).name
+        else:
+            fmu = located(source, what)
+            if fmu is None:
+                continue
         system.components[name] = Component(name, fmu, bindings(c, f"{path}: component {name}"))
     # System-level bindings (as OMSimulator writes them) name 'component.parameter'.
     for key, value in bindings(sys_el, f"{path}: system {system.name}").items():
@@ -309,11 +352,21 @@ def _parameter_set_element(values: dict, name: str) -> etree._Element:
 
 def write_ssd(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
     """Write system as an .ssd: FMU sources relative to the file's folder, start values inline.
-    experiment: default system.experiment."""
+    Every FMU must lie inside that folder (a system file names nothing outside it: read_ssd
+    refuses such a path); write_ssp packs FMUs from anywhere. experiment: default
+    system.experiment."""
     path = Path(path)
     base = path.parent.resolve()
-    sources = {name: Path(os.path.relpath(Path(comp.fmu).resolve(), base)).as_posix()
-               for name, comp in system.components.items()}
+    sources, outside = {}, []
+    for name, comp in system.components.items():
+        fmu = Path(comp.fmu).resolve()
+        if fmu.is_relative_to(base):
+            sources[name] = fmu.relative_to(base).as_posix()
+        else:
+            outside.append(f"component {name}: FMU {comp.fmu} is outside {base}")
+    if outside:
+        raise SystemDescriptionError(outside + ["(copy the FMUs beside the .ssd, or write an .ssp with write_ssp)"],
+                                     "the system cannot be written as an .ssd")
     path.write_bytes(_ssd_xml(system, sources, {}, experiment or system.experiment))
     return path
 
@@ -344,33 +397,29 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
 
 
 def read_ssp(path: str | Path, validate: bool = True) -> System:
-    """A System from an SSP archive, unpacked into a temporary folder that lives as long as
-    the System (system.resources)."""
+    """A System from an SSP archive. The archive is checked as a whole (cosim.archives: no
+    member name that leads outside, no duplicate, a bounded count), then only what the system
+    uses is unpacked, on demand and within the size limits, into a temporary folder that lives
+    as long as the System (system.resources): SystemStructure.ssd, the FMUs its components name
+    and the .ssv files its parameter bindings name."""
     path = Path(path)
+    folder = tempfile.TemporaryDirectory(prefix="cosim-ssp-")
     try:
-        zf = zipfile.ZipFile(path)
+        with zipfile.ZipFile(path) as zf:
+            files = Unpacker(zf, str(path), Path(folder.name))
+            if SSD_NAME not in files.members:
+                raise ArchiveError(f"{path}: no {SSD_NAME} at the archive's root")
+            system = read_ssd(files.path(SSD_NAME, "system structure"), validate=validate, files=files)
     except (OSError, zipfile.BadZipFile) as exc:
+        folder.cleanup()
         raise SystemDescriptionError([f"{path}: not a readable SSP archive ({exc})"], FILE_PROBLEM) from exc
-    with zf:
-        names = zf.namelist()
-        unsafe = [n for n in names if PurePosixPath(n).is_absolute() or ".." in PurePosixPath(n).parts]
-        if unsafe:
-            raise SystemDescriptionError([f"{path}: member {unsafe[0]!r} would be unpacked outside the archive's "
-                                          "folder"], FILE_PROBLEM)
-        if SSD_NAME not in names:
-            raise SystemDescriptionError([f"{path}: no {SSD_NAME} at the archive's root"], FILE_PROBLEM)
-        folder = tempfile.TemporaryDirectory(prefix="cosim-ssp-")
-        try:
-            zf.extractall(folder.name)
-        except (OSError, zipfile.BadZipFile) as exc:
-            folder.cleanup()
-            raise SystemDescriptionError([f"{path}: cannot be unpacked ({exc})"], FILE_PROBLEM) from exc
-    try:
-        system = read_ssd(Path(folder.name) / SSD_NAME, validate=validate)
+    except ArchiveError as exc:
+        folder.cleanup()
+        raise SystemDescriptionError([str(exc)], FILE_PROBLEM) from None
     except SystemDescriptionError as exc:
         folder.cleanup()
-        raise SystemDescriptionError([p.replace(folder.name, f"{path}!") for p in exc.problems],
-                                     exc.headline) from None
+        raise SystemDescriptionError([p.replace(folder.name + "/", f"{path}!").replace(folder.name, f"{path}!")
+                                      for p in exc.problems], exc.headline) from None
     system.resources = folder
     return system
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
+from cosim.numbers import NumberTextError, format_number, parse_number, parse_value
+
 
 class SystemDescriptionError(ValueError):
     """The system is inconsistent with its FMUs or its file; `problems` lists every finding."""
@@ -41,13 +43,15 @@ def _bound(x) -> float | None:
     return None if x is None or x == "" else float(x)
 
 
-def checked_value(type_kind: str, lo, hi, value, where: str):
+def checked_value(type_kind: str, lo, hi, value, where: str, shown: str | None = None):
     """value as a variable of kind 'Real', 'Integer' or 'Boolean' with bounds [lo, hi] (None or
     '' for none) takes it, or SystemDescriptionError naming `where`. An Integer takes whole
     numbers only (1.0 is 1, 1.5 is refused, never truncated), a Boolean true/false or 1/0, a
-    Real a finite number; each inside its declared range."""
+    Real a finite number; each inside its declared range. `shown`: the value as the user gave
+    it (the text of an option), for the message; default its repr."""
     def refuse(why: str):
-        raise SystemDescriptionError([f"{where} = {value!r}: {why}"], "a start value cannot be used")
+        raise SystemDescriptionError([f"{where} = {repr(value) if shown is None else shown}: {why}"],
+                                     "a start value cannot be used")
 
     if type_kind == "Boolean":
         if isinstance(value, bool):
@@ -69,25 +73,24 @@ def checked_value(type_kind: str, lo, hi, value, where: str):
         refuse(f"variables of type {type_kind} cannot be given a start value")
     lo, hi = _bound(lo), _bound(hi)
     if (lo is not None and value < lo) or (hi is not None and value > hi):
-        refuse(f"outside the declared range [{'-inf' if lo is None else f'{lo:g}'}, "
-               f"{'inf' if hi is None else f'{hi:g}'}]")
+        refuse(f"outside the declared range [{'-inf' if lo is None else format_number(lo)}, "
+               f"{'inf' if hi is None else format_number(hi)}]")
     return value
 
 
-def parse_value(type_kind: str, text: str):
-    """A value typed as text (an option, a CSV cell) in the variable's kind: '1.5' is a float,
-    '2' an int, 'true'/'false' a bool; anything else is refused by checked_value."""
+def value_from_text(type_kind: str, lo, hi, text: str, where: str):
+    """Text (an option, a CSV cell) as a value of the variable's kind and range: a number by
+    cosim.numbers' grammar for a Real or an Integer, true/false (or 1/0) for a Boolean, then
+    checked_value; the message shows the text as given."""
     t = text.strip()
-    if t.lower() in ("true", "false"):
-        return t.lower() == "true"
     try:
-        return int(t, 10)
-    except ValueError:
-        pass
-    try:
-        return float(t)
-    except ValueError:
-        return t  # checked_value refuses it with the variable's type
+        if type_kind in ("Real", "Integer") and t.lower() not in ("true", "false"):
+            value = parse_number(t)
+        else:
+            value = parse_value(type_kind, t)
+    except NumberTextError as exc:
+        raise SystemDescriptionError([f"{where} = {t}: {exc}"], "a start value cannot be used") from None
+    return checked_value(type_kind, lo, hi, value, where, shown=t)
 
 
 def parse_port(text: str) -> Port:

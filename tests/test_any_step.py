@@ -178,7 +178,7 @@ def test_the_closed_loop_tracks_at_coarser_communication_steps(fmus):
         with DepthLoop(step=step, fmu_dir=fmus["vdsiflc_controller"].parent) as loop:
             result = loop.run(sc, default_parameters(), plant={"waves": False})
         assert np.all(np.diff(result["time"]) > 0) and result["time"][-1] == pytest.approx(sc.stop_time)
-        metrics[step] = mission_metrics(result, sc)["blocks"][0]
+        metrics[step] = mission_metrics(result)["blocks"][0]
         assert abs(result["plant.z"][-1] - 20.0) < 0.1  # tracks
     base = metrics[0.01]
     for step in (0.02, 0.05):

@@ -40,13 +40,13 @@ depths = [20.0]
 @pytest.mark.parametrize("args,words", [
     (["--set", "mode=1.5"], ["--set mode = 1.5: an Integer takes whole numbers only"]),
     (["--set", "plant.waves=0.5"], ["--set plant.waves = 0.5: a Boolean is true or false"]),
-    (["--set", "k=abc"], ["--set k = 'abc': a Real is a number"]),
+    (["--set", "k=abc"], ["--set k = abc: 'abc' is not a number"]),
     (["--set", "alpha3=2.5"], ["--set alpha3 = 2.5: outside the declared range [0, 2]"]),
     (["--set", "kk=1"], ["--set kk=1: controller has no variable 'kk' (did you mean k?)"]),
-    (["--set", "plant.u=1"], ["plant has no variable 'u'"]),  # an input, not a parameter
+    (["--set", "plant.u=1"], ["--set plant.u=1: plant.u is an input of the plant FMU, not a parameter"]),
     (["--step", "0"], ["argument --step: 0 must be a positive number"]),
-    (["--step", "nan"], ["argument --step: nan must be a positive number"]),
-    (["--step", "0.003"], ["not a whole number of steps"]),
+    (["--step", "nan"], ["argument --step: 'nan' is not a number"]),
+    (["--step", "0.003"], ["--step 0.003: the run from 0 s to 10 s is not a whole number of steps of 0.003 s"]),
 ])
 def test_simulate_options_are_checked_before_anything_runs(tmp_path, args, words):
     (tmp_path / "short.toml").write_text(SHORT)
@@ -130,7 +130,8 @@ def test_a_run_folder_is_not_replaced_without_force(tmp_path):
     assert cli(*args, "--force").returncode == 0
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "notes.txt").write_text("mine")
-    cli_refused(cli("tune", "--pop", "4", "--gens", "1", "--out", tmp_path / "mine", "--force"), "not a tuning run")
+    cli_refused(cli("tune", "--pop", "4", "--gens", "1", "--out", tmp_path / "mine", "--force"),
+                "holds files that vdsiflc tune did not write: notes.txt")
     assert (tmp_path / "mine" / "notes.txt").read_text() == "mine"
 
 
@@ -185,7 +186,7 @@ def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_p
     # a shell's background job inherits SIGINT ignored, and a Python started so keeps ignoring it:
     # the run under test gets the default disposition whatever launched pytest
     p = subprocess.Popen([*VDSIFLC, "tune", "--pop", "12", "--gens", "400", *backend, "--out", str(out)],
-                         stderr=subprocess.PIPE, text=True,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for line in p.stderr:  # a few generations in, so that there is a checkpoint
         if line.startswith("gen   3/"):
@@ -193,7 +194,8 @@ def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_p
     workers = _descendants(p.pid)
     assert workers  # the pool's or the cluster's processes
     start = time.monotonic()
-    p.send_signal(sig)
+    # Ctrl-C signals the whole process group, workers included; SIGTERM (kill) the parent alone
+    os.killpg(p.pid, sig) if sig == signal.SIGINT else p.send_signal(sig)
     rest = p.stderr.read()
     assert p.wait(timeout=30) == 128 + sig
     assert time.monotonic() - start < 10  # within seconds

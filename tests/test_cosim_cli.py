@@ -4,6 +4,7 @@ error with exit status 2 and no traceback."""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -21,6 +22,12 @@ from cosim.system import Experiment, System, SystemDescriptionError
 from fmu_driver import cli_refused
 
 RECORD = ["plant.z", "plant.q", "controller.u"]
+
+
+def beside(fmus, folder: Path) -> dict[str, Path]:
+    """The FMUs copied into folder/resources/: a system file names only files inside its folder."""
+    (folder / "resources").mkdir(exist_ok=True)
+    return {k: Path(shutil.copy(v, folder / "resources")) for k, v in fmus.items()}
 
 
 def open_loop(fmus) -> System:
@@ -45,7 +52,7 @@ def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
 
 
 def test_cli_on_an_ssd_with_an_input_file_equals_the_api(fmus, tmp_path):
-    system = open_loop(fmus)
+    system = open_loop(beside(fmus, tmp_path))
     ssd = write_ssd(system, tmp_path / "loop.ssd")
     inputs = tmp_path / "in.csv"
     inputs.write_text('"time","z_ref","strong"\n0.0,20.0,0.0\n8.0,25.0,0.0\n12.0,25.0,1.0\n')
@@ -65,7 +72,7 @@ def test_cli_on_an_ssd_with_an_input_file_equals_the_api(fmus, tmp_path):
 
 def test_an_input_file_may_feed_an_unconnected_fmu_input(fmus, tmp_path):
     s = System("plant_only")
-    s.add_component("plant", fmus["vdsiflc_plant"], waves=False)
+    s.add_component("plant", beside(fmus, tmp_path)["vdsiflc_plant"], waves=False)
     ssd = write_ssd(s, tmp_path / "plant.ssd")
     inputs = tmp_path / "in.csv"
     inputs.write_text('"time","plant.u"\n0.0,0.1\n')
@@ -112,19 +119,19 @@ def test_bad_files_are_clear_errors(tmp_path, make, words):
 
 @pytest.mark.parametrize("args,words", [
     (["--start", "plant.seed=1.5"], ["--start plant.seed = 1.5: an Integer takes whole numbers only"]),
-    (["--start", "plant.waves=yes"], ["--start plant.waves = 'yes': a Boolean is true or false"]),
+    (["--start", "plant.waves=yes"], ["--start plant.waves = yes: a Boolean is true or false"]),
     (["--start", "plant.waves=0.5"], ["a Boolean is true or false"]),
-    (["--start", "controller.k=abc"], ["--start controller.k = 'abc': a Real is a number"]),
+    (["--start", "controller.k=abc"], ["--start controller.k = abc: 'abc' is not a number"]),
     (["--start", "controller.mode=2"], ["outside the declared range [0, 1]"]),
     (["--start", "nope.k=1"], ["no component 'nope'"]),
     (["--start", "controller.kk=1"], ["controller has no variable 'kk'"]),
     (["--start", "controller.k"], ["expected component.variable=value"]),
-    (["--step", "0"], ["--step 0.0: must be positive"]),
+    (["--step", "0"], ["argument --step: 0 must be a positive number"]),
     (["--stop-time", "1.005"], ["not a whole number of steps"]),
     (["--record", "plant.nope"], ["plant has no variable 'nope'"]),
 ])
 def test_bad_options_are_clear_errors(fmus, tmp_path, args, words):
-    ssd = write_ssd(open_loop(fmus), tmp_path / "loop.ssd")
+    ssd = write_ssd(open_loop(beside(fmus, tmp_path)), tmp_path / "loop.ssd")
     inputs = tmp_path / "in.csv"
     inputs.write_text('"time","z_ref","strong"\n0.0,20.0,0.0\n')
     cli_refused(run_cli(ssd, "--input-file", inputs, *args, cwd=tmp_path), *words)
@@ -132,7 +139,7 @@ def test_bad_options_are_clear_errors(fmus, tmp_path, args, words):
 
 
 def test_missing_signals_and_steps_are_named(fmus, tmp_path):
-    system = open_loop(fmus)
+    system = open_loop(beside(fmus, tmp_path))
     system.experiment = Experiment(0.0, 20.0, None)
     ssd = write_ssd(system, tmp_path / "nostep.ssd")
     assert read_ssd(ssd).experiment.step is None
@@ -144,7 +151,7 @@ def test_missing_signals_and_steps_are_named(fmus, tmp_path):
 
 
 def test_annotations_that_disagree_on_the_step_are_refused(fmus, tmp_path):
-    ssd = write_ssd(open_loop(fmus), tmp_path / "loop.ssd")
+    ssd = write_ssd(open_loop(beside(fmus, tmp_path)), tmp_path / "loop.ssd")
     text = ssd.read_text()
     ssd.write_text(text.replace('baseStepSize="0.01"', 'baseStepSize="0.02"'))
     with pytest.raises(SystemDescriptionError, match="different steps"):

@@ -84,3 +84,48 @@ def test_every_start_value_and_bound_is_finite(model, controller_md, plant_md):
             text = getattr(v, attr)
             if text is not None and v.type == "Real":
                 assert math.isfinite(float(text)), (v.name, attr, text)
+
+
+RULE_CASES = {  # parameter sets on each side of each declared rule (the others at their defaults)
+    "controller": [{"x_e": 0.02}, {"x_e": 0.0199}, {"a1": 10.1324}, {"a1": 10.1325}, {"a2": 10.1324},
+                   {"a2": 10.1325}, {"tau": 0.01}, {"tau": 0.0099}, {"memory": 0.01}, {"memory": 0.0099},
+                   {"memory": 0.0}, {"b": 9.0, "a1": 9.0, "a2": 9.5}, {"x_p": 0.01, "x_e": 0.01}],
+    "mission": [{"ref_time[2]": 0.0}, {"ref_time[2]": 1e-6}, {"window_start[1]": 260.0},
+                {"window_start[1]": 259.0}, {"window_end[1]": 561.0}, {"window_end[1]": 560.0},
+                {"n_ref": 1, "ref_time[2]": -5.0}, {"n_windows": 0, "window_end[1]": 0.0}],
+}
+
+
+@pytest.mark.parametrize("model", ["controller", "mission"])
+def test_the_declared_rules_are_the_fmus_rules(model, controller_dir, controller_md, fmus, tmp_path):
+    """Each rule between parameters declared in vdsiflc/declarations (checked before anything is
+    instantiated) refuses exactly what the FMU refuses, in the FMU's words."""
+    from fmpy import extract, read_model_description
+
+    from vdsiflc.declarations import CONTROLLER, MISSION
+
+    decl = {"controller": CONTROLLER, "mission": MISSION}[model]
+    if model == "controller":
+        unzipdir, md = controller_dir, controller_md
+    else:
+        unzipdir = extract(str(fmus["vdsiflc_mission"]), str(tmp_path / "mission"))
+        md = read_model_description(unzipdir)
+    outcomes = set()
+    for values in RULE_CASES[model]:
+        declared = decl.broken_rules(values)
+        s = Slave(str(unzipdir), md)
+        try:
+            s.set(**values)
+            s.fmu.setupExperiment(startTime=0.0, stopTime=1.0)
+            s.fmu.enterInitializationMode()
+            s.fmu.exitInitializationMode()
+            s.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+            refused = None
+        except FMICallException:
+            refused = " | ".join(m for status, _, m in s.messages if status == 3)
+        finally:
+            s.free()
+        assert bool(declared) == bool(refused), (values, declared, refused)
+        assert all(why in refused for why in declared) if refused else True, (values, declared, refused)
+        outcomes.add(bool(declared))
+    assert outcomes == {True, False}

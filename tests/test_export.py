@@ -6,6 +6,8 @@ inputs give the same bytes."""
 from __future__ import annotations
 
 import hashlib
+import subprocess
+import sys
 import zipfile
 from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 from pathlib import Path
@@ -17,6 +19,7 @@ from fmpy.cross_check.validate_vendor_repo import validate_repo
 from lxml import etree
 
 from cosim.cli import main as cosim_main
+from cosim.files import MARKER
 from cosim.results import load_csv
 from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
@@ -160,9 +163,24 @@ def test_same_inputs_same_bytes_and_checksums_hold(tuning_export, tmp_path):
     for line in (tuning_export / "SHA256SUMS").read_text().splitlines():
         digest, name = line.split("  ", 1)
         listed[name] = digest
-    assert set(listed) == {k.as_posix() for k in first} - {"SHA256SUMS"}
+    # every file but the checksums themselves and the folder's marker (cosim.files: what export wrote)
+    assert set(listed) == {k.as_posix() for k in first} - {"SHA256SUMS", MARKER}
     for name, digest in listed.items():
         assert hashlib.sha256((tuning_export / name).read_bytes()).hexdigest() == digest
+
+
+def test_the_readmes_libcosim_snippet_runs_quietly(tuning_export):
+    """The README's libcosim code, as a user pastes it, in the export folder: it runs the archive to
+    its stop time and prints a few lines, not libcosim's log of every step."""
+    import re
+
+    md = (tuning_export / "README.md").read_text()
+    code = next(c for c in re.findall(r"```\n(.*?)```", md, re.S) if "libcosimpy" in c)
+    done = subprocess.run([sys.executable, "-c", code + "\nprint(execution.status().current_time)"],
+                          cwd=tuning_export, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert int(done.stdout.split()[-1]) == 120 * 10**9  # nanoseconds: the scenario's stop time
+    assert len((done.stdout + done.stderr).splitlines()) < 20
 
 
 def test_the_readme_names_every_file_and_how_to_run_the_archive(tuning_export):

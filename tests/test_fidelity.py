@@ -81,10 +81,10 @@ def test_siflc_a_below_order_1_has_vd_siflcs_itae():
 
     mission, params = load_scenario("paper_mission"), default_parameters()
     with DepthLoop() as loop:
-        vd = mission_metrics(loop.run(mission, params), mission)
+        vd = mission_metrics(loop.run(mission, params))
         k_s, runs = siflc_a_gain(loop, mission, params, vd["itae"], order=0.6)
         p = siflc_a_candidate(params, 0.6)(k_s)
         assert p["mode"] == 1 and p["alpha_siflc"] == 0.6 and p["K_s"] == k_s
-        a = mission_metrics(loop.run(mission, p), mission)
+        a = mission_metrics(loop.run(mission, p))
     assert math.log(a["itae"]) == pytest.approx(vd["log_itae"], abs=1e-6) and runs < 30
     assert 5.0 < k_s < 6.0 and abs(a["blocks"][0]["q_extremum"]) > 2 * abs(vd["blocks"][0]["q_extremum"])

@@ -186,11 +186,15 @@ def test_an_fmi3_component_error_is_reported_as_for_fmi2():
     """The same CosimError: component, the FMU's function name, time and the FMU's own log."""
     from cosim.master import CosimError
 
+    from vdsiflc.depth_loop import scenario_start_values
+
     sc = load_scenario("tuning")
     errors = {}
     for version in (2, 3):
         with DepthLoop(fmi_version=version) as loop, pytest.raises(CosimError) as info:
-            loop.run(sc, parameters={"a1": 20.0})  # a1 > b: refused by the first output read
+            # a1 > b, given to the master directly (DepthLoop.run would refuse it before the run, as the
+            # declared rule says): refused by the FMU at the first output read
+            loop.sim.run(sc.stop_time, start_values={**scenario_start_values(sc), "controller.a1": 20.0})
         errors[version] = info.value
     for version, error in errors.items():
         assert error.component == "controller" and error.time == 0.0

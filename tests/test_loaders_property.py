@@ -9,6 +9,7 @@ import tempfile
 import tomllib
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -97,6 +98,7 @@ def test_a_random_set_string_is_refused_or_taken_exactly(item):
                    name.strip().removeprefix("controller.") or (c == "controller" and f"controller.{v.name}" ==
                                                                 name.strip()))
     t = text.strip()
+    assert t.lower() in ("true", "false") or set(t) <= NUMBER_CHARS  # no 1_5, no other scripts' digits
     if v.type == "Boolean":
         assert _same(value, {"true": True, "false": False, "1": True, "0": False}[t.lower()])
     elif v.type == "Integer":
@@ -104,6 +106,100 @@ def test_a_random_set_string_is_refused_or_taken_exactly(item):
     else:
         assert isinstance(value, float) and value == float(t) and math.isfinite(value)
     assert v.in_range(float(value)) if v.type != "Boolean" else True
+
+
+NUMBER_CHARS = set("0123456789+-.eE")
+number_texts = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False).map(repr), st.integers().map(str),
+    st.from_regex(r"[+-]?[0-9_]{0,4}\.?[0-9_]{0,4}([eE][+-]?[0-9]{1,3})?", fullmatch=True),
+    st.text(alphabet="0123456789_.eE+-１２５٣ infa", max_size=10), st.text(max_size=10))
+
+
+@SETTINGS
+@given(number_texts)
+def test_number_text_is_the_json_grammar_or_a_little_more_never_other_scripts(text):
+    """cosim.numbers against independent references: every finite JSON number is taken, with the
+    value json reads; whatever is taken is made of ASCII digits, sign, point and exponent only,
+    with the value float() gives it, and finite."""
+    import json
+
+    from cosim.numbers import NumberTextError, parse_number
+
+    try:
+        as_json = json.loads(text)
+        json_number = isinstance(as_json, (int, float)) and not isinstance(as_json, bool) and math.isfinite(as_json)
+    except ValueError:
+        json_number = False
+    try:
+        value = parse_number(text)
+    except NumberTextError:
+        assert not json_number, text
+        return
+    t = text.strip(" \t")
+    assert set(t) <= NUMBER_CHARS and math.isfinite(value) and value == float(t), text
+    if json_number:
+        assert value == as_json and type(value) is type(as_json), text
+
+
+path_parts = st.sampled_from(["a", "b", "..", ".", "", "x.fmu", "C:", "\\", "..\\", "%2e%2e", "~", "\x00", " "])
+references = st.one_of(st.lists(path_parts, max_size=6).map("/".join), st.text(max_size=12),
+                       st.lists(path_parts, max_size=4).map(lambda p: "/" + "/".join(p)))
+
+
+@SETTINGS
+@given(references)
+def test_a_path_a_system_file_names_is_refused_or_stays_inside(reference):
+    """cosim.archives.inside against os.path: a path it takes lies inside the root after
+    normalisation; what it refuses is absolute, has a backslash, a colon or a control
+    character, or climbs out (checked by os.path.normpath, an independent resolver)."""
+    import os
+
+    from cosim.archives import ArchiveError, inside
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        try:
+            path = inside(root, reference, "component source")
+        except ArchiveError as exc:
+            assert repr(reference) in str(exc)
+            climbs = os.path.normpath(os.path.join("r", reference)).split(os.sep)[0] != "r"
+            assert (reference.startswith("/") or "\\" in reference or ":" in reference or climbs
+                    or not reference.strip("/.") or any(ord(c) < 32 or ord(c) == 127 for c in reference)
+                    or os.path.normpath(os.path.join("r", reference)) == "r"), reference
+            return
+        assert os.path.commonpath([os.path.abspath(path), str(root)]) == str(root)
+        assert os.path.abspath(path) != str(root)
+
+
+member_names = st.one_of(references, st.sampled_from(["../x", "a/../../x", "/etc/x", "a\\..\\x", "ok/x.txt"]))
+
+
+@pytest.mark.filterwarnings("ignore:Duplicate name")  # zipfile's, as the archive is written: refused on reading
+@SETTINGS
+@given(st.lists(member_names, min_size=1, max_size=4))
+def test_an_archive_with_random_member_names_unpacks_inside_or_is_refused(names):
+    import zipfile
+
+    from cosim.archives import ArchiveError, Unpacker
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        archive = root / "a.zip"
+        with zipfile.ZipFile(archive, "w") as zf:
+            for name in names:  # (zipfile itself cuts a name at a NUL and cannot write an empty one)
+                zf.writestr(name.replace("\x00", "") or "empty", b"x")
+        target = root / "unpacked"
+        target.mkdir()
+        try:
+            with zipfile.ZipFile(archive) as zf:
+                unpacker = Unpacker(zf, str(archive), target)
+                for name in unpacker.members:
+                    unpacker.path(name, "member")
+        except ArchiveError as exc:
+            assert str(archive) in str(exc)
+            return
+        for p in root.rglob("*"):  # nothing was written beside the folder it was unpacked into
+            assert p == archive or p.is_relative_to(target), p
 
 
 ssv_values = st.one_of(st.booleans(), st.integers(-5, 10**9), st.floats(-1e9, 1e9, allow_nan=False))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vdsiflc.metrics import extremum, ise, itae, mission_metrics, settling_time
-from vdsiflc.scenario import Scenario, load_scenario
+from vdsiflc.scenario import load_scenario
 
 DT = 0.001
 
@@ -38,14 +38,17 @@ def test_itae_ise_extremum_closed_forms():
 
 
 def test_mission_metrics_per_block_and_window():
-    sc = Scenario("s", "", 200.0, 1, (0.0, 100.0), (20.0, 40.0), ((60.0, 70.0),))
     t = np.arange(0, 200 + DT / 2, DT)
     z = np.where(t < 100, 20 * (1 - np.exp(-t / 4)), 20 + 20 * (1 - np.exp(-(t - 100) / 8)))
     z = z + np.where((t > 60) & (t < 70), 3.0, 0.0)  # internal wave pushes the depth
     q = np.where((t > 60) & (t < 70), 0.2, 0.0) + np.where(np.abs(t - 100.5) < 0.5, -0.7, 0.0)
-    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "mission.z_ref", "plant.z", "plant.q", "plant.theta")])
+    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "mission.z_ref", "mission.strong", "plant.z", "plant.q",
+                                                    "plant.theta")])
     r["time"], r["mission.z_ref"], r["plant.z"], r["plant.q"] = t, np.where(t < 100, 20.0, 40.0), z, q
-    m = mission_metrics(r, sc)
+    r["mission.strong"] = (t >= 60 - DT / 2) & (t < 70 - DT / 2)  # the window [60, 70) as the mission FMU gates it
+    m = mission_metrics(r)  # the steps and the window from the signals alone
+    assert [(b["t_step"], b["ref_before"], b["z_ref"]) for b in m["blocks"]] == [(0.0, 0.0, 20.0), (100.0, 20.0, 40.0)]
+    assert [w["window"] for w in m["ise_q"]] == [[pytest.approx(60.0), pytest.approx(70.0)]]
     # block 1: the step response ends where the internal wave begins (60 s)
     assert m["blocks"][0]["settling_time"] == pytest.approx(4 * math.log(50), abs=2 * DT)
     assert m["blocks"][1]["settling_time"] == pytest.approx(8 * math.log(50), abs=2 * DT)
@@ -62,17 +65,32 @@ def test_mission_metrics_per_block_and_window():
     assert m["ise_q_blocks"][0]["ise"] == pytest.approx(0.04 * 10, rel=1e-3)
     assert m["ise_q_blocks"][1]["ise"] == pytest.approx(0.49 * 1, rel=1e-2)
     # a band of 2 % of the final depth: block 2 (to 40 m) settles into 0.8 m, 20 e^(-t/8) = 0.8
-    final = mission_metrics(r, sc, band_of="final")
+    final = mission_metrics(r, band_of="final")
     assert final["blocks"][0]["settling_time"] == m["blocks"][0]["settling_time"]  # 20 m: the step is the depth
     assert final["blocks"][1]["settling_time"] == pytest.approx(8 * math.log(25), abs=2 * DT)
     with pytest.raises(ValueError, match="band_of"):
-        mission_metrics(r, sc, band_of="peak")
+        mission_metrics(r, band_of="peak")
+
+
+def test_metrics_start_from_the_recorded_start_depth_and_reference():
+    """What ran, not what a scenario said: a vehicle that starts at 5 m makes a 15 m first step,
+    and a reference that changes at 30 s, not at a scenario's time, starts its block there."""
+    t = np.arange(0, 60 + DT / 2, DT)
+    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "mission.z_ref", "mission.strong", "plant.z", "plant.q",
+                                                    "plant.theta")])
+    r["time"], r["mission.z_ref"] = t, np.where(t < 30, 20.0, 30.0)
+    r["plant.z"] = np.where(t < 30, 20 - 15 * np.exp(-t), 30 - 10 * np.exp(-(t - 30)))
+    blocks = mission_metrics(r)["blocks"]
+    assert [(b["t_step"], b["ref_before"], b["z_ref"]) for b in blocks] == [(0.0, 5.0, 20.0), (30.0, 20.0, 30.0)]
+    # 2 % of a 15 m step: 15 e^-t = 0.3 (not 2 % of 20 m from 0 m); 2 % of 10 m: 10 e^-t = 0.2
+    assert blocks[0]["settling_time"] == pytest.approx(math.log(50), abs=2 * DT)
+    assert blocks[1]["settling_time"] == pytest.approx(math.log(50), abs=2 * DT)
 
 
 def test_scenarios_load():
     paper = load_scenario("paper_mission")
-    assert [b.z_ref for b in paper.blocks] == [20, 40, 20, 40] and paper.stop_time == 1440
-    assert [b.ref_before for b in paper.blocks] == [0, 20, 40, 20]
+    assert paper.depths == (20, 40, 20, 40) and paper.times == (0, 360, 720, 1080) and paper.stop_time == 1440
+    assert paper.plant_start_values() == {"seed": 2022, "x0[4]": 0.0, "waves": True}
     assert paper.strong.sample(np.array([199.0, 200.0, 259.0, 260.0, 560.0])).tolist() == [0, 1, 1, 0, 1]
     assert load_scenario("tuning").stop_time == 120
     with pytest.raises(FileNotFoundError, match="known: paper_mission, tuning"):

@@ -40,6 +40,8 @@ def test_the_wheel_runs_simulate_from_another_folder(tmp_path):
                            "--out", "out"], cwd=elsewhere, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert (tmp_path / "cache" / "vdsiflc").is_dir()  # FMUs in the user's cache, not in site-packages
+    cache = tmp_path / "cache" / "vdsiflc"
+    assert f"vdsiflc: compiling vdsiflc_controller (FMI 2.0) into {cache}" in done.stderr  # the first run says so
     assert not (site / "build").exists()
     checkout = tmp_path / "checkout"
     subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--scenario", "tuning", "--no-baseline",

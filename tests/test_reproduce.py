@@ -53,8 +53,7 @@ def test_every_figure_and_table_is_there(report):
 
 def test_table_numbers_are_the_metrics_of_the_kept_runs(report):
     out, md, data = report
-    mission = load_scenario("paper_mission")
-    recomputed = {name: mission_metrics(read_csv(str(out / "runs" / f"{name}.csv")), mission)
+    recomputed = {name: mission_metrics(read_csv(str(out / "runs" / f"{name}.csv")))
                   for name in ("vdsiflc", "siflc_a", "siflc_b", "vdsiflc_strong50", "siflc_b_strong50",
                                "vdsiflc_lag", "vdsiflc_lag_strong50")}
     assert json.loads(json.dumps(recomputed, default=float)) == data["metrics"]
@@ -90,8 +89,7 @@ def test_claims_get_quantitative_verdicts_computed_from_the_runs(report):
     out, md, data = report
     rows = table(md, "Headline claims")
     assert len(rows) == len(data["claims"]) == 7
-    mission = load_scenario("paper_mission")
-    m = {n: mission_metrics(read_csv(str(out / "runs" / f"{n}.csv")), mission) for n in ("vdsiflc", "siflc_a")}
+    m = {n: mission_metrics(read_csv(str(out / "runs" / f"{n}.csv"))) for n in ("vdsiflc", "siflc_a")}
     for row, key, claim in ((rows[0], "q_extremum", "q_extremum_ratio"), (rows[1], "theta_extremum_deg",
                                                                            "theta_extremum_ratio")):
         ratios = [abs(v[key]) / abs(a[key]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"])]
@@ -137,7 +135,7 @@ def test_differences_section_is_recomputed_from_the_runs(report):
         vd, b = [ise(runs["vdsiflc"], *w) for w in over], [ise(runs["siflc_b"], *w) for w in over]
         assert row[0] == pytest.approx(sum(vd) / 4, rel=1e-9) and row[1] == pytest.approx(sum(b) / 4, rel=1e-9)
         assert row[2] == sum(x < y for x, y in zip(vd, b))
-    sa = mission_metrics(runs["siflc_a"], mission)["blocks"][0]  # (a)'s literal row is Table 6's SIFLC-A
+    sa = mission_metrics(runs["siflc_a"])["blocks"][0]  # (a)'s literal row is Table 6's SIFLC-A
     assert diffs["a"]["literal"][:3] == [sa["q_extremum"], sa["theta_extremum_deg"], sa["settling_time"]]
     for d in diffs.values():
         rows = [[c.replace("\\|", "|") for c in r] for r in table(md, f"({d['key']})")]  # '### (a) ...'

@@ -152,24 +152,3 @@ def test_bad_configurations_are_refused(tmp_path):
         load_config(config)
     text = str(info.value)
     assert "no parameter 'kk'" in text and "alpha3: range [0.0, 2.5]" in text and "constraint foo" in text
-
-
-def test_a_checkpoint_of_other_library_versions_is_refused_before_it_is_unpickled(tmp_path):
-    import pickle
-
-    from vdsiflc.tuning.nsga2 import CHECKPOINT, library_versions, load_checkpoint
-
-    class Unpicklable:  # would fail loudly if load_checkpoint read past the header
-        def __reduce__(self):
-            return (exec, ("raise AssertionError('the state was unpickled')",))
-
-    written = {**library_versions(), "pymoo": "0.0.1"}
-    with open(tmp_path / CHECKPOINT, "wb") as f:
-        pickle.dump(written, f)
-        pickle.dump(Unpicklable(), f)
-    with pytest.raises(ValueError, match=r"written with pymoo 0\.0\.1; this is pymoo .*start a new run"):
-        load_checkpoint(tmp_path)
-    with open(tmp_path / CHECKPOINT, "wb") as f:
-        pickle.dump([1, 2, 3], f)  # the format before versions were written
-    with pytest.raises(ValueError, match="older vdsiflc"):
-        load_checkpoint(tmp_path)

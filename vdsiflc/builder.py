@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import html
+import logging
 import os
 import shutil
 import subprocess
@@ -46,6 +47,7 @@ WIN64_CC = "x86_64-w64-mingw32-gcc"
 WIN64_CFLAGS = ("-std=c99", "-O2", "-shared", "-D__USE_MINGW_ANSI_STDIO=1", *WARNINGS,
                 "-static", "-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
 _KEY_PREFIX = b"vdsiflc-build-key:"
+log = logging.getLogger("vdsiflc.build")  # the commands show it: a first run compiles, and says where
 
 
 class BuildError(RuntimeError):
@@ -224,6 +226,7 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         if not force and target.is_file() and _existing_key(target) == key:
             return target
         ident, dirs = decl.model_identifier, PLATFORM_DIRS[fmi_version]
+        log.info("compiling %s (FMI %d.0) into %s (once, until its sources change)", ident, fmi_version, target.parent)
         compile_binary(ident, cc, CFLAGS, sources, c_files,
                        root / "binaries" / dirs["linux"] / f"{ident}{fmpy.sharedLibraryExtension}")
         if win_cc:

@@ -3,26 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import math
+import logging
 import sys
 from pathlib import Path
 
+from cosim.cli import error_text
+from cosim.interrupts import interrupt_signal, terminate_as_interrupt
 from cosim.master import CosimError
+from cosim.numbers import option_number
 from vdsiflc import __version__
 from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
 from vdsiflc.fmu_declaration import FMI_VERSIONS
 from vdsiflc.paths import OUTPUT_ROOT
 
 
-def positive_number(text: str) -> float:
-    """argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
-    return value
+integer = option_number("Integer")
 
 
 def _cmd_build(args: argparse.Namespace) -> int:
@@ -92,6 +87,29 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Stderr(logging.StreamHandler):
+    """A handler writing to whatever sys.stderr is when a message comes (not when it was made)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def _show_library_messages() -> None:
+    """vdsiflc's library modules log (the builder what it compiles, tuning what it penalises);
+    the command line shows it on stderr."""
+    logger = logging.getLogger("vdsiflc")
+    if not any(isinstance(h, _Stderr) for h in logger.handlers):
+        handler = _Stderr()
+        handler.setFormatter(logging.Formatter("vdsiflc: %(message)s"))
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
@@ -107,8 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
                    help="controller parameter set(s) over Pareto solution 1, applied in order")
     p.add_argument("--set", action="extend", nargs="+", default=[], metavar="NAME=VALUE",
-                   help="start values: a controller parameter, or plant.NAME")
-    p.add_argument("--step", type=positive_number, default=0.01, help="communication step [s] (default 0.01)")
+                   help="a start value over the scenario's: a controller parameter (NAME or controller.NAME), "
+                   "plant.NAME or mission.NAME (docs/scenarios.md); each name once")
+    p.add_argument("--step", type=option_number(positive=True), default=0.01,
+                   help="communication step [s] (default 0.01)")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "simulate"), help="output folder")
     p.add_argument("--no-baseline", action="store_true", help="run VD-SIFLC only")
     p.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2,
@@ -126,11 +146,12 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_export)
     p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
     p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file (default: paper)")
-    p.add_argument("--pop", type=int, help="population size (default 100)")
-    p.add_argument("--gens", type=int, help="generations (default 100)")
-    p.add_argument("--seed", type=int, help="random seed of NSGA-II (default 1)")
+    p.add_argument("--pop", type=integer, help="population size (default 100)")
+    p.add_argument("--gens", type=integer, help="generations (default 100)")
+    p.add_argument("--seed", type=integer, help="random seed of NSGA-II, 0 to 2^32 - 1 (default 1)")
     group = p.add_mutually_exclusive_group()
-    group.add_argument("--workers", type=int, default=None, help="local worker processes (default: cores)")
+    group.add_argument("--workers", type=integer, default=None,
+                       help="local worker processes (default and at most: the machine's cores)")
     group.add_argument("--dask", metavar="ADDRESS", help="a Dask scheduler address, or 'local' for a LocalCluster")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "tune"), help="run folder")
     p.add_argument("--resume", metavar="DIR", help="resume the run in DIR from its last checkpoint")
@@ -139,7 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("pick", help="choose a solution from a tuning run's Pareto set; writes its .ssv")
     p.add_argument("run_dir")
     choice = p.add_mutually_exclusive_group(required=True)
-    choice.add_argument("--index", type=int, help="the solution's number (column # of pareto.csv)")
+    choice.add_argument("--index", type=integer, help="the solution's number (column # of pareto.csv)")
     choice.add_argument("--weights", help="weights on the normalised objectives, e.g. ts=1,itae=1,q=2")
     choice.add_argument("--max", action="append", default=[], help="upper bounds, e.g. q=0.8 (repeatable)")
     p.add_argument("--out", help="where to write the .ssv (default RUN_DIR/picked.ssv)")
@@ -150,25 +171,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tune-dir", help="take Table 5 from this vdsiflc tune run instead of running NSGA-II")
     p.set_defaults(func=_cmd_reproduce)
     args = parser.parse_args(argv)
+    _show_library_messages()
     import matplotlib
 
     matplotlib.use("Agg")  # the commands write figures to files; no window
     from vdsiflc.tuning import Interrupted
 
     try:
-        return args.func(args)
+        with terminate_as_interrupt():
+            return args.func(args)
     except Interrupted as exc:
         print(f"vdsiflc: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if args.debug:
             raise
-        print("vdsiflc: interrupted", file=sys.stderr)
-        return 130
+        sig = interrupt_signal(exc)
+        print(f"vdsiflc: interrupted ({sig.name}); nothing of this run was kept", file=sys.stderr)
+        return 128 + sig
     except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError, OSError) as exc:
         if args.debug:
             raise
-        print(f"vdsiflc: {exc}", file=sys.stderr)
+        print(f"vdsiflc: {error_text(exc)}", file=sys.stderr)
         return 2
 
 

@@ -15,12 +15,12 @@ from pathlib import Path
 
 from cosim.master import GAUSS_SEIDEL, NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
-from cosim.system import Component, System, checked_value, parse_value
+from cosim.system import Component, System, SystemDescriptionError, checked_value, value_from_text
 from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
 from vdsiflc.declarations import CONTROLLER, MISSION, PLANT
 from vdsiflc.paper import pareto_solution
 from vdsiflc.paths import MODELS
-from vdsiflc.scenario import Scenario
+from vdsiflc.scenario import START_DEPTH, Scenario
 
 SSD = MODELS / "uuv_depth_loop.ssd"
 COMPONENTS = {"controller": CONTROLLER, "plant": PLANT, "mission": MISSION}  # the .ssd's components
@@ -49,16 +49,28 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
     return system
 
 
+# the start depth is the scenario's z_initial, which sets both (vdsiflc.scenario)
+_START_DEPTH = {"controller.z_initial", f"plant.{START_DEPTH}"}
+
+
 def declared_parameter(key: str, where: str):
     """(qualified key, declared Variable) of 'name' (the controller's), 'controller.name',
-    'plant.name' or 'mission.name'; ValueError naming `where` and the near names if there is
-    no such parameter."""
+    'plant.name' or 'mission.name'; ValueError naming `where` and why if that is not a
+    parameter --set and parameter files may set (docs/scenarios.md)."""
     comp, sep, name = key.partition(".")
     if not sep or comp not in COMPONENTS:
         comp, name = "controller", key
     decl = COMPONENTS[comp]
+    if f"{comp}.{name}" in _START_DEPTH:
+        raise ValueError(f"{where}: {comp}.{name} is the start depth, which the scenario's z_initial sets for the "
+                         "controller and the plant together (docs/scenarios.md)")
     params = [v.name for v in decl.variables if v.causality == "parameter"]
     if name not in params:
+        other = next((v for v in decl.variables if v.name == name), None)
+        if other is not None:
+            article = "an" if other.causality[0] in "aeiou" else "a"
+            raise ValueError(f"{where}: {comp}.{name} is {article} {other.causality} of the {comp} FMU, not a "
+                             "parameter: only parameters take start values here")
         near = difflib.get_close_matches(name, params, n=3)
         raise ValueError(f"{where}: {comp} has no variable {name!r}" +
                          (f" (did you mean {', '.join(near)}?)" if near else f" (its parameters: {', '.join(params)})"))
@@ -66,21 +78,30 @@ def declared_parameter(key: str, where: str):
 
 
 def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict:
-    """Start values from .ssv files and name=value strings, in order, each checked against the
-    FMUs' declarations (name, type, range) with its source named. A bare name is a controller
-    parameter ('controller.name' is the same: the prefix is dropped); 'plant.name' and
-    'mission.name' say which FMU."""
+    """Start values from .ssv files and name=value strings, in order (a later one wins), each
+    checked against the FMUs' declarations (name, type, range) with its source named. A bare
+    name is a controller parameter ('controller.name' is the same: the prefix is dropped);
+    'plant.name' and 'mission.name' say which FMU. A name given twice in --set is refused, and
+    numbers are read by cosim.numbers' grammar (no 1_5, no other scripts' digits)."""
     values: dict = {}
     for f in files:
-        for k, value in read_ssv(f).items():
-            key, v = declared_parameter(k, f"{f}: parameter {k}")
-            values[key] = checked_value(v.type, v.min, v.max, value, f"{f}: parameter {k}")
+        try:
+            held = read_ssv(f)
+        except SystemDescriptionError as exc:
+            raise ValueError("--params " + "; ".join(exc.problems)) from None
+        for k, value in held.items():
+            key, v = declared_parameter(k, f"--params {f}: parameter {k}")
+            values[key] = checked_value(v.type, v.min, v.max, value, f"--params {f}: parameter {k}")
+    given: dict[str, str] = {}
     for item in sets:
         name, sep, text = item.partition("=")
         if not sep:
             raise ValueError(f"--set {item!r}: expected name=value")
         key, v = declared_parameter(name.strip(), f"--set {item}")
-        values[key] = checked_value(v.type, v.min, v.max, parse_value(v.type, text), f"--set {name.strip()}")
+        if key in given:
+            raise ValueError(f"--set {key} is given twice ({given[key]}, {item}): give each name once")
+        given[key] = item
+        values[key] = value_from_text(v.type, v.min, v.max, text, f"--set {name.strip()}")
     return values
 
 
@@ -97,14 +118,26 @@ def qualified(values: dict) -> dict:
             for k, v in values.items()}
 
 
+class ParameterRuleError(ValueError):
+    """Start values that break a declared rule between parameters (vdsiflc.fmu_declaration.Rule)."""
+
+
 def scenario_start_values(scenario: Scenario, parameters: dict | None = None, plant: dict | None = None) -> dict:
-    """'component.name' -> value: the scenario's mission, plant and z_initial, then the plant
-    values and the controller parameters given."""
-    return {"controller.z_initial": scenario.z_initial,
-            **{f"mission.{k}": v for k, v in scenario.mission_start_values().items()},
-            **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
-            **{f"plant.{k}": v for k, v in (plant or {}).items()},
-            **qualified(parameters or {})}
+    """'component.name' -> value: the scenario's mission, plant and start depth, then the plant
+    values and the controller parameters given; ParameterRuleError if the values, over the
+    FMUs' declared starts, break a rule between parameters that an FMU would refuse."""
+    values = {"controller.z_initial": scenario.z_initial,
+              **{f"mission.{k}": v for k, v in scenario.mission_start_values().items()},
+              **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
+              **{f"plant.{k}": v for k, v in (plant or {}).items()},
+              **qualified(parameters or {})}
+    broken = []
+    for comp, decl in COMPONENTS.items():
+        mine = {k.partition(".")[2]: v for k, v in values.items() if k.startswith(comp + ".")}
+        broken += [f"{comp}: {why}" for why in decl.broken_rules(mine)]
+    if broken:
+        raise ParameterRuleError("the parameters break a rule the FMUs enforce:\n  " + "\n  ".join(broken))
+    return values
 
 
 class DepthLoop:

@@ -13,11 +13,11 @@ depends on when, where or by whom it was written.
 from __future__ import annotations
 
 import hashlib
-import shutil
 from pathlib import Path
 
 import numpy as np
 
+from cosim.files import MARKER, check_replaceable, written_whole
 from cosim.master import Simulation
 from cosim.ssp import write_ssp
 from cosim.system import Experiment, System
@@ -36,6 +36,7 @@ CHECK_STOP = 30.0  # cross-check runs of the controller and the plant (their _re
 MISSION_STEP = 0.1  # the mission source's cross-check step over the whole paper mission
 GATE_WINDOW = (10.0, 20.0)  # internal-wave gate of the plant's cross-check inputs
 SUMS = "SHA256SUMS"
+WRITER = "vdsiflc export"
 
 
 class ExportError(RuntimeError):
@@ -148,7 +149,9 @@ def _readme(system: System, scenario: Scenario, param_names: list[str], files: d
     doc.add(Paragraph("libcosim (Open Simulation Platform; pip install libcosimpy): the file's algorithm annotation "
                       "sets the step and runs in the calling thread."),
             Code("from libcosimpy.CosimExecution import CosimExecution\n"
+                 "from libcosimpy.CosimLogging import CosimLogLevel, log_output_level\n"
                  "from libcosimpy.CosimObserver import CosimObserver\n"
+                 "log_output_level(CosimLogLevel.ERROR)  # else libcosim logs every step (1.7 million lines)\n"
                  f"execution = CosimExecution.from_ssp_file('{SSP_NAME}')\n"
                  "observer = CosimObserver.create_last_value()\n"
                  "execution.add_observer(observer)\n"
@@ -185,18 +188,15 @@ def _sha256(path: Path) -> str:
 
 def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_files: list[str] = (),
            fmu_dir: Path = DEFAULT_OUT, progress=lambda line: None) -> list[Path]:
-    """Write the handoff folder `out` (replacing an earlier export there, never anything else);
-    returns the files written."""
+    """Write the handoff folder `out` whole (cosim.files.written_whole: an earlier export there is
+    replaced only when this one is complete, and a folder holding anything an export did not
+    write is refused, untouched); returns the files written."""
     out = Path(out)
-    if out.exists() and not (out / SUMS).is_file():
-        raise ExportError(f"{out} exists and is not an earlier export (no {SUMS}): choose another --out")
+    check_replaceable(out, WRITER)  # before anything is built or run
     scenario = load_scenario(scenario_name)
     parameters = {**default_parameters(), **parameter_values(list(param_files))}
     fmus = {version: build_all(fmu_dir, fmi_version=version) for version in (2, 3)}
-    stage = out.with_name(out.name + ".partial")
-    shutil.rmtree(stage, ignore_errors=True)
-    stage.mkdir(parents=True)
-    try:
+    with written_whole(out, WRITER) as stage:
         system = handoff_system(scenario, parameters, fmu_dir)
         write_ssp(system, stage / SSP_NAME)
         progress(f"{SSP_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
@@ -214,14 +214,9 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
             progress(f"cross-check: {case.model} ({case.stop_time:g} s at {case.step:g} s)")
         if problems:
             raise ExportError("the cross-check files fail fmpy's validation:\n  " + "\n  ".join(problems))
-        files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of every other file"})
+        files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of each file above",
+                      MARKER: "the list of the files vdsiflc export wrote here (it replaces only these)"})
         _readme(system, scenario, [Path(p).name for p in param_files], files).write(stage, "README")
         written = sorted(p for p in stage.rglob("*") if p.is_file())
         (stage / SUMS).write_text("".join(f"{_sha256(p)}  {p.relative_to(stage).as_posix()}\n" for p in written))
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    if out.exists():
-        shutil.rmtree(out)
-    stage.rename(out)
-    return sorted(p for p in out.rglob("*") if p.is_file())
+    return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

@@ -168,14 +168,14 @@ def siflc_a_gain(loop: DepthLoop, mission, params: dict, target_itae: float, ord
     """SIFLC-A of the paper (section 3.2): the K_s whose mission ITAE equals target_itae, VD-SIFLC's.
     Returns (K_s, runs)."""
     return matched_gain(loop, mission, siflc_a_candidate(params, order, one_k),
-                        lambda r: mission_metrics(r, mission)["itae"], target_itae, hi=params["b"])
+                        lambda r: mission_metrics(r)["itae"], target_itae, hi=params["b"])
 
 
 def siflc_a(loop: DepthLoop, mission, params: dict, target_itae: float, order: float = 1.0,
             one_k: bool = False) -> tuple[float, dict]:
     """(K_s, mission metrics) of SIFLC-A at that order."""
     k_s, _ = siflc_a_gain(loop, mission, params, target_itae, order, one_k)
-    return k_s, mission_metrics(loop.run(mission, siflc_a_candidate(params, order, one_k)(k_s)), mission)
+    return k_s, mission_metrics(loop.run(mission, siflc_a_candidate(params, order, one_k)(k_s)))
 
 
 # ------------------------------------------------------------------ (a) SIFLC-A
@@ -210,17 +210,17 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
     k_1k, m_1k = siflc_a(loop, mission, params, vd["itae"], 1.0, one_k=True)
     q_paper = abs(t6["q_extremum_siflc_a"][0])
     order_1 = siflc_a_candidate(params)
-    k_q, _ = matched_gain(loop, mission, order_1, lambda r: abs(mission_metrics(r, mission)["blocks"][0]["q_extremum"]),
+    k_q, _ = matched_gain(loop, mission, order_1, lambda r: abs(mission_metrics(r)["blocks"][0]["q_extremum"]),
                           q_paper, lo=params["b"] / 2, hi=params["b"])
-    m_q = mission_metrics(loop.run(mission, order_1(k_q)), mission)
+    m_q = mission_metrics(loop.run(mission, order_1(k_q)))
     # the PWM's low phase first: alpha2 for (1 - D) T, then alpha1 for D T, as start values
     alpha1, alpha2 = (params.get(a, CONTROLLER.variable(a).start) for a in ("alpha1", "alpha2"))
     low_first = {**params, "alpha1": alpha2, "alpha2": alpha1, "D_PWM": 100.0 - params["D_PWM"]}
-    vd_low = mission_metrics(loop.run(mission, low_first), mission)
+    vd_low = mission_metrics(loop.run(mission, low_first))
     _, a_low = siflc_a(loop, mission, params, vd_low["itae"])
     with DepthLoop(step=0.005) as fine:  # the whole loop at half the step, the controller with it
         p_fine = {**params, "h": 0.005}
-        vd_fine = mission_metrics(fine.run(mission, p_fine), mission)
+        vd_fine = mission_metrics(fine.run(mission, p_fine))
         _, a_fine = siflc_a(fine, mission, p_fine, vd_fine["itae"])
     hypotheses = [
         Hypothesis(f"order 1.1 (K_s = {sweep[1.1][0]:.4f})", "section 2.1.3 runs its fixed-scale-factor "
@@ -298,8 +298,8 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
         """(VD-SIFLC's result, SIFLC-A's result) under one reading."""
         return tuple(loop.run(scenario, {**p, **(extra or {})}, plant=plant) for p in (params, siflc))
 
-    def values(pair: tuple, scenario=mission, band_of: str = "step", ts: list[float] | None = None) -> list[float]:
-        mv, ma = (mission_metrics(r, scenario, band_of) for r in pair)
+    def values(pair: tuple, band_of: str = "step", ts: list[float] | None = None) -> list[float]:
+        mv, ma = (mission_metrics(r, band_of=band_of) for r in pair)
         return asymmetry(ts or [b["settling_time"] for b in mv["blocks"]],
                          [b["q_extremum"] for b in mv["blocks"]], [b["q_extremum"] for b in ma["blocks"]])
 
@@ -315,7 +315,7 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
         windows[2] = (t3 + offset, t3 + offset + (windows[2][1] - windows[2][0]))
         moved = replace(scenario, windows=tuple(windows))
         r = loop.run(moved, params)
-        ts = [b["settling_time"] for b in mission_metrics(r, moved)["blocks"]]
+        ts = [b["settling_time"] for b in mission_metrics(r)["blocks"]]
         ts[2] = settling_time(r["time"], r["mission.z_ref"] - r["plant.z"], t3, scenario.times[3],
                               scenario.depths[2] - scenario.depths[1])
         return moved, r, ts
@@ -338,11 +338,11 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
 
     # the ascent's depth root-found to VD-SIFLC's excess |q| of step 3
     d3 = brentq(lambda d: excess([b["q_extremum"] for b in mission_metrics(
-        loop.run(profile(d), params), profile(d))["blocks"]]) - numbers[1].paper, 5.0, mission.depths[2], xtol=1e-4)
+        loop.run(profile(d), params))["blocks"]]) - numbers[1].paper, 5.0, mission.depths[2], xtol=1e-4)
     longer = profile(d3)
     offset, moved, moved_runs, ts_moved = wave_in_ascent(mission)
     offset_both, both, both_runs, ts_both = wave_in_ascent(longer)
-    longer_values = values(runs(longer), longer)
+    longer_values = values(runs(longer))
     hypotheses = [
         Hypothesis("full fractional memory (memory = 0)", "section 2.1.1: the Riemann-Liouville derivative runs "
                    "from its lower terminal, the start of the mission, so the ascent remembers both dives",
@@ -358,12 +358,12 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
                      values(runs(plant={"current": c}))) for c in CURRENTS),
         Hypothesis(f"block 3's internal wave {offset:g} s after the step (fitted on a 5 s grid)", "the paper "
                    "does not place its internal waves in time; one during the ascent delays its settling",
-                   values(moved_runs, moved, ts=ts_moved), fitted=True),
+                   values(moved_runs, ts=ts_moved), fitted=True),
         Hypothesis(f"a {mission.depths[1] - d3:.1f} m ascent, to {d3:.1f} m, then a 20 m dive (fitted to VD-SIFLC's "
                    "q)", "the paper gives no depth profile; a larger step scales the pitch rate of both controllers, "
                    "as Table 6's step 3 has it", longer_values, fitted=True),
         Hypothesis(f"the two together (the wave {offset_both:g} s after the step)", "a mission that the paper "
-                   "does not give, fitted on two numbers", values(both_runs, both, ts=ts_both), fitted=True),
+                   "does not give, fitted on two numbers", values(both_runs, ts=ts_both), fitted=True),
     ]
     notes = ["Our loop is odd-symmetric: the plant is linear and every part of the controller uses |e|, |x| and "
              "odd fuzzy sets, so an ascent is a dive mirrored. Only something that is not (the sea, a bias, the "
@@ -399,8 +399,8 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
         bettered, keys = 0, ("settling_time", "itae", "q_max")
         for i in range(len(t5["rows"])):
             p = {**pareto_solution(i + 1), **(extra or {})}
-            own = candidate_metrics(loop.run(scenario, p, plant=plant), scenario)
-            low = candidate_metrics(loop.run(scenario, {**p, "alpha3": bound}, plant=plant), scenario)
+            own = candidate_metrics(loop.run(scenario, p, plant=plant))
+            low = candidate_metrics(loop.run(scenario, {**p, "alpha3": bound}, plant=plant))
             if all(low[k] <= (1 + SLACK) * own[k] for k in keys) and any(low[k] < own[k] for k in keys):
                 bettered += 1
             if i == 0:
@@ -456,7 +456,7 @@ def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
                 first["q_extremum"], first["settling_time"]]
 
     def run(p: dict, plant: dict | None = None) -> dict:
-        return mission_metrics(loop.run(mission, p, plant=plant), mission)
+        return mission_metrics(loop.run(mission, p, plant=plant))
 
     strong, sea = {"sigma_w_strong": STRONG_X10}, {"noise_psd": 1.0}
     fixed_b = {**params, "a1": params["b"], "a2": params["b"]}  # r_c = b for every x: no scale-factor selector

@@ -16,6 +16,7 @@ import json
 import math
 import re
 import uuid
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
 
@@ -130,6 +131,18 @@ class Variable:
 
 
 @dataclass(frozen=True)
+class Rule:
+    """A rule between parameters that the FMU enforces (it refuses to initialise, or to step,
+    when the rule is broken), declared beside the variables so that a tool can check a parameter
+    set before it instantiates anything. `broken(values)` gets every parameter by name (the
+    declared starts under the values given) and returns why the values break the rule, in the
+    FMU's own words, or None. tests/test_declared_bounds.py holds each rule to the FMU."""
+
+    text: str  # the rule, for documentation: "x_e < x_p"
+    broken: Callable[[dict], str | None]
+
+
+@dataclass(frozen=True)
 class ModelDeclaration:
     """The interface of one FMU and what the builder needs to compile it."""
 
@@ -149,6 +162,7 @@ class ModelDeclaration:
     # description: ("A", "state matrix ..."). Their elements must agree on everything but the
     # description. In FMI 2.0, and for every group not listed, the elements stay scalars.
     arrays: tuple[tuple[str, str], ...] = ()
+    rules: tuple[Rule, ...] = ()  # between parameters; not part of the GUID (the C code enforces them)
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]
@@ -197,6 +211,21 @@ class ModelDeclaration:
             n = math.prod(shape)
             sizes[first:first + n] = [n] + [0] * (n - 1)
         return sizes
+
+    def broken_rules(self, values: dict) -> list[str]:
+        """Why the parameter values break the declared rules (empty if they keep them): `values`
+        over the declared starts."""
+        merged = {v.name: v.start for v in self.variables if v.causality == "parameter"}
+        merged.update(values)
+        problems = []
+        for rule in self.rules:
+            try:
+                why = rule.broken(merged)
+            except (TypeError, KeyError):  # a value of the wrong type: the type check says so
+                continue
+            if why:
+                problems.append(why)
+        return problems
 
     def value_reference(self, name: str) -> int:
         for vr, v in enumerate(self.variables):

@@ -1,4 +1,8 @@
-"""Mission metrics of docs/models.md 3, from recorded signals (numpy arrays on one time grid).
+"""Mission metrics of docs/models.md 3, from the signals a run recorded (numpy arrays on one
+time grid) and from nothing else: the reference steps are where the recorded mission.z_ref
+changes, the internal-wave windows where the recorded mission.strong is on, the first step
+starts from the vehicle's recorded initial depth. So the metrics describe what ran, whatever
+set the mission's breakpoints or the start depth (a scenario, --set, a parameter file).
 
 - settling time (2 %): from the step to the time after which |e| stays within
   band * |z_ref - ref_before| until the step response ends: at the end of the block, or where
@@ -15,6 +19,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -25,14 +30,15 @@ def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> np.n
 
 
 def settling_time(t, e, t_step: float, t_end: float, step_height: float, band: float = 0.02) -> float:
-    """Time from t_step until |e| enters the band for good, within [t_step, t_end)."""
+    """Time from t_step until |e| enters the band for good, within [t_step, t_end); to 1e-9 s
+    (the times of two grid points differ by a whole number of steps, not by 29.900000000000034)."""
     m = _window(t, t_step, t_end)
     tt, ee = t[m], np.abs(e[m])
     outside = np.flatnonzero(ee > band * abs(step_height))
     if outside.size == 0:
         return 0.0
     last = outside[-1]
-    return math.inf if last + 1 >= tt.size else float(tt[last + 1] - t_step)
+    return math.inf if last + 1 >= tt.size else round(float(tt[last + 1] - t_step), 9)
 
 
 def itae(t, e, t0: float = 0.0, t1: float | None = None) -> float:
@@ -51,18 +57,50 @@ def extremum(t, x, a: float, b: float) -> float:
     return float(seg[np.argmax(np.abs(seg))])
 
 
-def mission_metrics(result, scenario, band_of: str = "step") -> dict:
+@dataclass(frozen=True)
+class Block:
+    """One reference step as it ran: from t_start (the step) to t_end, ref_before -> z_ref."""
+
+    index: int
+    t_start: float
+    t_end: float
+    ref_before: float
+    z_ref: float
+
+
+def reference_blocks(result) -> list[Block]:
+    """The steps of the recorded mission.z_ref: one from t = 0 (from the recorded initial depth
+    plant.z to the first reference) and one at every change of the reference."""
+    t, z_ref = result["time"], result["mission.z_ref"]
+    starts = [0, *(np.flatnonzero(np.diff(z_ref)) + 1).tolist()]
+    ends = [*starts[1:], len(t) - 1]
+    befores = [float(result["plant.z"][0]), *(float(z_ref[i - 1]) for i in starts[1:])]
+    return [Block(k, float(t[a]), float(t[b]), zb, float(z_ref[a]))
+            for k, (a, b, zb) in enumerate(zip(starts, ends, befores))]
+
+
+def gate_windows(result) -> list[tuple[float, float]]:
+    """The internal-wave windows as recorded: [first time mission.strong is on, first time it is
+    off again] (the end of the run if it stays on)."""
+    t = result["time"]
+    on = np.concatenate([[False], result["mission.strong"] > 0, [False]])
+    edges = np.flatnonzero(np.diff(on.astype(np.int8)))
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def mission_metrics(result, *, band_of: str = "step") -> dict:
     """Per-block settling time and extrema, mission ITAE, ISE of q per internal-wave window,
-    from a result with columns time, mission.z_ref, plant.z, plant.q, plant.theta. The settling
-    band is 2 % of the step (band_of="step") or of the final depth (band_of="final")."""
+    from a result with columns time, mission.z_ref, mission.strong, plant.z, plant.q, plant.theta.
+    The settling band is 2 % of the step (band_of="step") or of the final depth (band_of="final")."""
     if band_of not in ("step", "final"):
         raise ValueError(f"band_of must be 'step' or 'final', not {band_of!r}")
     t = result["time"]
     e = result["mission.z_ref"] - result["plant.z"]
     theta_deg = np.degrees(result["plant.theta"])
+    windows = gate_windows(result)
     blocks = []
-    for b in scenario.blocks:
-        response_end = min([b.t_end] + [a for a, _ in scenario.windows if b.t_start < a < b.t_end])
+    for b in reference_blocks(result):
+        response_end = min([b.t_end] + [a for a, _ in windows if b.t_start < a < b.t_end])
         blocks.append({
             "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
             "settling_time": (ts := settling_time(t, e, b.t_start, response_end,
@@ -76,8 +114,8 @@ def mission_metrics(result, scenario, band_of: str = "step") -> dict:
         "blocks": blocks,
         "itae": total,
         "log_itae": math.log(total) if total > 0 else -math.inf,
-        "ise_q": [{"window": [a, b], "ise": ise(t, result["plant.q"], a, b)} for a, b in scenario.windows],
+        "ise_q": [{"window": [a, b], "ise": ise(t, result["plant.q"], a, b)} for a, b in windows],
         # the other reading of Table 7: its rows are labelled with the blocks (0-360 s, ...)
-        "ise_q_blocks": [{"window": [b.t_start, b.t_end], "ise": ise(t, result["plant.q"], b.t_start, b.t_end)}
-                         for b in scenario.blocks],
+        "ise_q_blocks": [{"window": [b["t_step"], end], "ise": ise(t, result["plant.q"], b["t_step"], end)}
+                         for b, end in zip(blocks, [*(b["t_step"] for b in blocks[1:]), float(t[-1])])],
     }

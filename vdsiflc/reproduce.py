@@ -14,6 +14,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cosim.files import written_whole
 from cosim.results import save_csv
 from vdsiflc.depth_loop import RECORD, DepthLoop, default_parameters
 from vdsiflc.fidelity import (STRONG_X10, Finding, MissionRuns, findings, fmt, hypothesis_verdict,
@@ -71,11 +72,22 @@ def _wave_figure(r, path: Path) -> Path:
     return path
 
 
+WRITER = "vdsiflc reproduce"
+
+
 def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, progress=print) -> dict:
-    """The paper's experiments on the FMUs, Table 5, the claims checked, and the report."""
+    """The paper's experiments on the FMUs, Table 5, the claims checked, and the report, written
+    as one folder (cosim.files.written_whole: an earlier report is replaced only when this one
+    is complete; a folder holding anything else is refused before anything runs)."""
+    with written_whole(out, WRITER) as stage:
+        data = _reproduce(stage, quick, tune_dir, progress)
+    progress(f"report: {out / 'report.md'} and {out / 'report.html'} ({data['elapsed']:.0f} s)")
+    return data
+
+
+def _reproduce(out: Path, quick: bool, tune_dir: Path | None, progress) -> dict:
     started = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "runs").mkdir(exist_ok=True)
+    (out / "runs").mkdir()
     params = default_parameters()  # Pareto solution 1, written out so the report states it
     mission = load_scenario("paper_mission")
     data: dict = {"quick": quick}
@@ -99,8 +111,7 @@ def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, prog
     _differences_section(doc, found, data["siflc_a_orders"], about)
     doc.add(Paragraph(f"Generated in {data['elapsed']:.0f} s."))
     (out / "tables.json").write_text(json.dumps(strict_json(data), indent=1, allow_nan=False))
-    md, page = doc.write(out)
-    progress(f"report: {md} and {page} ({data['elapsed']:.0f} s)")
+    doc.write(out)
     return data
 
 
@@ -130,7 +141,7 @@ def _mission_experiments(loop, params, mission, out: Path, data: dict, progress)
     t0 = time.perf_counter()
     vd = loop.run(mission, params)
     wall = time.perf_counter() - t0
-    m_vd = mission_metrics(vd, mission)
+    m_vd = mission_metrics(vd)
     k_a, n_root = siflc_a_gain(loop, mission, params, m_vd["itae"])
     strong = {"sigma_w_strong": STRONG_X10}
     lagged = {**params, "scale_tau": 1.0}  # docs/models.md 2.5: the factor 'should change gently'
@@ -143,23 +154,24 @@ def _mission_experiments(loop, params, mission, out: Path, data: dict, progress)
         save_csv(r, out / "runs" / f"{name}.csv")
     data.update({"siflc_a_K_s": k_a, "siflc_a_root_runs": n_root, "mission_wall_time": wall,
                  "real_time_factor": mission.stop_time / wall,
-                 "metrics": {name: mission_metrics(r, mission) for name, r in runs.items()}})
+                 "metrics": {name: mission_metrics(r) for name, r in runs.items()}})
     fig12 = mission_figure({"VD-SIFLC": vd, f"SIFLC-A (K_s = {k_a:.4f})": runs["siflc_a"]}, out / "fig12_mission.png",
                            title="Figure 12: VD-SIFLC (Pareto solution 1) against SIFLC-A on the mission")
     return ({"fig12": fig12, "fig11": _wave_figure(vd, out / "fig11_waves.png")},
             MissionRuns(runs, data["metrics"], k_a))
 
 
-def _table5_run(out: Path, quick: bool, tune_dir: Path | None, progress) -> tuple[list[dict], Path]:
-    """Table 5: the Pareto set of a vdsiflc tune run (made here unless tune_dir names one)."""
+def _table5_run(out: Path, quick: bool, tune_dir: Path | None, progress) -> tuple[list[dict], str]:
+    """Table 5: the Pareto set of a vdsiflc tune run (made here unless tune_dir names one), and
+    where it comes from, for the report."""
     progress("table 5: Pareto set" + (f" from {tune_dir}" if tune_dir else " (running NSGA-II)"))
     if tune_dir is None:
-        tune_dir = out / "tune"
         pop, gens = (12, 4) if quick else (100, 100)
-        return _tune_run(tune_dir, "paper", pop, gens, 1 if quick else None, progress), tune_dir
+        return (_tune_run(out / "tune", "paper", pop, gens, 1 if quick else None, progress),
+                "tune/, this report's own run")
     from vdsiflc.tuning.outputs import read_pareto
 
-    return read_pareto(tune_dir), tune_dir
+    return read_pareto(tune_dir), str(tune_dir)
 
 
 def _tune_run(run_dir: Path, config: str, pop: int, gens: int, workers: int | None, progress) -> list[dict]:
@@ -229,7 +241,7 @@ def claims(data: dict, paper: dict) -> list[list[str]]:
     return rows
 
 
-def _document(data: dict, figures: dict, params: dict, mission, tune_dir: Path, paper: dict) -> Document:
+def _document(data: dict, figures: dict, params: dict, mission, tune_dir: str, paper: dict) -> Document:
     t6, t7, t5 = paper["table6"], paper["table7"], paper["table5"]
     m = data["metrics"]
     m_vd, m_a = m["vdsiflc"], m["siflc_a"]
@@ -372,7 +384,7 @@ def _differences_section(doc: Document, found: list[Finding], orders: list[list[
 
 
 def _step_summary(r, scenario) -> dict:
-    m = mission_metrics(r, scenario)["blocks"][0]
+    m = mission_metrics(r)["blocks"][0]
     early = (r["time"] > 0.015) & (r["time"] < 2.0)  # after the first command, for 2 s
     return {"settling_time": m["settling_time"], "q_extremum": m["q_extremum"],
             "reverses": bool(np.min(r["controller.u"][early]) < 0),

@@ -1,13 +1,18 @@
-"""Mission scenarios (models/scenarios/*.toml): the reference profile, the internal-wave
-windows, the sea's seed and plant start values. A scenario is start values: the mission
-FMU's breakpoints (`mission_start_values`), the plant's and the controller's z_initial."""
+"""Mission scenarios (models/scenarios/*.toml; the format: docs/scenarios.md): the reference
+profile, the internal-wave windows, the sea's seed, the start depth and plant start values.
+A scenario is start values of the three FMUs: the mission FMU's breakpoints
+(`mission_start_values`), the plant's seed, start depth x0[4] and [plant] table
+(`plant_start_values`), and the controller's z_initial (the depth before the first
+reference), which is the same start depth."""
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.numbers import format_number
 from cosim.signals import Timeline
 from cosim.system import checked_value
 from vdsiflc.declarations.mission import CAPACITY
@@ -16,17 +21,6 @@ from vdsiflc.paths import MODELS
 from vdsiflc.toml_input import check_keys, check_tables, read_toml
 
 SCENARIOS = MODELS / "scenarios"
-
-
-@dataclass(frozen=True)
-class Block:
-    """One reference step: from t_start (the step) to t_end, ref_before -> z_ref."""
-
-    index: int
-    t_start: float
-    t_end: float
-    ref_before: float
-    z_ref: float
 
 
 @dataclass(frozen=True)
@@ -44,11 +38,20 @@ class Scenario:
     def __post_init__(self) -> None:
         if len(self.times) != len(self.depths) or not self.times:
             raise ValueError(f"scenario {self.name}: reference times and depths must pair up")
+        if not self.stop_time > 0:
+            raise ValueError(f"scenario {self.name}: stop_time = {format_number(self.stop_time)} must be positive")
+        if self.times[0] < 0:
+            raise ValueError(f"scenario {self.name}: [reference] times[0] = {format_number(self.times[0])}: the "
+                             "mission starts at 0 s, so a reference time is at least 0")
         if any(b <= a for a, b in zip(self.times, self.times[1:])) or self.times[-1] >= self.stop_time:
             raise ValueError(f"scenario {self.name}: reference times must increase and end before stop_time")
         for a, b in self.windows:
-            if not 0 <= a < b <= self.stop_time:
-                raise ValueError(f"scenario {self.name}: internal-wave window [{a}, {b}] is outside the mission")
+            window = f"internal-wave window [{format_number(a)}, {format_number(b)}]"
+            if not b > a:
+                raise ValueError(f"scenario {self.name}: {window}: its end must be after its start")
+            if not (0 <= a and b <= self.stop_time):
+                raise ValueError(f"scenario {self.name}: {window} is outside the mission [0, "
+                                 f"{format_number(self.stop_time)}] s")
         if any(before[1] > after[0] for before, after in zip(self.windows, self.windows[1:])):
             raise ValueError(f"scenario {self.name}: internal-wave windows must be in order and must not overlap")
         for what, n in (("reference breakpoints", len(self.times)), ("internal-wave windows", len(self.windows))):
@@ -78,17 +81,17 @@ class Scenario:
             values[f"window_start[{k}]"], values[f"window_end[{k}]"] = a, b
         return values
 
-    @property
-    def blocks(self) -> list[Block]:
-        ends = list(self.times[1:]) + [self.stop_time]
-        befores = [self.z_initial] + list(self.depths[:-1])
-        return [Block(i, t, e, zb, z) for i, (t, e, zb, z) in enumerate(zip(self.times, ends, befores, self.depths))]
-
     def plant_start_values(self) -> dict:
-        return {"seed": self.seed, **self.plant}
+        """The sea's seed, the vehicle's start depth (z_initial) and the [plant] table."""
+        return {"seed": self.seed, START_DEPTH: self.z_initial, **self.plant}
 
 
 _TOP = {"name", "description", "stop_time", "seed", "z_initial", "reference", "internal_waves", "plant"}
+START_DEPTH = "x0[4]"  # the plant's initial depth, x = (w, q, theta, z)
+# plant parameters a scenario sets with its own keys, so that one value cannot be given twice
+_SET_ELSEWHERE = {START_DEPTH: "the vehicle's start depth is the scenario's z_initial (which also sets the "
+                               "controller's depth before the first reference)",
+                  "seed": "the sea's seed is the scenario's top-level key seed"}
 _TABLES = {"reference": {"times", "depths"}, "internal_waves": {"windows"}}
 
 
@@ -131,12 +134,21 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     if not isinstance(plant, dict):
         raise ValueError(f"{path}: plant must be a table [plant]")
     plant_values = {}
+    parameters = [x.name for x in PLANT.variables if x.causality == "parameter"]
     for key, value in plant.items():
-        try:
-            v = PLANT.variable(key)
-        except KeyError:
-            raise ValueError(f"{path}: [plant] {key!r} is not a plant parameter (known: "
-                             f"{', '.join(x.name for x in PLANT.variables if x.causality == 'parameter')})") from None
+        if key in _SET_ELSEWHERE:
+            raise ValueError(f"{path}: [plant] {key}: {_SET_ELSEWHERE[key]}")
+        if key not in parameters:
+            causality = next((x.causality for x in PLANT.variables if x.name == key), None)
+            if causality:
+                hint = " (the start depth is z_initial)" if key == "z" else ""
+                raise ValueError(f"{path}: [plant] {key!r} is a plant {causality}, not a parameter: a scenario "
+                                 f"sets parameters{hint}")
+            near = difflib.get_close_matches(key, parameters, n=3)
+            raise ValueError(f"{path}: [plant] {key!r} is not a plant parameter" +
+                             (f" (did you mean {', '.join(near)}?)" if near else f" (its parameters: "
+                                                                                 f"{', '.join(parameters)})"))
+        v = PLANT.variable(key)
         plant_values[key] = checked_value(v.type, v.min, v.max, value, f"{path}: [plant] {key}")
     seed_var = PLANT.variable("seed")
     for text_key in ("name", "description"):

@@ -7,17 +7,21 @@ import contextlib
 import json
 import math
 import multiprocessing
-import sys
+import signal
 import time
 from pathlib import Path
 
 import numpy as np
 
-from cosim.files import replaced
+from cosim.files import check_replaceable, replaced, written_whole
+from cosim.master import step_count
+from cosim.numbers import format_number
+from cosim.progress import Progress
+from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import save_csv
 
 from vdsiflc.declarations.controller import CONTROLLER
-from vdsiflc.depth_loop import DepthLoop, parameter_values
+from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
@@ -30,23 +34,6 @@ def baseline_of(params: dict) -> dict:
     report tests SIFLCs below order 1)."""
     b = params.get("b", CONTROLLER.variable("b").start)
     return {**params, "mode": 1, "K_s": b, "alpha_siflc": params.get("alpha_siflc", 1.0)}
-
-
-class Progress:
-    """Progress of a run on stderr, as a percentage when stderr is a terminal."""
-
-    def __init__(self, label: str):
-        self.label, self.tty, self.t0 = label, sys.stderr.isatty(), time.perf_counter()
-        print(f"{label} ...", end="" if self.tty else "\n", file=sys.stderr, flush=True)
-
-    def __call__(self, fraction: float) -> None:
-        if self.tty:
-            print(f"\r{self.label} ... {100 * fraction:3.0f} %", end="", file=sys.stderr, flush=True)
-
-    def done(self, extra: str = "") -> float:
-        elapsed = time.perf_counter() - self.t0
-        print(f"{chr(13) if self.tty else ''}{self.label}: {elapsed:.2f} s{extra}", file=sys.stderr, flush=True)
-        return elapsed
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -100,16 +87,25 @@ def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None,
 @contextlib.contextmanager
 def in_background(task):
     """task() in a forked child process while the body runs (where fork exists; else first,
-    here); a failure of the child is raised after the body."""
+    here); a failure of the child is raised after the body. The child ignores SIGINT: an
+    interrupt reaches the parent, which stops the child and lets the body's cleanup run."""
     ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
     if ctx is None:
         task()
         yield
         return
-    child = ctx.Process(target=task)
+
+    def child_task():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        task()
+
+    child = ctx.Process(target=child_task)
     child.start()
     try:
         yield
+    except BaseException:
+        child.terminate()
+        raise
     finally:
         child.join()
     if child.exitcode != 0:
@@ -143,45 +139,80 @@ def save_mat(result, path: Path) -> Path:
     return path
 
 
+WRITER = "vdsiflc simulate"
+CSV_BYTES_PER_VALUE = 20  # a double's shortest repr and its comma, typically (cosim.results)
+
+
+def _check_room(loop: DepthLoop, stop_time: float, n_steps: int, runs: int, formats: tuple[str, ...],
+                out: Path) -> None:
+    """Refuse, before anything runs, a run whose results do not fit in memory (the results kept
+    for the files, and one run more in flight) or on the disk (`--step` and the scenario's
+    stop_time decide how many rows there are)."""
+    where = f"--step {format_number(loop.step)} over the scenario's {format_number(stop_time)} s"
+    rows, cols = n_steps + 1, len(loop.sim.record) + 1
+    try:
+        require_memory((runs + 1) * loop.sim.memory_needed(n_steps),
+                       f"{where}: keeping {runs} run{'s' if runs > 1 else ''} of {n_steps} steps")
+        per_run = rows * cols * (CSV_BYTES_PER_VALUE + (8 if "mat" in formats else 0))
+        require_disk(out.parent, runs * per_run, f"{where}: writing the results, {rows} rows a run,")
+    except ResourceError as exc:
+        raise ResourceError(f"{exc}: use a larger --step or a shorter scenario") from None
+
+
 def simulate(scenario: str, param_files: list[str], sets: list[str], step: float, out: Path,
              baseline: bool = True, fmi_version: int = 2, formats: tuple[str, ...] = ("csv",)) -> dict:
+    check_replaceable(out, WRITER)  # before anything runs: a folder that is not ours is refused now
     sc = load_scenario(scenario)
     params = parameter_values(param_files, sets)  # over the FMU's defaults: Pareto solution 1
-    n_steps = round(sc.stop_time / step)
+    cases = [("VD-SIFLC", params)] + ([("SIFLC-B", baseline_of(params))] if baseline else [])
+    start_values = {label: scenario_start_values(sc, p) for label, p in cases}  # the FMUs' rules, checked here
+    try:
+        n_steps = step_count(0.0, sc.stop_time, step)
+    except ValueError as exc:
+        raise ValueError(f"--step {format_number(step)}: {exc} (scenario {sc.name}'s stop_time)") from None
     runs, metrics = {}, {}
     with DepthLoop(step=step, fmi_version=fmi_version) as loop:
-        cases = [("VD-SIFLC", params)] + ([("SIFLC-B", baseline_of(params))] if baseline else [])
+        _check_room(loop, sc.stop_time, n_steps, len(cases), formats, out)
         for label, p in cases:
             progress = Progress(f"{label} on {sc.name} ({sc.stop_time:g} s, {n_steps} steps)")
             runs[label] = loop.run(sc, p, progress=progress)
             elapsed = time.perf_counter() - progress.t0
             progress.done(f", {sc.stop_time / elapsed:.0f} x real time")
-            metrics[label] = mission_metrics(runs[label], sc)
-            calm = loop.run(sc, p, plant={"waves": False})
-            metrics[label + " calm"] = mission_metrics(calm, sc)
-    out.mkdir(parents=True, exist_ok=True)  # only now: a run that fails leaves no folder behind
+            metrics[label] = mission_metrics(runs[label])
+            progress = Progress(f"{label} on {sc.name} without waves (the calm settling times)")
+            calm = loop.run(sc, p, plant={"waves": False}, progress=progress)
+            progress.done()
+            metrics[label + " calm"] = mission_metrics(calm)
     progress = Progress("writing results and mission.png")
-    files = [(label, out / f"{stem}.{fmt}") for label, stem in (("VD-SIFLC", "results"), ("SIFLC-B", "results_siflc_b"))
-             if label in runs for fmt in ("csv", "mat") if fmt in formats]
-    writer = {"csv": save_csv, "mat": save_mat}
-    # the baseline's files in a second process, the rest here: the two cores work at once
-    background = [(runs[label], path) for label, path in files if label == "SIFLC-B"]
-    with in_background(lambda: [writer[path.suffix[1:]](r, path) for r, path in background]):
-        for label, path in files:
-            if label != "SIFLC-B":
-                writer[path.suffix[1:]](runs[label], path)
-        mission_figure(runs, out / "mission.png", title=f"{sc.name}: {sc.description}")
-    written = [path for _, path in files]
-    record = {"scenario": {"name": sc.name, "stop_time": sc.stop_time, "seed": sc.seed, "times": sc.times,
-                           "depths": sc.depths, "windows": sc.windows, "plant": sc.plant, "z_initial": sc.z_initial},
-              "parameters": {"given": params, "step": step, "fmi_version": fmi_version,
-                             "note": "over the controller FMU's defaults, Pareto solution 1"}}
-    with replaced(out / "metrics.json") as tmp:
-        tmp.write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
+    with written_whole(out, WRITER) as stage:  # the whole folder or none; an earlier run replaced only now
+        written = _write_results(stage, runs, formats, sc)
+        record = {"scenario": {"name": sc.name, "stop_time": sc.stop_time, "seed": sc.seed, "times": sc.times,
+                               "depths": sc.depths, "windows": sc.windows, "plant": sc.plant,
+                               "z_initial": sc.z_initial},
+                  "parameters": {"given": params, "step": step, "fmi_version": fmi_version,
+                                 "note": "over the controller FMU's defaults, Pareto solution 1"},
+                  "start_values": {label: start_values[label] for label, _ in cases},
+                  "note": "the metrics come from the recorded signals (mission.z_ref, mission.strong, plant.z)"}
+        (stage / "metrics.json").write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
     progress.done()
     paper = paper_tables() if sc.name == "paper_mission" else None
     print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
                  paper))
-    for path in [*written, out / "mission.png", out / "metrics.json"]:
-        print(path)
+    for name in [*written, "mission.png", "metrics.json"]:
+        print(out / name)
     return metrics
+
+
+def _write_results(stage: Path, runs: dict, formats: tuple[str, ...], sc) -> list[str]:
+    """results.csv (and results_siflc_b.csv, .mat as asked) and mission.png in stage; the
+    baseline's files in a second process, the rest here: the two cores work at once."""
+    files = [(label, f"{stem}.{fmt}") for label, stem in (("VD-SIFLC", "results"), ("SIFLC-B", "results_siflc_b"))
+             if label in runs for fmt in ("csv", "mat") if fmt in formats]
+    writer = {"csv": save_csv, "mat": save_mat}
+    background = [(runs[label], stage / name) for label, name in files if label == "SIFLC-B"]
+    with in_background(lambda: [writer[path.suffix[1:]](r, path) for r, path in background]):
+        for label, name in files:
+            if label != "SIFLC-B":
+                writer[name.rsplit(".", 1)[1]](runs[label], stage / name)
+        mission_figure(runs, stage / "mission.png", title=f"{sc.name}: {sc.description}")
+    return [name for _, name in files]

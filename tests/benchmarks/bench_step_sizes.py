@@ -19,7 +19,7 @@ for step in STEPS:
         t0 = time.perf_counter()
         result = loop.run(scenario, default_parameters())
         elapsed = time.perf_counter() - t0
-    m = mission_metrics(result, scenario)
+    m = mission_metrics(result)
     rows.append((step, m, scenario.stop_time / elapsed))
 
 print(f"paper mission, {scenario.stop_time:g} s, controller h = 0.01 s")

@@ -6,7 +6,9 @@ of the paper's Table 5, read from models/paper/tables.toml (their one home), and
 Table 4 and belongs to the tuner).
 """
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
+import re
+
+from vdsiflc.fmu_declaration import ModelDeclaration, Rule, Variable, log_categories
 from vdsiflc.paper import pareto_solution
 
 P1 = pareto_solution(1)
@@ -86,6 +88,28 @@ VARIABLES = (
            unit="m", lo=None),
 )
 
+
+def _rule(text: str, kept, message: str) -> Rule:
+    """A rule kept(v) over the parameters v, whose message (the C model's, controller.c) is
+    formatted with them as C's %g formats."""
+    return Rule(text, lambda v: None if kept(v) else message % tuple(v[n] for n in _names(message)))
+
+
+def _names(message: str) -> list[str]:
+    """The parameters a rule's message shows, in order: each 'name = %g'."""
+    return re.findall(r"(\w+) = %g", message)
+
+
+# controller.c's check_tunables and plan_run, in the same words
+RULES = (
+    _rule("x_e < x_p", lambda v: v["x_e"] < v["x_p"], "x_e = %g must be smaller than x_p = %g"),
+    _rule("a1 <= b", lambda v: v["a1"] <= v["b"], "a1 = %g must not exceed b = %g (a1 is the lower bound)"),
+    _rule("a2 <= b", lambda v: v["a2"] <= v["b"], "a2 = %g must not exceed b = %g (a2 is the lower bound)"),
+    _rule("tau >= h", lambda v: v["tau"] >= v["h"], "tau = %g must be at least one sample period h = %g"),
+    _rule("memory = 0 or memory >= h", lambda v: v["memory"] == 0 or v["memory"] >= v["h"],
+          "memory = %g s is shorter than one sample period h = %g s"),
+)
+
 CONTROLLER = ModelDeclaration(
     model_identifier="vdsiflc_controller",
     model_name="VD-SIFLC depth controller",
@@ -102,6 +126,7 @@ CONTROLLER = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
+    rules=RULES,
     documentation=(
         "Timing: the controller samples every h seconds, at t0 + n h (t0 = the start time), whatever the "
         "communication step H. fmi2DoStep(t, H), for any H > 0, takes every sample whose instant lies in "

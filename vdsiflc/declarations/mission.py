@@ -6,7 +6,7 @@ system: a master needs only a stop time and a step (docs/fmus.md, "Mission sourc
 scenario (models/scenarios/) sets the breakpoints; the defaults are the paper mission.
 """
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu_declaration import ModelDeclaration, Rule, Variable, log_categories
 
 CAPACITY = 16  # breakpoints per signal: ref_time/ref_depth and window_start/window_end
 PAPER_REFERENCE = ((0.0, 20.0), (360.0, 40.0), (720.0, 20.0), (1080.0, 40.0))
@@ -40,6 +40,20 @@ VARIABLES = (
     *_table("window_end", [b for _, b in PAPER_WINDOWS], "end of internal-wave window k (exclusive)", "s"),
 )
 
+
+def _breakpoints(v: dict) -> str | None:
+    """mission.c's check(), in its words: the breakpoints in use increase and do not overlap."""
+    for k in range(2, v["n_ref"] + 1):
+        if not v[f"ref_time[{k}]"] > v[f"ref_time[{k - 1}]"]:
+            return f"breakpoint {k}: ref_time does not increase"
+    for k in range(1, v["n_windows"] + 1):
+        if not v[f"window_start[{k}]"] < v[f"window_end[{k}]"]:
+            return f"breakpoint {k}: window_start is not before window_end"
+        if k > 1 and not v[f"window_end[{k - 1}]"] <= v[f"window_start[{k}]"]:
+            return f"breakpoint {k}: the window overlaps or precedes the one before it"
+    return None
+
+
 MISSION = ModelDeclaration(
     model_identifier="vdsiflc_mission",
     model_name="UUV depth mission",
@@ -53,6 +67,7 @@ MISSION = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=1440.0,
+    rules=(Rule("ref_time increasing over 1..n_ref; windows ordered, each start before its end", _breakpoints),),
     arrays=(("ref_time", "times from which each reference depth holds (first n_ref entries used)"),
             ("ref_depth", "reference depths (first n_ref entries used)"),
             ("window_start", "starts of the internal-wave windows (first n_windows entries used)"),

@@ -66,6 +66,15 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _start_worker(tmp_root: str | None) -> None:
+    """A pool worker: SIGINT ignored (Ctrl-C reaches the whole process group, and the parent
+    stops the workers), temporary folders under the run's tmp_root (removed by the parent
+    however the worker ends, SIGKILL included)."""
+    _ignore_sigint()
+    if tmp_root:
+        tempfile.tempdir = tmp_root
+
+
 def _chunks(items: list, n: int) -> list[tuple[int, list]]:
     size = max(1, -(-len(items) // n))
     return [(i, items[i:i + size]) for i in range(0, len(items), size)]
@@ -92,14 +101,14 @@ class SerialBackend:
 class PoolBackend:
     """A local process pool of `workers` processes."""
 
-    def __init__(self, config: TuningConfig, workers: int | None = None, fmu_dir: Path = DEFAULT_OUT):
-        self.config, self.fmu_dir = config, str(fmu_dir)
+    def __init__(self, config: TuningConfig, workers: int | None = None, fmu_dir: Path = DEFAULT_OUT,
+                 tmp_root: str | None = None):
+        self.config, self.fmu_dir, self.tmp_root = config, str(fmu_dir), tmp_root
         self.workers = workers or os.cpu_count() or 1
         self.pool = self._new_pool()
 
     def _new_pool(self) -> cf.ProcessPoolExecutor:
-        # workers ignore SIGINT: Ctrl-C reaches the whole process group, and the parent stops them
-        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_ignore_sigint)
+        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_start_worker, initargs=(self.tmp_root,))
 
     def evaluate(self, candidates: list[dict]) -> list[Evaluation]:
         results: dict[int, list[Evaluation]] = {}
@@ -139,8 +148,12 @@ class PoolBackend:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _dask_evaluate(config: TuningConfig, fmus: dict[str, bytes], candidates: list[dict]) -> list[Evaluation]:
-    """On a Dask worker: the FMU files arrive as bytes; they are written once per content."""
+def _dask_evaluate(config: TuningConfig, fmus: dict[str, bytes], candidates: list[dict],
+                   tmp_root: str | None = None) -> list[Evaluation]:
+    """On a Dask worker: the FMU files arrive as bytes; they are written once per content. A
+    worker of a LocalCluster (tmp_root is a folder on its host) keeps its temporaries there."""
+    if tmp_root and Path(tmp_root).is_dir():
+        tempfile.tempdir = tmp_root
     digest = hashlib.sha256(b"".join(fmus[k] for k in sorted(fmus))).hexdigest()[:16]
     fmu_dir = Path(tempfile.gettempdir()) / f"vdsiflc-fmus-{digest}"
     if not fmu_dir.is_dir():
@@ -158,16 +171,22 @@ class DaskBackend:
     """A Dask distributed scheduler at `address`, or a LocalCluster for address 'local'."""
 
     def __init__(self, config: TuningConfig, address: str, workers: int | None = None,
-                 fmu_dir: Path = DEFAULT_OUT):
+                 fmu_dir: Path = DEFAULT_OUT, tmp_root: str | None = None):
         try:
             from distributed import Client, LocalCluster
         except ImportError as exc:
             raise RuntimeError("--dask needs the 'distributed' package: pip install 'dask[distributed]'") from exc
         self.cluster = None
+        self.tmp_root = tmp_root if address == "local" else None  # a remote worker's folders are its own
         if address == "local":
-            self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
+            # the cluster's scratch space in the run's temporary folder (removed however the run ends)
+            import dask
+
+            with dask.config.set({"temporary-directory": tmp_root}):
+                self.cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                            processes=True, dashboard_address=None, local_directory=tmp_root)
             self.client = Client(self.cluster)
+            self.client.run(_ignore_sigint)  # Ctrl-C reaches the process group: the parent stops the workers
         else:
             self.client = Client(address)
         self.workers = max(1, len(self.client.scheduler_info()["workers"]))
@@ -179,8 +198,8 @@ class DaskBackend:
     def evaluate(self, candidates: list[dict]) -> list[Evaluation]:
         chunks = _chunks(candidates, 4 * self.workers)
         # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
-        futures = [self.client.submit(_dask_evaluate, self.config, self.fmus, chunk, retries=MAX_RESUBMISSIONS,
-                                      pure=False) for _, chunk in chunks]
+        futures = [self.client.submit(_dask_evaluate, self.config, self.fmus, chunk, self.tmp_root,
+                                      retries=MAX_RESUBMISSIONS, pure=False) for _, chunk in chunks]
         return [e for batch in self.client.gather(futures) for e in batch]
 
     def close(self) -> None:

@@ -76,6 +76,33 @@ class TuningConfig:
     def penalty_for(self, key: str) -> float:
         return float(self.penalty.get(key, PENALTIES[key]))
 
+    def to_data(self) -> dict:
+        """The configuration as plain data (a checkpoint holds it); from_data reads it back."""
+        return {"name": self.name, "scenario": self.scenario, "step": self.step,
+                "variables": [[k, lo, hi] for k, (lo, hi) in self.variables.items()], "fixed": dict(self.fixed),
+                "constraints": [[k, v] for k, v in self.constraints.items()], "penalty": dict(self.penalty),
+                "hv_reference": list(self.hv_reference), "max_depth_error": self.max_depth_error}
+
+    @classmethod
+    def from_data(cls, data: dict, where: str) -> "TuningConfig":
+        """to_data's inverse, checked as a configuration file is (ValueError naming `where`)."""
+        try:
+            if set(data) != set(cls.__dataclass_fields__):
+                raise ValueError(f"keys {sorted(data)}")
+            pair = lambda x: x if isinstance(x, list) and len(x) in (2, 3) and isinstance(x[0], str) else None
+            variables = {v[0]: (float(v[1]), float(v[2])) for v in map(pair, data["variables"]) if len(v) == 3}
+            constraints = {c[0]: float(c[1]) for c in map(pair, data["constraints"]) if len(c) == 2}
+            if len(variables) != len(data["variables"]) or len(constraints) != len(data["constraints"]):
+                raise ValueError("a variable or constraint is not a list of a name and numbers")
+            ref = tuple(float(x) for x in data["hv_reference"])
+            if len(ref) != 3:
+                raise ValueError("hv_reference is not three numbers")
+            return cls(str(data["name"]), str(data["scenario"]), float(data["step"]), variables,
+                       dict(data["fixed"]), constraints, {str(k): float(v) for k, v in dict(data["penalty"]).items()},
+                       ref, float(data["max_depth_error"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{where}: not a tuning configuration ({exc})") from None
+
 
 def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
     path = Path(name_or_path)

@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import CosimError
-from vdsiflc.builder import DEFAULT_OUT
 from cosim.master import NATIVE
-from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.builder import DEFAULT_OUT
+from vdsiflc.depth_loop import DepthLoop, ParameterRuleError
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
 
-RECORD = ["mission.z_ref", "plant.z", "plant.q", "plant.theta"]
+RECORD = ["mission.z_ref", "mission.strong", "plant.z", "plant.q", "plant.theta"]  # what the metrics read
 
 
 @dataclass(frozen=True)
@@ -33,12 +33,12 @@ class Evaluation:
     reason: str | None = None      # why the candidate was penalised
 
 
-def candidate_metrics(result, scenario) -> dict[str, float]:
-    """docs/models.md 4 objectives from the mission metrics of the scenario: t_s (2 %, the slowest step),
+def candidate_metrics(result) -> dict[str, float]:
+    """docs/models.md 4 objectives from the mission metrics of a run: t_s (2 %, the slowest step),
     ITAE (from the start; for a single-step scenario, t is measured from the step), |q|_max; and
     |theta|_max in degrees for constraints. A one-step scenario is the paper's set-up; a
     mission (several steps) works the same way."""
-    m = mission_metrics(result, scenario)
+    m = mission_metrics(result)
     return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
             "itae": m["itae"],
             "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),
@@ -61,15 +61,15 @@ class CandidateEvaluator:
     def __call__(self, values: dict[str, float]) -> Evaluation:
         try:
             result = self.loop.run(self.scenario, {**self.base, **values})
-        except CosimError as exc:
-            # the FMU's own first error message says why; the master's line says where
-            cause = next((line for line in exc.log if line.startswith("[Error]")), "")
-            return self.penalised(f"run failed: {str(exc).splitlines()[0]}" + (f": {cause}" if cause else ""))
+        except ParameterRuleError as exc:  # refused before the run, in the FMU's words
+            return self.penalised(f"run refused: {'; '.join(str(exc).splitlines()[1:])}")
+        except CosimError as exc:  # its first line says where, and why in the FMU's own words
+            return self.penalised(f"run failed: {str(exc).splitlines()[0]}")
         error = result["mission.z_ref"] - result["plant.z"]
         bound = self.config.max_depth_error
         if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
             return self.penalised(f"diverged: |z_ref - z| reached {np.max(np.abs(error)):.3g} m (bound {bound:g} m)")
-        m = candidate_metrics(result, self.scenario)
+        m = candidate_metrics(result)
         if math.isinf(m["settling_time"]):
             return self.penalised("did not settle within the scenario", m)
         g = tuple(m[k] - limit for k, limit in self.config.constraints.items())

@@ -1,14 +1,13 @@
 """The NSGA-II run (pymoo's ask/tell): one generation at a time, evaluated by a backend,
 checkpointed after each generation so that a killed run resumes losing at most the
 generation in flight, and ends with the same result as an uninterrupted one (the
-algorithm's random generator is part of the checkpoint; evaluations are deterministic)."""
+algorithm's random generator is part of the checkpoint, which is data: vdsiflc.tuning.checkpoint;
+evaluations are deterministic)."""
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import pickle
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,10 +18,11 @@ from pymoo.core.problem import Problem
 from pymoo.indicators.hv import HV
 from pymoo.problems.static import StaticProblem
 
-from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
+from vdsiflc.tuning import checkpoint
+from vdsiflc.tuning.config import METRICS, OBJECTIVES, TuningConfig
 
 log = logging.getLogger("vdsiflc.tuning")
-CHECKPOINT = "checkpoint.pkl"
+CHECKPOINT = checkpoint.FILE
 
 
 class TuningProblem(Problem):
@@ -58,50 +58,42 @@ def new_run(config: TuningConfig, pop_size: int, generations: int, seed: int) ->
     return RunState(config, pop_size, generations, seed, algorithm)
 
 
-def library_versions() -> dict[str, str]:
-    """What a checkpoint's pickled objects depend on: pymoo's algorithm and numpy's arrays and
-    generators, written by this vdsiflc and Python."""
-    import platform
-
-    import pymoo
-
-    from vdsiflc import __version__
-
-    return {"vdsiflc": __version__, "python": platform.python_version(), "numpy": np.__version__,
-            "pymoo": pymoo.__version__}
-
-
 def save_checkpoint(state: RunState, out: Path) -> None:
-    """The library versions (plain data, readable by any version), then the state."""
-    tmp = out / (CHECKPOINT + ".partial")
-    with open(tmp, "wb") as f:
-        pickle.dump(library_versions(), f)
-        pickle.dump(state, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, out / CHECKPOINT)  # a kill leaves either the old or the new checkpoint
+    """The run's state as data (vdsiflc.tuning.checkpoint), after a whole generation."""
+    checkpoint.save({"config": state.config.to_data(), "pop_size": state.pop_size, "generations": state.generations,
+                     "seed": state.seed, "history": state.history, "failures": state.failures,
+                     "evaluated": state.evaluated, "elapsed": state.elapsed,
+                     "algorithm": checkpoint.algorithm_data(state.algorithm)}, out)
 
 
 def load_checkpoint(out: Path) -> RunState:
-    path = out / CHECKPOINT
-    try:
-        with open(path, "rb") as f:
-            written = pickle.load(f)
-            if not isinstance(written, dict):
-                raise ValueError(f"{path} was written by an older vdsiflc (no library versions): start a new run")
-            now = library_versions()
-            changed = {k: (written.get(k), v) for k, v in now.items() if written.get(k) != v}
-            if changed:
-                raise ValueError(f"{path} was written with " + ", ".join(f"{k} {a}" for k, (a, _) in changed.items())
-                                 + "; this is " + ", ".join(f"{k} {b}" for k, (_, b) in changed.items())
-                                 + ": resume with the versions it was written with, or start a new run")
-            state = pickle.load(f)
-    except FileNotFoundError:
-        raise FileNotFoundError(f"{out} holds no tuning checkpoint ({CHECKPOINT})") from None
-    except (pickle.UnpicklingError, EOFError, AttributeError) as exc:
-        raise ValueError(f"{path} is not a readable tuning checkpoint ({exc})") from exc
-    if not isinstance(state, RunState):
-        raise ValueError(f"{path} is not a tuning checkpoint")
+    """The RunState of out's checkpoint: NSGA-II set up anew from the configuration, then given
+    the saved state; CheckpointError (a ValueError) if any part of it is not what save wrote."""
+    c = checkpoint.load(out)
+    where = f"{out / checkpoint.FILE}"
+    expected = {"libraries", "config", "pop_size", "generations", "seed", "history", "failures", "evaluated",
+                "elapsed", "algorithm"}
+    if set(c) != expected:
+        raise checkpoint.CheckpointError(f"{where}: not a tuning run's state (keys {sorted(c)})")
+    config = TuningConfig.from_data(c["config"], where)
+    counts = [c[k] for k in ("pop_size", "generations", "seed")]
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in counts) or counts[0] < 4:
+        raise checkpoint.CheckpointError(f"{where}: pop_size, generations and seed are not counts")
+    state = new_run(config, *counts)
+    checkpoint.restore_algorithm(state.algorithm, c["algorithm"], len(config.names), len(OBJECTIVES),
+                                 len(config.constraints))
+    if not all(isinstance(c[k], list) for k in ("history", "failures", "evaluated")):
+        raise checkpoint.CheckpointError(f"{where}: its history of evaluations is not a tuning run's")
+    numbers = lambda row, keys: all(isinstance(row.get(k), (int, float)) and not isinstance(row.get(k), bool)
+                                    for k in keys)
+    rows_ok = (all(isinstance(r, dict) and numbers(r, ["generation", *config.names, *METRICS]) for r in c["evaluated"])
+               and all(isinstance(r, dict) and numbers(r, ["generation", *config.names])
+                       and isinstance(r.get("reason"), str) for r in c["failures"])
+               and all(isinstance(r, dict) and numbers(r, r.keys()) for r in c["history"]))
+    if not (rows_ok and isinstance(c["elapsed"], (int, float)) and len(c["history"]) == state.algorithm.n_iter - 1):
+        raise checkpoint.CheckpointError(f"{where}: its history of evaluations is not a tuning run's")
+    state.history, state.failures, state.evaluated = c["history"], c["failures"], c["evaluated"]
+    state.elapsed = float(c["elapsed"])
     return state
 
 

@@ -3,12 +3,13 @@ objectives (normalised over the front), or under upper bounds; written as an .ss
 
 from __future__ import annotations
 
-import math
 import shutil
 from pathlib import Path
 
 import numpy as np
 
+from cosim.files import listed, register, replaced
+from cosim.numbers import NumberTextError, parse_number
 from vdsiflc.tuning.outputs import read_pareto
 
 KEYS = {"ts": "t_s", "t_s": "t_s", "itae": "log_ITAE", "q": "q_max", "theta": "theta_max_deg"}
@@ -21,12 +22,11 @@ def parse_pairs(text: str | None, what: str) -> dict[str, float]:
         if not sep or key.strip() not in KEYS:
             raise ValueError(f"--{what} {item!r}: expected NAME=VALUE with NAME one of {', '.join(sorted(KEYS))}")
         try:
-            number = float(value)
-        except ValueError:
-            raise ValueError(f"--{what} {item!r}: {value.strip()!r} is not a number") from None
-        if not math.isfinite(number) or (what == "weights" and number < 0):
-            raise ValueError(f"--{what} {item!r}: " + ("a weight is a finite number >= 0" if what == "weights"
-                                                         else "a bound is a finite number"))
+            number = float(parse_number(value))
+        except NumberTextError as exc:
+            raise ValueError(f"--{what} {item!r}: {exc}") from None
+        if what == "weights" and number < 0:
+            raise ValueError(f"--{what} {item!r}: a weight is a finite number >= 0")
         pairs[KEYS[key.strip()]] = number
     if what == "weights" and pairs and not any(pairs.values()):
         raise ValueError(f"--{what} {text!r}: at least one weight must be positive")
@@ -55,6 +55,11 @@ def pick(run_dir: Path, index: int | None = None, weights: dict | None = None, b
 
 
 def write_pick(run_dir: Path, row: dict, out: Path) -> Path:
+    """The picked solution's .ssv at out; written into the run folder, it joins the files its
+    marker lists (so that the run can still be replaced or resumed)."""
     source = Path(run_dir) / "solutions" / f"solution_{row['#']:02d}.ssv"
-    shutil.copyfile(source, out)
+    if Path(out).resolve().parent == Path(run_dir).resolve() and listed(run_dir):
+        register(run_dir, Path(out).name)
+    with replaced(out) as tmp:
+        shutil.copyfile(source, tmp)
     return out
