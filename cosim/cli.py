@@ -16,7 +16,7 @@ from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation, step_coun
 from cosim.numbers import format_number, option_number
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory
-from cosim.results import load_csv, save_csv
+from cosim.results import csv_size, load_csv, save_csv
 from cosim.signals import Timeline
 from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text
@@ -132,17 +132,16 @@ def run(args: argparse.Namespace) -> Path:
         raise UsageError(f"--stop-time {format_number(stop)} is not after the start time {format_number(start)}")
     options = f"--step {format_number(step)} from {format_number(start)} s to --stop-time {format_number(stop)} s"
     try:
-        step_count(start, stop, step)
+        n_steps = step_count(start, stop, step)
     except ValueError as exc:
         raise UsageError(f"{options}: {exc}") from None
     start_values = _start_values(system, args.start)
     inputs = _inputs(system, args.input_file)
     out = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
     with Simulation(system, step, method=args.method, record=args.record or None) as sim:
-        n_steps = step_count(start, stop, step)
         try:
             require_memory(sim.memory_needed(n_steps), f"a run of {n_steps} steps")
-            require_disk(out.parent, (n_steps + 1) * (len(sim.record) + len(sim.record_inputs) + 1) * 20,
+            require_disk(out.parent, csv_size(n_steps + 1, len(sim.record) + len(sim.record_inputs) + 1),
                          f"the result file of {n_steps + 1} rows")
             progress = Progress(f"{system.name}: {n_steps} steps of {format_number(step)} s")
             result = sim.run(stop, start_time=start, inputs=inputs, start_values=start_values, progress=progress)

@@ -15,6 +15,12 @@ from cosim.files import replaced
 
 
 CHUNK_ROWS = 65_536  # rows formatted at a time: the text of a long run is never held whole
+CSV_BYTES_PER_VALUE = 20  # a double's shortest repr and its comma, typically (for a disk check, not a bound)
+
+
+def csv_size(rows: int, columns: int) -> int:
+    """About how many bytes the CSV of a result of rows x columns (the time column included) takes."""
+    return rows * columns * CSV_BYTES_PER_VALUE
 
 
 def _csv_chunks(result: np.ndarray):

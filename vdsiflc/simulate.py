@@ -18,7 +18,7 @@ from cosim.master import step_count
 from cosim.numbers import format_number
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory
-from cosim.results import save_csv
+from cosim.results import csv_size, save_csv
 
 from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
@@ -140,7 +140,6 @@ def save_mat(result, path: Path) -> Path:
 
 
 WRITER = "vdsiflc simulate"
-CSV_BYTES_PER_VALUE = 20  # a double's shortest repr and its comma, typically (cosim.results)
 
 
 def _check_room(loop: DepthLoop, stop_time: float, n_steps: int, runs: int, formats: tuple[str, ...],
@@ -153,7 +152,7 @@ def _check_room(loop: DepthLoop, stop_time: float, n_steps: int, runs: int, form
     try:
         require_memory((runs + 1) * loop.sim.memory_needed(n_steps),
                        f"{where}: keeping {runs} run{'s' if runs > 1 else ''} of {n_steps} steps")
-        per_run = rows * cols * (CSV_BYTES_PER_VALUE + (8 if "mat" in formats else 0))
+        per_run = csv_size(rows, cols) + (8 * rows * cols if "mat" in formats else 0)
         require_disk(out.parent, runs * per_run, f"{where}: writing the results, {rows} rows a run,")
     except ResourceError as exc:
         raise ResourceError(f"{exc}: use a larger --step or a shorter scenario") from None

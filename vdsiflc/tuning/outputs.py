@@ -81,9 +81,8 @@ def read_pareto(run_dir: Path) -> list[dict]:
 
 def _labels(ax, rows: list[dict], x, y) -> None:
     """Each point's solution number beside it, skipping a label that would overlap one already
-    placed (in the axes' display coordinates): every point stays readable, crowded ones by the
-    nearest label."""
-    ax.figure.canvas.draw()  # the final limits and layout, so that display coordinates hold
+    placed (in the axes' display coordinates, final once the figure is drawn): every point stays
+    readable, crowded ones by the nearest label."""
     placed: list[tuple[float, float]] = []
     for r, xi, yi in sorted(zip(rows, x, y), key=lambda item: item[0]["#"]):
         px, py = ax.transData.transform((xi, yi))
@@ -114,6 +113,7 @@ def _front_figure(rows: list[dict], path: Path) -> None:
     fig.suptitle(f"Pareto front: {len(rows)} solutions (colour: |q|_max; numbers: pareto.csv's #)")
     fig.tight_layout()
     if rows:
+        fig.canvas.draw()  # the final limits and layout, so that display coordinates hold
         for a, x, y in panels:
             _labels(a, rows, x, y)
     fig.savefig(path, dpi=100)
