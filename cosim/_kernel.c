@@ -1,4 +1,4 @@
-/* cosim's stepping kernel: the fixed-step loop of cosim.master.Simulation.run in C.
+/* cosim's stepping kernel: the fixed-step loop of cosim.stepping.Loop in C.
 
    The master plans in Python (order, connections, what is recorded, where inputs change) and
    hands the kernel, per component, the FMU's already loaded FMI functions, its instance, the

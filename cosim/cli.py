@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from cosim.interrupts import interrupt_signal, terminate_as_interrupt
-from cosim.master import GAUSS_SEIDEL, JACOBI, CosimError, Simulation, step_count
+from cosim.algorithm import GAUSS_SEIDEL, JACOBI
+from cosim.errors import CosimError
+from cosim.simulation import Simulation, step_count
 from cosim.numbers import format_number, option_number
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory

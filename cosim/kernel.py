@@ -14,7 +14,8 @@ from functools import lru_cache
 c_u64, c_i64, c_double, c_void_p = ctypes.c_uint64, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
 P_U32, P_I64, P_DOUBLE = ctypes.POINTER(ctypes.c_uint32), ctypes.POINTER(c_i64), ctypes.POINTER(c_double)
 
-OK, SET, STEP, GET, CONNECTION, TERMINATE = range(6)
+OK, SET, STEP, GET, CONNECTION, TERMINATE = range(6)  # _kernel.c's KERNEL_* return codes
+ROLES = {SET: "set", STEP: "step", GET: "get"}  # the FMI call that failed, by its role (cosim.slave)
 
 
 class Component(ctypes.Structure):

@@ -1,10 +1,19 @@
-"""Piecewise-constant signals for system inputs."""
+"""Piecewise-constant signals for system inputs, and when two times are one."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+
+TIME_TOLERANCE = 1e-9  # relative, and at least this many seconds: the FMUs' rule too (fmu_src/fmi/wrapper_core.c)
+
+
+def time_tolerance(t):
+    """How far apart two times near t may be and still be one time (a breakpoint on a
+    communication point that the master reached by adding up steps)."""
+    return TIME_TOLERANCE * np.maximum(1.0, np.abs(t))
 
 
 @dataclass(frozen=True)
@@ -35,7 +44,8 @@ class Timeline:
         return cls(tuple(map(float, times)), tuple(map(float, values)))
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        """The values at the times t. A change at time tau is seen at every t >= tau (with a
-        tolerance of 1e-9 s, so that a change on a communication point is taken there)."""
-        idx = np.searchsorted(np.asarray(self.times), np.asarray(t) + 1e-9, side="right") - 1
+        """The values at the times t. A change at time tau is seen at every t >= tau (within
+        time_tolerance, so that a change on a communication point is taken there)."""
+        t = np.asarray(t)
+        idx = np.searchsorted(np.asarray(self.times), t + time_tolerance(t), side="right") - 1
         return np.asarray(self.values)[np.clip(idx, 0, None)]

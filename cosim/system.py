@@ -165,7 +165,7 @@ class System:
     components: dict[str, Component] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
     inputs: dict[str, list[Port]] = field(default_factory=dict)  # system input -> the ports it feeds
-    order: list[str] | None = None  # Gauss-Seidel order; None: derived (see cosim.master)
+    order: list[str] | None = None  # Gauss-Seidel order; None: derived (cosim.algorithm.derive_order)
     experiment: Experiment = field(default_factory=Experiment)
     # what must live as long as the system: the folder an .ssp archive was unpacked into
     resources: object = field(default=None, repr=False, compare=False)

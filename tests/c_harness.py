@@ -8,7 +8,7 @@ from pathlib import Path
 
 from fmpy import extract
 
-from vdsiflc.builder import fmi_headers_dir
+from vdsiflc.fmu.builder import fmi_headers_dir
 
 C_DIR = Path(__file__).parent / "c"
 

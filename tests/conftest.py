@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from vdsiflc.builder import build_all
+from vdsiflc.fmus import build_all
 
 
 @pytest.fixture(scope="session")

@@ -15,10 +15,11 @@ from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
 from fmu_driver import run_controller, run_plant, run_mission
-from vdsiflc import c_interface
-from vdsiflc.builder import build_fmu, win64_compiler
+from vdsiflc.fmu import c_interface
+from vdsiflc.fmu.versions import FMI2
+from vdsiflc.fmu.builder import build_fmu, win64_compiler
 from vdsiflc.declarations import ALL, CONTROLLER
-from vdsiflc.fmu_declaration import Variable
+from vdsiflc.fmu.declaration import Variable
 
 
 def test_fmpy_validator_finds_no_problem(fmus):
@@ -92,8 +93,8 @@ def test_guid_is_a_hash_of_the_interface():
 def test_c_interface_agrees_with_the_model_description(fmus, ident):
     decl = ALL[ident]
     md = read_model_description(str(fmus[ident]))
-    header = c_interface.header(decl)
-    source = c_interface.source(decl)
+    header = c_interface.header(decl, FMI2)
+    source = c_interface.source(decl, FMI2)
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
     for v in md.modelVariables:
         assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from cosim.cli import main
-from cosim.master import simulate
+from cosim.simulation import simulate
 from cosim.results import load_csv
 from cosim.signals import Timeline
 from cosim.ssp import read_ssd, read_ssp, write_ssd, write_ssp

@@ -15,7 +15,8 @@ from fmpy import extract, read_model_description
 
 from c_harness import C_DIR, fmi2_0_0_headers
 from vdsiflc import __version__
-from vdsiflc.builder import CFLAGS, WIN64_CC, build_all, compile_binary, fmi_headers_dir, win64_compiler
+from vdsiflc.fmu.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
+from vdsiflc.fmus import build_all
 
 MODELS = ["vdsiflc_controller", "vdsiflc_plant"]
 HAVE_WINE = shutil.which("wine") is not None
@@ -88,7 +89,7 @@ def test_win64_binary_exports_the_fmi_functions_and_needs_only_windows(tmp_path,
 
 @needs_mingw
 def test_win64_build_is_reproducible(tmp_path):
-    from vdsiflc.builder import build_fmu
+    from vdsiflc.fmu.builder import build_fmu
     from vdsiflc.declarations import PLANT
 
     a = build_fmu(PLANT, tmp_path / "a")

@@ -23,8 +23,9 @@ from cosim.files import MARKER
 from cosim.results import load_csv
 from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
-from vdsiflc.cross_check import read_case, validate
-from vdsiflc.export import SSP_NAME, export
+from vdsiflc.fmu.cross_check import read_case, validate
+from vdsiflc.commands.export import export
+from vdsiflc.handoff import SSP_NAME
 
 SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
 

@@ -1,4 +1,4 @@
-"""vdsiflc.fidelity's verdicts on hand-made numbers (their rules, stated in the reproduce report),
+"""vdsiflc.analysis.findings' verdicts on hand-made numbers (their rules, stated in the reproduce report),
 its root finder on a function with a known root, and one hypothesis of (a) re-run through
 DepthLoop from the gain it reports."""
 
@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from vdsiflc.fidelity import (Finding, Hypothesis, Number, matched_gain, number_verdict, hypothesis_verdict,
-                              siflc_a_gain, siflc_a_candidate, unexplained)
+from vdsiflc.analysis.findings import Finding, Hypothesis, Number, hypothesis_verdict, number_verdict, unexplained
+from vdsiflc.baselines import matched_gain, siflc_a_candidate, siflc_a_gain
 
 ABOUT = 0.15
 Q = Number("q", -1.4)

@@ -12,7 +12,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmu_driver import refused
-from vdsiflc.builder import build_all
+from vdsiflc.fmus import build_all
 
 
 class Slave3:

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 from cosim import kernel
-from cosim.master import CosimError, Simulation
+from cosim.errors import CosimError
+from cosim.simulation import Simulation
 from cosim.signals import Timeline
 from cosim.system import System
-from vdsiflc.builder import build_all
+from vdsiflc.fmus import build_all
 from vdsiflc.depth_loop import RECORD, default_parameters, depth_loop_system, scenario_start_values
 from vdsiflc.scenario import load_scenario
 
@@ -98,7 +99,8 @@ def failures(make_system, step, stop, patch=None, **run):
 
 def assert_same_error(errors, component, function):
     a, b = errors["python"], errors["native"]
-    assert (b.component, b.function, b.time, b.log, str(b)) == (a.component, a.function, a.time, a.log, str(a))
+    fields = lambda e: (e.kind, e.component, e.function, e.variable, e.time, e.log, str(e))
+    assert fields(b) == fields(a)
     assert (a.component, a.function) == (component, function)
     return a
 
@@ -123,7 +125,7 @@ def test_a_non_finite_value_crossing_a_connection_is_the_same_error(fmus):
         return s
 
     e = assert_same_error(failures(system, 0.01, 60.0, inputs={"z_ref": 20.0, "strong": 0.0}),
-                          "controller", "connection")
+                          "controller", None)
     assert "arrives at controller.z" in str(e) and 5.0 < e.time < 60.0
 
 
@@ -137,14 +139,14 @@ def test_a_failing_get_is_the_same_error(fmus):
     """The plant's fmi2GetReal refuses a value reference it does not have: patched into the
     step loop's plan (both loops take it from there) after initialisation read the outputs."""
     def patch(sim):
-        original = sim._step_specs
+        original = sim.plan.step_specs
 
-        def specs(bufs):
-            out = original(bufs)
-            plant = next(sp for sp in out if sp.inst.name == "plant")
+        def specs(*args):
+            out = original(*args)
+            plant = next(sp for sp in out if sp.slave.name == "plant")
             plant.out_vr[0] = 999999
             return out
-        sim._step_specs = specs
+        sim.plan.step_specs = specs
 
     e = assert_same_error(failures(lambda: fed_loop(fmus), 0.01, 1.0, patch=patch,
                                    inputs={"z_ref": 20.0, "strong": 0.0}), "plant", "fmi2GetReal")

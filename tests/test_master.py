@@ -8,7 +8,9 @@ import pytest
 from fmpy.fmi2 import FMU2Slave
 from fmpy import extract, read_model_description
 
-from cosim.master import CosimError, Simulation, derive_order, simulate
+from cosim.algorithm import derive_order
+from cosim.errors import CosimError, Errc
+from cosim.simulation import Simulation, simulate
 from cosim.signals import Timeline
 from cosim.ssp import read_ssd, read_ssv, write_ssv
 from cosim.system import System, SystemDescriptionError
@@ -199,8 +201,10 @@ def test_non_finite_values_crossing_a_connection_stop_the_run(fmus):
     s.components["plant"].start_values["x0[4]"] = 1.0
     with pytest.raises(CosimError) as info:
         simulate(s, 60.0, 0.01, inputs={"z_ref": 20.0, "strong": 0.0})
-    assert info.value.function == "connection" and info.value.component == "controller"
-    assert "arrives at controller.z" in str(info.value) and 5.0 < info.value.time < 60.0
+    e = info.value  # no FMI function failed: the kind says what happened, the variable where
+    assert e.kind is Errc.NONFINITE and e.function is None
+    assert (e.component, e.variable) == ("controller", "controller.z")
+    assert "arrives at controller.z" in str(e) and 5.0 < e.time < 60.0
 
 
 def test_inconsistent_systems_are_reported_before_anything_runs(fmus):
@@ -247,7 +251,7 @@ def test_instances_are_freed_after_an_error(fmus):
     with pytest.raises(CosimError):
         with sim:
             sim.run(400.0, inputs={"z_ref": 20.0, "strong": 0.0})
-    assert sim._instances == {}
+    assert sim._slaves == {}
 
 
 OMS_STYLE = """<?xml version="1.0"?>

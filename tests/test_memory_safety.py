@@ -11,7 +11,7 @@ import pytest
 
 
 from c_harness import compile_with_fmu, fmu_sources as extract_sources
-from vdsiflc.builder import build_all
+from vdsiflc.fmus import build_all
 
 pytestmark = pytest.mark.slow  # the whole module: reproduce --quick / valgrind and sanitizers
 

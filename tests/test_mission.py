@@ -122,7 +122,7 @@ def test_scenarios_beyond_the_capacity_or_with_overlapping_windows_are_refused()
 def test_the_loop_with_the_mission_fmu_equals_the_loop_fed_by_the_master(fmus, scenario, method):
     """What moved the mission into an FMU must not move a result: DepthLoop (three FMUs)
     against controller and plant with the same signals given by the master as system inputs."""
-    from cosim.master import simulate
+    from cosim.simulation import simulate
     from cosim.system import System
     from vdsiflc.depth_loop import DepthLoop, default_parameters, qualified
 

@@ -11,7 +11,7 @@ from fmpy import read_model_description
 from vdsiflc.depth_loop import DepthLoop, default_parameters, parameter_values
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import load_scenario
-from vdsiflc.simulate import baseline_of
+from vdsiflc.baselines import baseline_of
 
 TUNED = ("k", "b", "a1", "a2", "alpha3", "T_PWM", "D_PWM")
 

@@ -47,3 +47,14 @@ def test_the_wheel_runs_simulate_from_another_folder(tmp_path):
     subprocess.run([sys.executable, "-m", "vdsiflc.cli", "simulate", "--scenario", "tuning", "--no-baseline",
                     "--out", str(checkout)], check=True, capture_output=True)
     assert (elsewhere / "out" / "results.csv").read_bytes() == (checkout / "results.csv").read_bytes()
+
+
+def test_every_package_is_in_the_wheel():
+    """pyproject.toml lists its packages by name: a new package missing there is missing from a
+    non-editable install (the slow test above would find out; this one says which, at once)."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for top in ("cosim", "vdsiflc")
+             for p in (ROOT / top).rglob("__init__.py") if "__pycache__" not in p.parts}
+    assert found <= listed, sorted(found - listed)

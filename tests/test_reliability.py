@@ -61,7 +61,7 @@ def ssp(tmp_path_factory) -> Path:
     """The depth loop as an .ssp of the tuning scenario (what `vdsiflc export` ships)."""
     from cosim.ssp import write_ssp
     from vdsiflc.depth_loop import default_parameters
-    from vdsiflc.export import handoff_system
+    from vdsiflc.handoff import handoff_system
     from vdsiflc.scenario import load_scenario
 
     path = tmp_path_factory.mktemp("ssp") / "loop.ssp"
@@ -91,7 +91,7 @@ def test_1_export_never_deletes_a_folder_that_merely_holds_a_sha256sums(tmp_path
 
 
 def test_1_files_a_user_added_to_an_earlier_export_are_kept(tmp_path):
-    from vdsiflc.export import export
+    from vdsiflc.commands.export import export
 
     d = tmp_path / "export"
     export(d, "tuning")
@@ -304,7 +304,7 @@ def test_4_a_rerun_replaces_the_whole_folder(tmp_path, short):
 
 
 def test_4_an_interrupt_while_writing_leaves_the_earlier_run_whole(tmp_path, short, monkeypatch):
-    from vdsiflc import simulate as module
+    from vdsiflc.commands import simulate as module
 
     d = tmp_path / "D"
     module.simulate(str(short), [], [], 0.01, d)
@@ -378,7 +378,7 @@ def test_5_an_empty_input_file_is_named(tmp_path, ssp, text, words):
 
 
 def test_6_workers_are_capped_at_the_cores(tmp_path):
-    from vdsiflc.tuning.command import cores
+    from vdsiflc.tuning.backends import cores
 
     done = vdsiflc("tune", "--workers", "1000", "--pop", "4", "--gens", "1", "--out", tmp_path / "run")
     assert done.returncode == 0, done.stderr
@@ -615,7 +615,7 @@ def test_9_summaries_hold_no_rounding_artefacts(tmp_path, short):
 
 def test_9_hashes_of_identical_exports_are_stable(tmp_path):
     """What the export's README promises: the same inputs give the same bytes (also its marker)."""
-    from vdsiflc.export import export
+    from vdsiflc.commands.export import export
 
     a, b = tmp_path / "a", tmp_path / "b"
     export(a, "tuning")

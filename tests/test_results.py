@@ -10,7 +10,7 @@ from fmpy.util import write_csv
 
 from cosim.results import csv_bytes, load_csv, save_csv
 from vdsiflc.plots import envelope
-from vdsiflc.simulate import save_mat
+from vdsiflc.formats import save_mat
 
 
 def awkward(n: int = 5000) -> np.ndarray:

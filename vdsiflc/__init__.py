@@ -1,15 +1,15 @@
 """vdsiflc: the VD-SIFLC UUV depth controller as FMI co-simulation FMUs (README, docs/).
 
-    with vdsiflc.DepthLoop() as loop:                         # the three FMUs under cosim
+    fmus = vdsiflc.build_all()                                # the three FMUs (only what changed)
+    with vdsiflc.DepthLoop() as loop:                         # under cosim
         result = loop.run(vdsiflc.load_scenario("tuning"), {"k": 2.0})
 """
 
-__version__ = "0.1.0"
-
-from vdsiflc.builder import build_all  # noqa: E402 (the submodules read __version__)
-from vdsiflc.depth_loop import DepthLoop, default_parameters  # noqa: E402
-from vdsiflc.metrics import mission_metrics  # noqa: E402
-from vdsiflc.scenario import Scenario, load_scenario  # noqa: E402
+from vdsiflc._version import __version__
+from vdsiflc.depth_loop import DepthLoop, default_parameters
+from vdsiflc.fmus import build_all
+from vdsiflc.metrics import mission_metrics
+from vdsiflc.scenario import Scenario, load_scenario
 
 __all__ = ["DepthLoop", "Scenario", "__version__", "build_all", "default_parameters", "load_scenario",
            "mission_metrics"]

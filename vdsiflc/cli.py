@@ -9,12 +9,14 @@ from pathlib import Path
 
 from cosim.cli import error_text
 from cosim.interrupts import interrupt_signal, terminate_as_interrupt
-from cosim.master import CosimError
+from cosim.errors import CosimError
 from cosim.numbers import option_number
-from vdsiflc import __version__
-from vdsiflc.builder import DEFAULT_OUT, WIN64_CC, BuildError, build_all, fmu_platforms, win64_compiler
-from vdsiflc.fmu_declaration import FMI_VERSIONS
+from vdsiflc._version import __version__
+from vdsiflc.fmu.builder import WIN64_CC, BuildError, fmu_platforms, win64_compiler
+from vdsiflc.fmus import DEFAULT_OUT, build_all
+from vdsiflc.fmu.versions import FMI_VERSIONS
 from vdsiflc.paths import OUTPUT_ROOT
+from vdsiflc.tuning.config import DEFAULT_CONFIG, DEFAULT_GENS, DEFAULT_POP, DEFAULT_SEED
 
 
 integer = option_number("Integer")
@@ -38,7 +40,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from vdsiflc.simulate import simulate
+    from vdsiflc.commands.simulate import simulate
 
     simulate(args.scenario, args.params, args.set, args.step, Path(args.out), baseline=not args.no_baseline,
              fmi_version=args.fmi, formats=("csv", "mat") if args.format == "mat" else ("csv",))
@@ -46,7 +48,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from vdsiflc.export import export
+    from vdsiflc.commands.export import export
 
     out = Path(args.out)
     files = export(out, args.scenario, args.params, progress=lambda line: print(line, file=sys.stderr, flush=True))
@@ -55,20 +57,21 @@ def _cmd_export(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from vdsiflc.tuning.command import tune
+    from vdsiflc.commands.tune import tune
 
     if args.resume:
         fixed = [f"--{name}" for name in ("config", "pop", "gens", "seed") if getattr(args, name) is not None]
         if fixed:
             raise ValueError(f"{', '.join(fixed)}: a resumed run keeps the settings it was started with")
     default = lambda value, fallback: fallback if value is None else value
-    tune(default(args.config, "paper"), default(args.pop, 100), default(args.gens, 100), default(args.seed, 1),
+    tune(default(args.config, DEFAULT_CONFIG), default(args.pop, DEFAULT_POP), default(args.gens, DEFAULT_GENS),
+         default(args.seed, DEFAULT_SEED),
          args.workers, args.dask, Path(args.out), Path(args.resume) if args.resume else None, force=args.force)
     return 0
 
 
 def _cmd_pick(args: argparse.Namespace) -> int:
-    from vdsiflc.tuning.pick import parse_pairs, pick, write_pick
+    from vdsiflc.commands.pick import parse_pairs, pick, write_pick
 
     row = pick(Path(args.run_dir), args.index, parse_pairs(args.weights, "weights") or None,
                parse_pairs(",".join(args.max), "max"))
@@ -80,7 +83,7 @@ def _cmd_pick(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from vdsiflc.reproduce import reproduce
+    from vdsiflc.commands.reproduce import reproduce
 
     reproduce(Path(args.out), quick=args.quick, tune_dir=Path(args.tune_dir) if args.tune_dir else None,
               progress=lambda line: print(line, file=sys.stderr, flush=True))
@@ -110,16 +113,15 @@ def _show_library_messages() -> None:
         logger.setLevel(logging.INFO)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
-    parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
-    sub = parser.add_subparsers(dest="command", required=True)
+def _build_parser(sub) -> None:
     p = sub.add_parser("build", help="build the FMI 2.0 and FMI 3.0 FMUs (only what changed), validate them, "
                        "print their paths")
     p.add_argument("--out", default=str(DEFAULT_OUT), help=f"output folder (default: {DEFAULT_OUT})")
     p.add_argument("--force", action="store_true", help="rebuild even if nothing changed")
     p.set_defaults(func=_cmd_build)
+
+
+def _simulate_parser(sub) -> None:
     p = sub.add_parser("simulate", help="run a mission (default: the paper's) and compare with SIFLC-B")
     p.add_argument("--scenario", default="paper_mission", help="scenario name in models/scenarios/ or a .toml file")
     p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
@@ -136,6 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--format", choices=("csv", "mat"), default="csv",
                    help="mat: also write the results as MATLAB .mat files (results.mat, results_siflc_b.mat)")
     p.set_defaults(func=_cmd_simulate)
+
+
+def _export_parser(sub) -> None:
     p = sub.add_parser("export", help="write the supplier handoff: the FMUs, uuv_depth_loop.ssp, cross-check "
                        "results, SHA256SUMS and a README")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "export"), help="output folder (default: build/export; "
@@ -144,11 +149,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--params", action="extend", nargs="+", default=[], metavar="FILE.ssv",
                    help="controller parameter set(s) over Pareto solution 1, applied in order")
     p.set_defaults(func=_cmd_export)
+
+
+def _tune_parser(sub) -> None:
     p = sub.add_parser("tune", help="NSGA-II tuning of the controller's parameters (a Pareto set)")
-    p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file (default: paper)")
-    p.add_argument("--pop", type=integer, help="population size (default 100)")
-    p.add_argument("--gens", type=integer, help="generations (default 100)")
-    p.add_argument("--seed", type=integer, help="random seed of NSGA-II, 0 to 2^32 - 1 (default 1)")
+    p.add_argument("--config", help="tuning configuration: a name in models/tuning/ or a .toml file "
+                   f"(default: {DEFAULT_CONFIG})")
+    p.add_argument("--pop", type=integer, help=f"population size (default {DEFAULT_POP})")
+    p.add_argument("--gens", type=integer, help=f"generations (default {DEFAULT_GENS})")
+    p.add_argument("--seed", type=integer, help=f"random seed of NSGA-II, 0 to 2^32 - 1 (default {DEFAULT_SEED})")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--workers", type=integer, default=None,
                        help="local worker processes (default and at most: the machine's cores)")
@@ -157,6 +166,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--resume", metavar="DIR", help="resume the run in DIR from its last checkpoint")
     p.add_argument("--force", action="store_true", help="replace an earlier run in --out")
     p.set_defaults(func=_cmd_tune)
+
+
+def _pick_parser(sub) -> None:
     p = sub.add_parser("pick", help="choose a solution from a tuning run's Pareto set; writes its .ssv")
     p.add_argument("run_dir")
     choice = p.add_mutually_exclusive_group(required=True)
@@ -165,12 +177,32 @@ def main(argv: list[str] | None = None) -> int:
     choice.add_argument("--max", action="append", default=[], help="upper bounds, e.g. q=0.8 (repeatable)")
     p.add_argument("--out", help="where to write the .ssv (default RUN_DIR/picked.ssv)")
     p.set_defaults(func=_cmd_pick)
+
+
+def _reproduce_parser(sub) -> None:
     p = sub.add_parser("reproduce", help="the paper's figures and tables from the FMUs, next to the published numbers")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "reproduce"), help="report folder")
     p.add_argument("--quick", action="store_true", help="a reduced NSGA-II run (under two minutes in all)")
     p.add_argument("--tune-dir", help="take Table 5 from this vdsiflc tune run instead of running NSGA-II")
     p.set_defaults(func=_cmd_reproduce)
-    args = parser.parse_args(argv)
+
+
+def parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _build_parser(sub)
+    _simulate_parser(sub)
+    _export_parser(sub)
+    _tune_parser(sub)
+    _pick_parser(sub)
+    _reproduce_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     _show_library_messages()
     import matplotlib
 

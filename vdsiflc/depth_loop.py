@@ -13,10 +13,11 @@ from __future__ import annotations
 import difflib
 from pathlib import Path
 
-from cosim.master import GAUSS_SEIDEL, NATIVE, Simulation
+from cosim.algorithm import GAUSS_SEIDEL
+from cosim.simulation import NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
 from cosim.system import Component, System, SystemDescriptionError, checked_value, value_from_text
-from vdsiflc.builder import DEFAULT_OUT, build_all, fmu_path
+from vdsiflc.fmus import DEFAULT_OUT, fmu_path
 from vdsiflc.declarations import CONTROLLER, MISSION, PLANT
 from vdsiflc.paper import pareto_solution
 from vdsiflc.paths import MODELS
@@ -33,17 +34,19 @@ FmiVersions = int | dict[str, int]  # one FMI version for every FMU, or {"contro
 
 def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2) -> System:
     """The system of models/uuv_depth_loop.ssd with each component's FMU in the FMI version
-    asked for (built if needed)."""
+    asked for, as built in fmu_dir (vdsiflc.fmus.build_all builds them; the commands do)."""
     system = read_ssd(SSD, fmu_dir=fmu_dir)
     versions = fmi_version if isinstance(fmi_version, dict) else dict.fromkeys(system.components, fmi_version)
     unknown = sorted(set(versions) - set(system.components))
     if unknown:
         raise ValueError(f"fmi_version names {unknown}, but the depth loop's components are "
                          f"{sorted(system.components)}")
-    for version in sorted(set(versions.values())):  # only the versions asked for
-        build_all(fmu_dir, fmi_version=version)
     for name, comp in list(system.components.items()):
-        fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, versions.get(name, 2))
+        version = versions.get(name, 2)
+        fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, version)
+        if not fmu.is_file():
+            raise FileNotFoundError(f"{fmu} is not built: vdsiflc build (or vdsiflc.build_all(fmi_version={version})) "
+                                    "builds the FMUs")
         system.components[name] = Component(name, fmu, comp.start_values)
     system.order = ["controller", "plant", "mission"]  # the file's order (docs/fmus.md, Timing)
     return system

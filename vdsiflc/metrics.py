@@ -23,22 +23,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.signals import TIME_TOLERANCE, time_tolerance
+
+TIME_DIGITS = round(-math.log10(TIME_TOLERANCE))  # a duration is rounded to the time tolerance
+
 
 def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> np.ndarray:
-    eps = 1e-9
-    return (t >= a - eps) & ((t <= b + eps) if closed_end else (t < b - eps))
+    """The samples of [a, b) (or [a, b]), bounds within cosim's time tolerance included."""
+    ta, tb = time_tolerance(a), time_tolerance(b)
+    return (t >= a - ta) & ((t <= b + tb) if closed_end else (t < b - tb))
 
 
 def settling_time(t, e, t_step: float, t_end: float, step_height: float, band: float = 0.02) -> float:
-    """Time from t_step until |e| enters the band for good, within [t_step, t_end); to 1e-9 s
-    (the times of two grid points differ by a whole number of steps, not by 29.900000000000034)."""
+    """Time from t_step until |e| enters the band for good, within [t_step, t_end); to the time
+    tolerance (the times of two grid points differ by a whole number of steps, not by
+    29.900000000000034)."""
     m = _window(t, t_step, t_end)
     tt, ee = t[m], np.abs(e[m])
     outside = np.flatnonzero(ee > band * abs(step_height))
     if outside.size == 0:
         return 0.0
     last = outside[-1]
-    return math.inf if last + 1 >= tt.size else round(float(tt[last + 1] - t_step), 9)
+    return math.inf if last + 1 >= tt.size else round(float(tt[last + 1] - t_step), TIME_DIGITS)
 
 
 def itae(t, e, t0: float = 0.0, t1: float | None = None) -> float:

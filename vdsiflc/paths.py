@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from vdsiflc import __version__
+from vdsiflc._version import __version__
 
 _ROOT = Path(__file__).resolve().parent.parent
 SOURCE_CHECKOUT = (_ROOT / "pyproject.toml").is_file() and (_ROOT / "models").is_dir() and \

@@ -1,4 +1,6 @@
-"""Figures of depth-loop runs (matplotlib, written as PNG)."""
+"""The project's figures (matplotlib, written as PNG): depth-loop runs (the mission layout of the
+paper's Figure 12, comparisons of runs, the waves) and tuning runs (the Pareto front, the
+hypervolume over the generations)."""
 
 from __future__ import annotations
 
@@ -8,6 +10,7 @@ import matplotlib.pyplot as plt  # the backend is the caller's choice (the CLI p
 import numpy as np
 
 from cosim.files import replaced
+from vdsiflc.metrics import gate_windows
 
 
 DISPLAY_BUCKETS = 2000  # per line: more than the figure's 1,210 pixel columns
@@ -44,7 +47,7 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
         axes[3].plot(*envelope(t, r["plant.q"]), lw=0.8, label=label)
         axes[4].plot(*envelope(t, r["controller.alpha"]), lw=0.8, label=label)
         axes[5].plot(*envelope(t, r["controller.scale"]), lw=0.8, label=label)
-    for a, b in _windows(first):
+    for a, b in gate_windows(first) if "mission.strong" in first.dtype.names else []:
         for ax in axes:
             ax.axvspan(a, b, color="tab:red", alpha=0.08, lw=0)
     labels = ["depth z [m]", "heave w [m/s]", "pitch theta [deg]", "pitch rate q [rad/s]", "order alpha",
@@ -64,12 +67,92 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
     return Path(path)
 
 
-def _windows(r: np.ndarray) -> list[tuple[float, float]]:
-    if "mission.strong" not in r.dtype.names:
-        return []
-    on = r["mission.strong"] > 0
-    edges = np.flatnonzero(np.diff(on.astype(int)))
-    t = r["time"]
-    starts = [t[i + 1] for i in edges if not on[i]]
-    ends = [t[i + 1] for i in edges if on[i]]
-    return list(zip(starts, ends + [t[-1]] * (len(starts) - len(ends))))
+def comparison_figure(runs: dict, columns: list[tuple[str, str, float]], path: Path, title: str) -> Path:
+    """One panel per (column, label, t_max); one line per run."""
+    fig, axes = plt.subplots(len(columns), 1, figsize=(9, 3.2 * len(columns)))
+    for ax, (col, label, t_max) in zip(np.atleast_1d(axes), columns):
+        for name, r in runs.items():
+            m = r["time"] <= t_max
+            ax.plot(r["time"][m], r[col][m], lw=1, label=name)
+        ax.set_ylabel(label)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    if columns[0][0] == "plant.z":
+        axes[0].invert_yaxis()
+    axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def wave_figure(r, path: Path) -> Path:
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    axes[0].plot(r["time"], r["plant.d_wave"], lw=0.6)
+    axes[0].set_ylabel("conventional wave [m/s]")
+    axes[1].plot(r["time"], r["mission.strong"] * r["plant.d_strong"], lw=0.6, color="tab:red")
+    axes[1].set_ylabel("internal wave (gated) [m/s]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].set_title("Figure 11: the disturbances on dz/dt over the mission")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _labels(ax, rows: list[dict], x, y) -> None:
+    """Each point's solution number beside it, skipping a label that would overlap one already
+    placed (in the axes' display coordinates, final once the figure is drawn): every point stays
+    readable, crowded ones by the nearest label."""
+    placed: list[tuple[float, float]] = []
+    for r, xi, yi in sorted(zip(rows, x, y), key=lambda item: item[0]["#"]):
+        px, py = ax.transData.transform((xi, yi))
+        if all(abs(px - qx) > 14 or abs(py - qy) > 9 for qx, qy in placed):
+            ax.annotate(str(r["#"]), (xi, yi), xytext=(3, 3), textcoords="offset points", fontsize=7, alpha=0.8)
+            placed.append((px, py))
+
+
+def front_figure(rows: list[dict], path: Path) -> None:
+    fig = plt.figure(figsize=(11, 9))
+    if rows:
+        ts, li, q = (np.array([r[k] for r in rows]) for k in ("t_s", "log_ITAE", "q_max"))
+        ax = fig.add_subplot(2, 2, 1, projection="3d")
+        points = ax.scatter(ts, li, q, c=q, cmap="viridis")
+        fig.colorbar(points, ax=ax, shrink=0.6, pad=0.2, label="|q|_max [rad/s]")
+        ax.set_xlabel("t_s [s]")
+        ax.set_ylabel("ln ITAE")
+        ax.set_zlabel("|q|_max [rad/s]")
+        panels = []
+        for k, (x, y, xl, yl) in enumerate([(ts, li, "t_s [s]", "ln ITAE"), (ts, q, "t_s [s]", "|q|_max [rad/s]"),
+                                            (li, q, "ln ITAE", "|q|_max [rad/s]")], start=2):
+            a = fig.add_subplot(2, 2, k)
+            a.scatter(x, y, s=14, c=q, cmap="viridis")
+            a.set_xlabel(xl)
+            a.set_ylabel(yl)
+            a.grid(alpha=0.3)
+            panels.append((a, x, y))
+    fig.suptitle(f"Pareto front: {len(rows)} solutions (colour: |q|_max; numbers: pareto.csv's #)")
+    fig.tight_layout()
+    if rows:
+        fig.canvas.draw()  # the final limits and layout, so that display coordinates hold
+        for a, x, y in panels:
+            _labels(a, rows, x, y)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def hypervolume_figure(history: list[dict], path: Path) -> None:
+    from matplotlib.ticker import MaxNLocator
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot([h["generation"] for h in history], [h["hypervolume"] for h in history], marker=".")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # generations are whole numbers
+    ax.set_xlabel("generation")
+    ax.set_ylabel("hypervolume")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

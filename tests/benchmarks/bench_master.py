@@ -27,9 +27,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.ssp import write_ssp
-from vdsiflc.builder import fmi_headers_dir
+from vdsiflc.fmu.builder import fmi_headers_dir
 from vdsiflc.depth_loop import DepthLoop, default_parameters
-from vdsiflc.export import handoff_system
+from vdsiflc.handoff import handoff_system
 from vdsiflc.scenario import load_scenario
 
 RECORD = ["plant.z", "plant.w", "plant.q", "plant.theta", "plant.d", "controller.u", "controller.alpha",

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from vdsiflc.builder import build_all
+from vdsiflc.fmus import build_all
 from vdsiflc.tuning.backends import PoolBackend, SerialBackend
 from vdsiflc.tuning.config import load_config
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from cosim.master import simulate
+from cosim.simulation import simulate
 from cosim.ssp import read_ssp, read_ssv
 
 SIGNALS = ["plant.z", "plant.q", "controller.u", "mission.z_ref"]

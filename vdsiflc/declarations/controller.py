@@ -8,7 +8,7 @@ Table 4 and belongs to the tuner).
 
 import re
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Rule, Variable, log_categories
+from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
 from vdsiflc.paper import pareto_solution
 
 P1 = pareto_solution(1)

@@ -6,7 +6,7 @@ system: a master needs only a stop time and a step (docs/fmus.md, "Mission sourc
 scenario (models/scenarios/) sets the breakpoints; the defaults are the paper mission.
 """
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Rule, Variable, log_categories
+from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
 
 CAPACITY = 16  # breakpoints per signal: ref_time/ref_depth and window_start/window_end
 PAPER_REFERENCE = ((0.0, 20.0), (360.0, 40.0), (720.0, 20.0), (1080.0, 40.0))

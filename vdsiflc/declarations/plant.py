@@ -6,7 +6,7 @@ parameter set. The internal-wave gate `strong` is an input: the mission timeline
 the scenario that drives the master, not to the FMU.
 """
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu.declaration import ModelDeclaration, Variable, log_categories
 
 A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
           (3.2219, -3.1309, -44.6794, 0.0),

@@ -20,7 +20,7 @@ import signal
 import tempfile
 from pathlib import Path
 
-from vdsiflc.builder import DEFAULT_OUT
+from vdsiflc.fmus import DEFAULT_OUT
 from vdsiflc.tuning.config import TuningConfig
 from vdsiflc.tuning.evaluator import CandidateEvaluator, Evaluation
 
@@ -214,3 +214,33 @@ class DaskBackend:
         for name in ("asyncio", "distributed"):
             logging.getLogger(name).setLevel(logging.CRITICAL)
         self.close()
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def worker_count(workers: int | None) -> int | None:
+    """--workers checked: at least 1; more than the machine's cores is capped to them, with a notice
+    (processes beyond the cores only add start-up time and memory)."""
+    if workers is None:
+        return None
+    if workers < 1:
+        raise ValueError(f"--workers {workers}: at least one worker is needed")
+    if workers > cores():
+        log.warning("note: --workers %d: this machine has %d cores; using %d", workers, cores(), cores())
+        return cores()
+    return workers
+
+
+def make_backend(config, workers: int | None, dask: str | None, fmu_dir: Path, tmp_root: str | None = None):
+    workers = worker_count(workers)
+    if dask:
+        return DaskBackend(config, dask, workers, fmu_dir, tmp_root)
+    if workers == 1:
+        return SerialBackend(config, fmu_dir)
+    return PoolBackend(config, workers, fmu_dir, tmp_root)

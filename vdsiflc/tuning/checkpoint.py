@@ -42,7 +42,7 @@ def library_versions() -> dict[str, str]:
     """What a resumed run's behaviour depends on: pymoo's algorithm, numpy's generator, vdsiflc."""
     import pymoo
 
-    from vdsiflc import __version__
+    from vdsiflc._version import __version__
 
     return {"vdsiflc": __version__, "numpy": np.__version__, "pymoo": pymoo.__version__}
 

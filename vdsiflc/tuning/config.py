@@ -9,14 +9,13 @@ from pathlib import Path
 
 from cosim.system import SystemDescriptionError, checked_value
 from vdsiflc.declarations import CONTROLLER
+from vdsiflc.objectives import METRIC_KEYS, PENALTIES
 from vdsiflc.paths import MODELS
 from vdsiflc.toml_input import check_keys, check_tables, read_toml
 
 TUNING = MODELS / "tuning"
-OBJECTIVES = ("settling_time", "itae", "q_max")  # all minimised (docs/models.md 4)
-METRICS = (*OBJECTIVES, "theta_max_deg")
-# what a failed or diverged candidate scores, per objective and per violated constraint (defaults)
-PENALTIES = {"settling_time": 240.0, "itae": 1e7, "q_max": 10.0, "constraint": 1e3}
+# NSGA-II's defaults (the paper's 100 x 100), for `vdsiflc tune` and `vdsiflc reproduce`
+DEFAULT_CONFIG, DEFAULT_POP, DEFAULT_GENS, DEFAULT_SEED = "paper", 100, 100, 1
 
 
 @dataclass(frozen=True)
@@ -55,8 +54,8 @@ class TuningConfig:
             except SystemDescriptionError as exc:
                 problems.extend(exc.problems)
         for name in self.constraints:
-            if name not in METRICS:
-                problems.append(f"constraint {name}: not one of {', '.join(METRICS)}")
+            if name not in METRIC_KEYS:
+                problems.append(f"constraint {name}: not one of {', '.join(METRIC_KEYS)}")
         for name in self.penalty:
             if name not in PENALTIES:
                 problems.append(f"penalty {name}: not one of {', '.join(PENALTIES)}")

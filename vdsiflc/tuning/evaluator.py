@@ -14,35 +14,23 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import CosimError
-from cosim.master import NATIVE
-from vdsiflc.builder import DEFAULT_OUT
+from cosim.errors import CosimError
+from cosim.simulation import NATIVE
+from vdsiflc.fmus import DEFAULT_OUT
 from vdsiflc.depth_loop import DepthLoop, ParameterRuleError
-from vdsiflc.metrics import mission_metrics
+from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, candidate_metrics
 from vdsiflc.scenario import load_scenario
-from vdsiflc.tuning.config import OBJECTIVES, TuningConfig
+from vdsiflc.tuning.config import TuningConfig
 
 RECORD = ["mission.z_ref", "mission.strong", "plant.z", "plant.q", "plant.theta"]  # what the metrics read
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    metrics: dict[str, float]      # settling_time, itae, q_max, theta_max_deg
+    metrics: dict[str, float]      # vdsiflc.objectives.METRIC_KEYS
     objectives: tuple[float, ...]  # OBJECTIVES, penalised where needed
     constraints: tuple[float, ...]  # <= 0 is feasible, one per configured constraint
     reason: str | None = None      # why the candidate was penalised
-
-
-def candidate_metrics(result) -> dict[str, float]:
-    """docs/models.md 4 objectives from the mission metrics of a run: t_s (2 %, the slowest step),
-    ITAE (from the start; for a single-step scenario, t is measured from the step), |q|_max; and
-    |theta|_max in degrees for constraints. A one-step scenario is the paper's set-up; a
-    mission (several steps) works the same way."""
-    m = mission_metrics(result)
-    return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
-            "itae": m["itae"],
-            "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),
-            "theta_max_deg": max(abs(b["theta_extremum_deg"]) for b in m["blocks"])}
 
 
 class CandidateEvaluator:
@@ -54,7 +42,7 @@ class CandidateEvaluator:
 
     def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:
         c = self.config
-        return Evaluation(metrics or {k: math.nan for k in (*OBJECTIVES, "theta_max_deg")},
+        return Evaluation(metrics or dict.fromkeys(METRIC_KEYS, math.nan),
                           tuple(c.penalty_for(k) for k in OBJECTIVES),
                           tuple(c.penalty_for("constraint") for _ in c.constraints), reason)
 

@@ -19,7 +19,8 @@ from pymoo.indicators.hv import HV
 from pymoo.problems.static import StaticProblem
 
 from vdsiflc.tuning import checkpoint
-from vdsiflc.tuning.config import METRICS, OBJECTIVES, TuningConfig
+from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES
+from vdsiflc.tuning.config import TuningConfig
 
 log = logging.getLogger("vdsiflc.tuning")
 CHECKPOINT = checkpoint.FILE
@@ -86,7 +87,8 @@ def load_checkpoint(out: Path) -> RunState:
         raise checkpoint.CheckpointError(f"{where}: its history of evaluations is not a tuning run's")
     numbers = lambda row, keys: all(isinstance(row.get(k), (int, float)) and not isinstance(row.get(k), bool)
                                     for k in keys)
-    rows_ok = (all(isinstance(r, dict) and numbers(r, ["generation", *config.names, *METRICS]) for r in c["evaluated"])
+    rows_ok = (all(isinstance(r, dict) and numbers(r, ["generation", *config.names, *METRIC_KEYS])
+                   for r in c["evaluated"])
                and all(isinstance(r, dict) and numbers(r, ["generation", *config.names])
                        and isinstance(r.get("reason"), str) for r in c["failures"])
                and all(isinstance(r, dict) and numbers(r, r.keys()) for r in c["history"]))
@@ -113,39 +115,48 @@ def hypervolume(F: np.ndarray, reference) -> float:
     return float(HV(ref_point=np.asarray(reference, float))(F))
 
 
-def run(state: RunState, backend, out: Path, progress=print) -> RunState:
-    """Advance the run to its last generation, checkpointing after each one."""
+def _generation(state: RunState, backend) -> dict:
+    """One generation: ask, evaluate on the backend, tell; the candidates kept; its history row."""
     algorithm, config = state.algorithm, state.config
-    names = config.names
-    while algorithm.has_next():
-        started = time.perf_counter()
-        pop = algorithm.ask()
-        X = pop.get("X")
-        candidates = [dict(zip(names, map(float, x))) for x in X]
-        evaluations = backend.evaluate(candidates)
-        F = np.array([e.objectives for e in evaluations])
-        G = np.array([e.constraints for e in evaluations]) if config.constraints else None
-        static = StaticProblem(algorithm.problem, F=F, **({"G": G} if G is not None else {}))
-        algorithm.evaluator.eval(static, pop)
-        algorithm.tell(infills=pop)
-        gen = algorithm.n_gen - 1
-        for cand, e in zip(candidates, evaluations):
-            state.evaluated.append({"generation": gen, **cand, **e.metrics})
-            if e.reason:
-                state.failures.append({"generation": gen, "reason": e.reason, **cand})
-                log.warning("generation %d: candidate %s penalised: %s", gen, cand, e.reason)
-        state.elapsed += time.perf_counter() - started
-        _, front_F = front(state)
-        best = front_F.min(axis=0) if len(front_F) else [math.nan] * 3
-        row = {"generation": gen, "evaluations": algorithm.evaluator.n_eval, "elapsed": state.elapsed,
-               "hypervolume": hypervolume(front_F, config.hv_reference), "front_size": len(front_F),
-               "penalised": sum(1 for e in evaluations if e.reason),
-               **{f"best_{k}": float(v) for k, v in zip(OBJECTIVES, best)}}
+    started = time.perf_counter()
+    pop = algorithm.ask()
+    candidates = [dict(zip(config.names, map(float, x))) for x in pop.get("X")]
+    evaluations = backend.evaluate(candidates)
+    F = np.array([e.objectives for e in evaluations])
+    G = np.array([e.constraints for e in evaluations]) if config.constraints else None
+    algorithm.evaluator.eval(StaticProblem(algorithm.problem, F=F, **({"G": G} if G is not None else {})), pop)
+    algorithm.tell(infills=pop)
+    gen = algorithm.n_gen - 1
+    for cand, e in zip(candidates, evaluations):
+        state.evaluated.append({"generation": gen, **cand, **e.metrics})
+        if e.reason:
+            state.failures.append({"generation": gen, "reason": e.reason, **cand})
+            log.warning("generation %d: candidate %s penalised: %s", gen, cand, e.reason)
+    state.elapsed += time.perf_counter() - started
+    _, front_F = front(state)
+    best = front_F.min(axis=0) if len(front_F) else [math.nan] * len(OBJECTIVES)
+    return {"generation": gen, "evaluations": algorithm.evaluator.n_eval, "elapsed": state.elapsed,
+            "hypervolume": hypervolume(front_F, config.hv_reference), "front_size": len(front_F),
+            "penalised": sum(1 for e in evaluations if e.reason),
+            **{f"best_{k}": float(v) for k, v in zip(OBJECTIVES, best)}}
+
+
+def progress_line(state: RunState, row: dict) -> str:
+    """A generation as the progress display shows it (pymoo's columns, the objectives' best)."""
+    best = [row[f"best_{k}"] for k in OBJECTIVES]
+    return (f"gen {row['generation']:3d}/{state.generations} | evals {row['evaluations']:6d} | "
+            f"{state.elapsed:7.1f} s | HV {row['hypervolume']:.5g} | front {row['front_size']:3d} | best t_s "
+            f"{best[0]:.2f} s, ITAE e^{math.log(best[1]) if best[1] > 0 else math.nan:.3f}, |q| {best[2]:.3f} rad/s"
+            + (f" | {row['penalised']} penalised" if row["penalised"] else ""))
+
+
+def run(state: RunState, backend, after_generation=lambda state: None, progress=None) -> RunState:
+    """Advance the run to its last generation; after each, after_generation(state) (the tune
+    command saves its checkpoint there) and progress(line)."""
+    while state.algorithm.has_next():
+        row = _generation(state, backend)
         state.history.append(row)
-        save_checkpoint(state, out)
+        after_generation(state)
         if progress:
-            progress(f"gen {gen:3d}/{state.generations} | evals {row['evaluations']:6d} | {state.elapsed:7.1f} s | "
-                     f"HV {row['hypervolume']:.5g} | front {row['front_size']:3d} | best t_s {best[0]:.2f} s, "
-                     f"ITAE e^{math.log(best[1]) if best[1] > 0 else math.nan:.3f}, |q| {best[2]:.3f} rad/s"
-                     + (f" | {row['penalised']} penalised" if row["penalised"] else ""))
+            progress(progress_line(state, row))
     return state

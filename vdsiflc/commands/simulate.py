@@ -5,83 +5,28 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import multiprocessing
 import signal
 import time
 from pathlib import Path
 
-import numpy as np
-
-from cosim.files import check_replaceable, replaced, written_whole
-from cosim.master import step_count
+from cosim.files import check_replaceable, written_whole
 from cosim.numbers import format_number
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import csv_size, save_csv
-
-from vdsiflc.declarations.controller import CONTROLLER
+from cosim.simulation import step_count
+from vdsiflc.baselines import baseline_of
 from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
+from vdsiflc.documents.simulate_summary import summary
+from vdsiflc.formats import save_mat, strict_json
+from vdsiflc.fmus import build_all
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
 from vdsiflc.scenario import load_scenario
 
-def baseline_of(params: dict) -> dict:
-    """SIFLC-B of the paper (its one definition): the same controller parameters, SIFLC mode
-    with K_s = b, the b of this parameter set or, if it sets none, the FMU's, and the fixed order
-    alpha_siflc of this parameter set (1, the FMU's default, unless it sets one: the reproduce
-    report tests SIFLCs below order 1)."""
-    b = params.get("b", CONTROLLER.variable("b").start)
-    return {**params, "mode": 1, "K_s": b, "alpha_siflc": params.get("alpha_siflc", 1.0)}
-
-
-def _fmt(x: float, digits: int = 3) -> str:
-    return "inf" if math.isinf(x) else f"{x:.{digits}f}"
-
-
-def report(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None, paper: dict | None) -> str:
-    """The metrics as a table; the paper's numbers beside them for the paper mission, and the
-    SIFLC-B baseline's when it was run."""
-    t6 = (paper or {}).get("table6", {})
-    t7 = (paper or {}).get("table7", {})
-    pick = lambda table, key, i: table[key][i] if i < len(table.get(key, [])) else math.nan
-    head = f"{'step':>4} {'t_s':>8} {'t_s calm':>8}" + (f" {'paper':>8}" if paper else "") + \
-        f" | {'q_ext':>7}" + (f" {'paper':>7}" if paper else "") + f" | {'theta_ext':>9}" + \
-        (f" {'paper':>8}" if paper else "") + \
-        (f" || {'SIFLC t_s':>9} {'calm':>7} {'q_ext':>7} {'theta':>7}" if base else "")
-    note = (" (ours | paper Table 6, whose baseline is SIFLC-A" + ("; ours is SIFLC-B: K_s = b)" if base else ")")
-            if paper else "")
-    lines = ["", "Per depth step" + note, head]
-    for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"])):
-        line = f"{blk['block']:>4} {_fmt(blk['settling_time'], 2):>8} {_fmt(cb['settling_time'], 2):>8}"
-        line += f" {_fmt(pick(t6, 'settling_time_vdsiflc', i), 2):>8}" if paper else ""
-        line += f" | {blk['q_extremum']:7.3f}" + (f" {pick(t6, 'q_extremum_vdsiflc', i):7.3f}" if paper else "")
-        line += f" | {blk['theta_extremum_deg']:9.2f}" + (f" {pick(t6, 'theta_extremum_deg_vdsiflc', i):8.2f}"
-                                                          if paper else "")
-        if base:
-            bb, bcb = base["blocks"][i], base_calm["blocks"][i]
-            line += (f" || {_fmt(bb['settling_time'], 2):>9} {_fmt(bcb['settling_time'], 2):>7} "
-                     f"{bb['q_extremum']:7.3f} {bb['theta_extremum_deg']:7.2f}")
-        lines.append(line)
-    itae_line = f"ITAE: e^{metrics['log_itae']:.4f} ({metrics['itae']:.6g})"
-    if paper:
-        itae_line += f"; paper VD-SIFLC e^{t6.get('log_itae_vdsiflc', math.nan)}"
-    if base:
-        itae_line += f"; SIFLC-B e^{base['log_itae']:.4f}"
-    lines.append(itae_line)
-    if metrics["ise_q"]:
-        lines.append("ISE of q per internal-wave window: VD-SIFLC" + (", SIFLC-B" if base else "") +
-                     (" | paper Table 7: VD-SIFLC, SIFLC-B" if paper else ""))
-        for i, w in enumerate(metrics["ise_q"]):
-            line = f"  [{w['window'][0]:6.0f}, {w['window'][1]:6.0f}] s: {w['ise']:.4f}"
-            line += f" {base['ise_q'][i]['ise']:.4f}" if base else ""
-            line += f" | {pick(t7, 'ise_q_vdsiflc', i)} {pick(t7, 'ise_q_siflc_b', i)}" if paper else ""
-            lines.append(line)
-        if paper:
-            lines.append("  (docs/models.md 1.2: the paper's ISE needs an internal wave ~10x stronger than its stated "
-                         "sigma_w = 5)")
-    return "\n".join(lines)
+WRITER = "vdsiflc simulate"
 
 
 @contextlib.contextmanager
@@ -112,36 +57,6 @@ def in_background(task):
         raise RuntimeError(f"writing the baseline's results failed in a child process (exit code {child.exitcode})")
 
 
-def strict_json(value):
-    """value with every non-finite float as None (JSON has no Infinity or NaN); the metrics
-    say separately whether a step settled."""
-    if isinstance(value, dict):
-        return {k: strict_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [strict_json(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
-
-
-def save_mat(result, path: Path) -> Path:
-    """A result for MATLAB (scipy.io.savemat, format 5): one column vector per variable, named
-    as in the CSV with '.' as '_' (MATLAB names), and `names`, the CSV names in that order."""
-    from scipy.io import savemat
-
-    names = list(result.dtype.names)
-    data = {n.replace(".", "_"): result[n].reshape(-1, 1) for n in names}
-    data["names"] = np.array(names, dtype=object)
-    with replaced(path) as tmp, open(tmp, "wb") as f:
-        savemat(f, data, do_compression=False, oned_as="column")
-    return path
-
-
-WRITER = "vdsiflc simulate"
-
-
 def _check_room(loop: DepthLoop, stop_time: float, n_steps: int, runs: int, formats: tuple[str, ...],
                 out: Path) -> None:
     """Refuse, before anything runs, a run whose results do not fit in memory (the results kept
@@ -170,6 +85,7 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
     except ValueError as exc:
         raise ValueError(f"--step {format_number(step)}: {exc} (scenario {sc.name}'s stop_time)") from None
     runs, metrics = {}, {}
+    build_all(fmi_version=fmi_version)
     with DepthLoop(step=step, fmi_version=fmi_version) as loop:
         _check_room(loop, sc.stop_time, n_steps, len(cases), formats, out)
         for label, p in cases:
@@ -195,8 +111,8 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
         (stage / "metrics.json").write_text(json.dumps(strict_json({**record, **metrics}), indent=2, allow_nan=False))
     progress.done()
     paper = paper_tables() if sc.name == "paper_mission" else None
-    print(report(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
-                 paper))
+    print(summary(metrics["VD-SIFLC"], metrics["VD-SIFLC calm"], metrics.get("SIFLC-B"), metrics.get("SIFLC-B calm"),
+                  paper))
     for name in [*written, "mission.png", "metrics.json"]:
         print(out / name)
     return metrics

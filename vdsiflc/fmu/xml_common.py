@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from vdsiflc.fmu_declaration import ModelDeclaration
+from vdsiflc.fmu.declaration import ModelDeclaration
 
 # SI base-unit exponents (and factor) of the units the declarations use, for UnitDefinitions.
 BASE_UNITS: dict[str, dict[str, str]] = {

@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import math
 
-from vdsiflc.fmu_declaration import ModelDeclaration, Variable
+from vdsiflc.fmu.declaration import ModelDeclaration, Variable
+from vdsiflc.fmu.versions import FmiVersion
 
 _C_TYPES = {"Real": "double", "Integer": "int32_t", "Boolean": "int32_t"}
 _ENUMS = {
@@ -48,8 +49,8 @@ def _member(v: Variable) -> str:
 
 def _struct_fields(decl: ModelDeclaration) -> list[str]:
     """One field per scalar variable; the elements of a structured name (A[1,1] .. A[4,4])
-    become one C array, which must be complete and of one type."""
-    fields, seen = [], set()
+    become one C array (ModelDeclaration.blocks: complete and of one type)."""
+    fields, blocks, seen = [], decl.blocks(), set()
     for v in decl.variables:
         unit = f" [{v.unit}]" if v.unit else ""
         if not v.indexed:
@@ -59,14 +60,10 @@ def _struct_fields(decl: ModelDeclaration) -> list[str]:
         if base in seen:
             continue
         seen.add(base)
-        group = [w for w in decl.variables if w.indexed and w.indexed[0] == base]
-        indices = [w.indexed[1] for w in group]
-        dims = [max(ix[d] for ix in indices) for d in range(len(indices[0]))]
-        if len(set(indices)) != math.prod(dims) or len({w.type for w in group}) != 1 \
-                or any(len(ix) != len(dims) or min(ix) < 1 for ix in indices):
-            raise ValueError(f"{decl.model_identifier}: the elements of {base} do not form a complete array")
-        shape = "".join(f"[{d}]" for d in dims)
-        fields.append(f"    {_C_TYPES[v.type]} {base}{shape}; /* {v.causality}: {group[0].name} .. {group[-1].name} */")
+        shape, members = blocks[base]
+        dims = "".join(f"[{d}]" for d in shape)
+        fields.append(f"    {_C_TYPES[v.type]} {base}{dims}; /* {v.causality}: {members[0][1].name} .. "
+                      f"{members[-1][1].name} */")
     return fields
 
 
@@ -75,13 +72,13 @@ def _banner(decl: ModelDeclaration) -> str:
             f"   Do not edit: change the declaration in vdsiflc/declarations/ instead. */\n")
 
 
-def header(decl: ModelDeclaration, fmi_version: int = 2) -> str:
+def header(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     lines = [_banner(decl), "#ifndef MODEL_INTERFACE_H", "#define MODEL_INTERFACE_H", "",
              "#include <stdint.h>", '#include "variable_info.h"', "",
              f"#define MODEL_IDENTIFIER_STRING {_c_string(decl.model_identifier)}",
-             f"#define MODEL_FMI_VERSION {fmi_version}",
+             f"#define MODEL_FMI_VERSION {fmi.number}",
              "/* the FMI 2.0 GUID or the FMI 3.0 instantiation token */",
-             f"#define MODEL_GUID {_c_string(decl.guid_for(fmi_version))}",
+             f"#define MODEL_GUID {_c_string(fmi.identity(decl))}",
              f"#define MODEL_N_VARIABLES {len(decl.variables)}",
              f"#define MODEL_N_LOG_CATEGORIES {len(decl.log_categories)}", ""]
     for i, (name, _) in enumerate(decl.log_categories):
@@ -95,7 +92,7 @@ def header(decl: ModelDeclaration, fmi_version: int = 2) -> str:
     lines += ["} ModelVariables;", "",
               "extern const VariableInfo model_variables[MODEL_N_VARIABLES];",
               "extern const char *const model_log_categories[MODEL_N_LOG_CATEGORIES];", ""]
-    if fmi_version == 3:
+    if fmi.array_variables:
         lines += ["/* FMI 3.0: how many scalars (consecutive rows of model_variables) value reference i",
                   "   addresses: 1, an array's size at its first element, 0 for its other elements. */",
                   "extern const uint32_t model_fmi3_size[MODEL_N_VARIABLES];",
@@ -118,7 +115,7 @@ def _row(v: Variable) -> str:
     ]) + " },")
 
 
-def source(decl: ModelDeclaration, fmi_version: int = 2) -> str:
+def source(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     lines = [_banner(decl), "#include <math.h>", "#include <stddef.h>", '#include "model_interface.h"', "",
              "const VariableInfo model_variables[MODEL_N_VARIABLES] = {",
              "    /* name, type, causality, variability, offset, start, min, max */"]
@@ -126,7 +123,7 @@ def source(decl: ModelDeclaration, fmi_version: int = 2) -> str:
     lines += ["};", "", "const char *const model_log_categories[MODEL_N_LOG_CATEGORIES] = {"]
     lines += [f"    {_c_string(name)}," for name, _ in decl.log_categories]
     lines += ["};", ""]
-    if fmi_version == 3:
+    if fmi.array_variables:
         sizes = decl.fmi3_sizes()
         lines += ["const uint32_t model_fmi3_size[MODEL_N_VARIABLES] = {"]
         lines += [f"    {n}, /* {v.name} */" for n, v in zip(sizes, decl.variables)]

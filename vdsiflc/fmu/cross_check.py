@@ -20,12 +20,12 @@ import numpy as np
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 from fmpy.util import read_csv, write_csv
 
-from cosim.master import Simulation
+from cosim.simulation import Simulation
 from cosim.signals import Timeline
 from cosim.system import System
+from vdsiflc.fmu.versions import version
 
 TOOL = "vdsiflc"
-PLATFORMS = {2: "linux64", 3: "x86_64-linux"}  # where the reference results were computed
 REL_TOL = 1e-6  # asked for by the file format; no solver of ours uses it (the FMUs integrate exactly)
 
 
@@ -41,7 +41,8 @@ class Case:
 
 
 def case_folder(root: Path, fmi_version: int, tool_version: str, model: str) -> Path:
-    return Path(root) / "fmus" / f"{fmi_version}.0" / "cs" / PLATFORMS[fmi_version] / TOOL / tool_version / model
+    v = version(fmi_version)  # the platform the reference results are computed on: this one
+    return Path(root) / "fmus" / v.name / "cs" / v.platforms["linux"] / TOOL / tool_version / model
 
 
 def reference_result(fmu: Path, case: Case) -> np.ndarray:

@@ -1,12 +1,12 @@
 """Declaring an FMU's interface once, in Python (the pythonfmu idea, for C models).
 
 A `ModelDeclaration` lists every variable with its type, causality, variability, start
-value, range, unit and description. Everything else is derived from it: the value
-references (the position in the list), the FMI 2.0 and FMI 3.0 modelDescription.xml
-(`vdsiflc.fmi2_description`, `vdsiflc.fmi3_description`), the C interface the model
-includes (`vdsiflc.c_interface`) and the GUID and FMI 3.0 instantiation token, hashes of the
-interface, so that the same declaration always gives the same identity. Nothing here is
-specific to one FMI version.
+value, range, unit and description, and the rules between parameters that the C model
+enforces. Everything else is derived from it: the value references (the position in the
+list), the FMI 2.0 and FMI 3.0 modelDescription.xml (`vdsiflc.fmu.description2`,
+`description3`), the C interface the model includes (`vdsiflc.fmu.c_interface`) and the GUID
+and FMI 3.0 instantiation token, hashes of the interface, so that the same declaration always
+gives the same identity. Nothing here is specific to one FMI version (`vdsiflc.fmu.versions`).
 """
 
 from __future__ import annotations
@@ -24,15 +24,8 @@ VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]
 Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
 
-# The FMI wrappers (fmu_src/fmi/) every model is compiled with, one per FMI version, over
-# what they share; a model adds its own sources and describes its events in the log categories.
-FMI_VERSIONS = (2, 3)
-WRAPPER_SOURCES = {2: ("fmi/fmi2_wrapper.c", "fmi/wrapper_core.c", "fmi/fmu_state.c"),
-                   3: ("fmi/fmi3_wrapper.c", "fmi/wrapper_core.c", "fmi/fmu_state.c")}
-WRAPPER_HEADERS = ("fmi/model.h", "fmi/wrapper_core.h", "fmi/fmu_state.h", "fmi/variable_info.h")
-
-
 def log_categories(events: str) -> tuple[tuple[str, str], ...]:
+    """The log categories of an FMU built on fmu_src/fmi/: `events` says what the model logs as events."""
     return (("logEvents", events), ("logStatusWarning", "warnings"),
             ("logStatusError", "errors, with the variable or argument at fault"), ("logCalls", "every FMI call"))
 
@@ -106,16 +99,6 @@ class Variable:
         return re.sub(r"[\[\],]+", "_", self.name).rstrip("_")
 
     @property
-    def initial(self) -> str | None:
-        """FMI's `initial` attribute, derived: parameters exact, outputs and locals calculated,
-        inputs none (FMI 2.0 gives inputs no `initial`)."""
-        if self.causality == "parameter":
-            return "exact"
-        if self.causality in ("output", "local"):
-            return "calculated"
-        return None
-
-    @property
     def lower(self) -> float:
         return -math.inf if self.min is None else self.min
 
@@ -176,23 +159,38 @@ class ModelDeclaration:
             raise ValueError(f"model identifier {self.model_identifier!r} is not a C identifier")
         self.array_layout()  # raises if a declared array is not a uniform, row-major block
 
-    def array_layout(self) -> dict[int, tuple[str, tuple[int, ...], str]]:
-        """FMI 3.0 arrays by the index of their first element: {index: (name, shape, description)}.
-        The elements of an array are consecutive in `variables`, in row-major order (the last
-        index varies fastest, as FMI 3.0 and C store arrays), and agree on type, causality,
-        variability, unit, display unit and range."""
-        layout = {}
-        for base, description in self.arrays:
-            members = [(i, v) for i, v in enumerate(self.variables) if v.indexed and v.indexed[0] == base]
-            if not members:
-                raise ValueError(f"{self.model_identifier}: array {base!r} has no elements")
+    def blocks(self) -> dict[str, tuple[tuple[int, ...], list[tuple[int, Variable]]]]:
+        """Every structured name's elements: base -> (shape, [(position in variables, variable)]).
+        Each is a complete block (every index from 1 to the shape, once) of one type, which C
+        holds as one array; ValueError otherwise."""
+        groups: dict[str, list[tuple[int, Variable]]] = {}
+        for i, v in enumerate(self.variables):
+            if v.indexed:
+                groups.setdefault(v.indexed[0], []).append((i, v))
+        blocks = {}
+        for base, members in groups.items():
             indices = [v.indexed[1] for _, v in members]
             shape = tuple(max(ix[d] for ix in indices) for d in range(len(indices[0])))
-            expected = sorted(indices)  # row-major: lexicographic order of the index tuples
+            if (len(set(indices)) != math.prod(shape) or len(indices) != len(set(indices))
+                    or any(len(ix) != len(shape) or min(ix) < 1 for ix in indices)
+                    or len({v.type for _, v in members}) != 1):
+                raise ValueError(f"{self.model_identifier}: the elements of {base} do not form a complete array")
+            blocks[base] = (shape, members)
+        return blocks
+
+    def array_layout(self) -> dict[int, tuple[str, tuple[int, ...], str]]:
+        """FMI 3.0 arrays by the index of their first element: {index: (name, shape, description)}.
+        The elements of an array are a block (`blocks`) of consecutive variables in row-major
+        order (the last index varies fastest, as FMI 3.0 and C store arrays) that agree on type,
+        causality, variability, unit, display unit and range."""
+        layout, blocks = {}, self.blocks()
+        for base, description in self.arrays:
+            if base not in blocks:
+                raise ValueError(f"{self.model_identifier}: array {base!r} has no elements")
+            shape, members = blocks[base]
+            indices = [v.indexed[1] for _, v in members]
             first = members[0][0]
-            if (indices != expected or len(indices) != math.prod(shape) or len(set(indices)) != len(indices)
-                    or [i for i, _ in members] != list(range(first, first + len(members)))
-                    or min(min(ix) for ix in indices) != 1):
+            if indices != sorted(indices) or [i for i, _ in members] != list(range(first, first + len(members))):
                 raise ValueError(f"{self.model_identifier}: the elements of array {base!r} are not a complete "
                                  "block of consecutive variables in row-major order")
             keys = {(v.type, v.causality, v.variability, v.unit, v.display_unit, v.min, v.max) for _, v in members}
@@ -268,6 +266,3 @@ class ModelDeclaration:
         that an FMU state or a model description of one version is never taken for the other's."""
         text = json.dumps([self.interface_digest(), "fmi3", self.arrays], separators=(",", ":"))
         return "{" + str(uuid.UUID(hex=hashlib.sha256(text.encode()).hexdigest()[:32])) + "}"
-
-    def guid_for(self, fmi_version: int) -> str:
-        return self.guid if fmi_version == 2 else self.instantiation_token

@@ -1,0 +1,46 @@
+"""What a run keeps of what it computes: the recorder.
+
+The frame of cosim.plan holds every output a run gets; the recorder decides which rows persist
+(every `every`-th communication point, the others written into two scratch rows) and which
+columns and system inputs make the result, a numpy structured array with a time column."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.plan import Plan
+from cosim.signals import Timeline
+from cosim.system import Port
+
+
+class Recorder:
+    def __init__(self, plan: Plan, record: list[Port], record_inputs: list[str], every: int = 1):
+        self.plan, self.record, self.record_inputs, self.every = plan, record, record_inputs, every
+
+    @property
+    def names(self) -> list[str]:
+        return [*self.record_inputs, *(f"{c}.{v}" for c, v in self.record)]
+
+    def rows(self, n_steps: int) -> int:
+        return n_steps // self.every + 1
+
+    def frame(self, n_steps: int) -> tuple[np.ndarray, tuple[int, int]]:
+        """The frame of a run of n_steps and its two scratch rows (the last two)."""
+        n_rows = self.rows(n_steps)
+        return np.zeros((n_rows + 2, self.plan.ncols)), (n_rows, n_rows + 1)
+
+    def memory_needed(self, n_steps: int) -> int:
+        """Bytes a run of n_steps allocates: its frame, its time grid and the result it returns."""
+        n_rows = self.rows(n_steps)
+        return 8 * ((n_rows + 2) * self.plan.ncols + (n_steps + 1) + n_rows * (1 + len(self.names)))
+
+    def result(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline]) -> np.ndarray:
+        n_rows = len(frame) - 2
+        rows, times = frame[:n_rows], times[::self.every][:n_rows]
+        result = np.zeros(n_rows, dtype=[("time", "f8")] + [(n, "f8") for n in self.names])
+        result["time"] = times
+        for name in self.record_inputs:
+            result[name] = inputs[name].sample(times)
+        for port in self.record:
+            result[".".join(port)] = rows[:, self.plan.column[port]]
+        return result

@@ -1,0 +1,76 @@
+"""SSP archives (.ssp): a zip of SystemStructure.ssd and resources/ (the FMUs and one .ssv per
+component), written reproducibly, and read as untrusted input (cosim.archives)."""
+
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path
+
+from cosim.archives import ArchiveError, Unpacker
+from cosim.files import replaced, zip_member
+from cosim.ssp.common import FILE_PROBLEM, SSD_NAME
+from cosim.ssp.ssd import read_ssd, ssd_xml
+from cosim.ssp.ssv import ssv_xml
+from cosim.system import Experiment, System, SystemDescriptionError
+
+
+def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
+    """Write system as a self-contained SSP 1.0 archive: SystemStructure.ssd, the FMUs in
+    resources/ (by file name) and each component's start values as resources/<component>.ssv.
+    The same system gives the same bytes."""
+    path = Path(path)
+    sources, bindings, files = {}, {}, {}
+    for name, comp in system.components.items():
+        fmu = Path(comp.fmu)
+        member = f"resources/{fmu.name}"
+        if member in files and files[member] != fmu.resolve():
+            raise SystemDescriptionError([f"components share the FMU file name {fmu.name} but not the FMU"],
+                                         "the system cannot be written as an .ssp")
+        files[member] = fmu.resolve()
+        sources[name] = member
+        if comp.start_values:
+            bindings[name] = f"resources/{name}.ssv"
+    with replaced(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        zip_member(zf, SSD_NAME, ssd_xml(system, sources, bindings, experiment or system.experiment))
+        for member, fmu in sorted(files.items()):
+            zip_member(zf, member, fmu.read_bytes())
+        for name, member in sorted(bindings.items(), key=lambda kv: kv[1]):
+            zip_member(zf, member, ssv_xml(system.components[name].start_values, name))
+    return path
+
+
+def read_ssp(path: str | Path, validate: bool = True) -> System:
+    """A System from an SSP archive. The archive is checked as a whole (cosim.archives: no
+    member name that leads outside, no duplicate, a bounded count), then only what the system
+    uses is unpacked, on demand and within the size limits, into a temporary folder that lives
+    as long as the System (system.resources): SystemStructure.ssd, the FMUs its components name
+    and the .ssv files its parameter bindings name."""
+    path = Path(path)
+    folder = tempfile.TemporaryDirectory(prefix="cosim-ssp-")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            files = Unpacker(zf, str(path), Path(folder.name))
+            if SSD_NAME not in files.members:
+                raise ArchiveError(f"{path}: no {SSD_NAME} at the archive's root")
+            system = read_ssd(files.path(SSD_NAME, "system structure"), validate=validate, files=files)
+    except (OSError, zipfile.BadZipFile) as exc:
+        folder.cleanup()
+        raise SystemDescriptionError([f"{path}: not a readable SSP archive ({exc})"], FILE_PROBLEM) from exc
+    except ArchiveError as exc:
+        folder.cleanup()
+        raise SystemDescriptionError([str(exc)], FILE_PROBLEM) from None
+    except SystemDescriptionError as exc:
+        folder.cleanup()
+        raise SystemDescriptionError([p.replace(folder.name + "/", f"{path}!").replace(folder.name, f"{path}!")
+                                      for p in exc.problems], exc.headline) from None
+    system.resources = folder
+    return system
+
+
+def read_system(path: str | Path, validate: bool = True) -> System:
+    """An .ssp archive or an .ssd file, by its suffix."""
+    path = Path(path)
+    if not path.is_file():
+        raise SystemDescriptionError([f"{path}: no such file"], FILE_PROBLEM)
+    return read_ssp(path, validate) if path.suffix.lower() == ".ssp" else read_ssd(path, validate=validate)

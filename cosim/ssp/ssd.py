@@ -1,0 +1,259 @@
+"""SSP system structure (.ssd): read into a cosim System, and written from one."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path, PurePosixPath
+
+from lxml import etree
+
+from cosim.archives import ArchiveError, confined, inside, why_not_confined
+from cosim.numbers import NumberTextError, parse_number
+from cosim.ssp.common import FILE_PROBLEM, NS, OMS, OMS_NS, OSP, OSP_NS, element, parse
+from cosim.ssp.ssv import parameter_set, parameter_set_element, read_ssv
+from cosim.system import Component, Connection, Experiment, System, SystemDescriptionError, kind
+
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+
+
+class _Folder:
+    """The files a system file names, each inside its folder (cosim.archives.inside)."""
+
+    def __init__(self, base: Path):
+        self.base = base
+
+    def path(self, reference: str, what: str) -> Path:
+        return inside(self.base, reference, what)
+
+
+class _Reader:
+    """One .ssd being read: the files it may name, and every problem found (all reported at once)."""
+
+    def __init__(self, path: Path, files, validate: bool):
+        self.path, self.files, self.validate = path, files, validate
+        self.problems: list[str] = []
+
+    def located(self, reference: str | None, what: str) -> Path | None:
+        try:
+            return self.files.path(reference or "", what)
+        except ArchiveError as exc:
+            self.problems.append(str(exc))
+            return None
+
+    def bindings(self, el, where: str) -> dict[str, float | int | bool]:
+        """The parameter values bound to an element, by name (a binding's prefix removed)."""
+        values: dict[str, float | int | bool] = {}
+        for b in el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            prefix = b.get("prefix", "")
+            bound: dict[str, float | int | bool] = {}
+            if b.get("source") is not None:
+                ssv = self.located(b.get("source"), f"{where}: parameter binding source")
+                if ssv is not None:
+                    bound.update(read_ssv(ssv, self.validate))
+            for inline in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+                bound.update(parameter_set(inline, where))
+            values.update({k[len(prefix):] if prefix and k.startswith(prefix) else k: v for k, v in bound.items()})
+        return values
+
+    def components(self, sys_el, system: System, fmu_dir) -> None:
+        for c in sys_el.findall("ssd:Elements/ssd:Component", NS):
+            name, source = c.get("name"), c.get("source")
+            if c.get("type", FMU_TYPE) != FMU_TYPE:
+                self.problems.append(f"component {name}: type {c.get('type')} is not an FMU")
+                continue
+            what = f"component {name}: source"
+            if fmu_dir is not None:  # the file name only, but the reference must be a confined one too
+                if confined(source or "") is None:
+                    self.problems.append(f"{what} {source!r} is not a path inside {self.path.parent}: "
+                                         f"{why_not_confined(source or '')}")
+                    continue
+                fmu = Path(fmu_dir) / PurePosixPath(source).name
+            elif (fmu := self.located(source, what)) is None:
+                continue
+            system.components[name] = Component(name, fmu, self.bindings(c, f"{self.path}: component {name}"))
+        # System-level bindings (as OMSimulator writes them) name 'component.parameter'.
+        for key, value in self.bindings(sys_el, f"{self.path}: system {system.name}").items():
+            comp, sep, var = key.partition(".")
+            if sep and comp in system.components:
+                system.components[comp].start_values.setdefault(var, value)  # the component's own binding wins
+            else:
+                self.problems.append(f"system parameter binding {key}: names no component parameter "
+                                     "(system-level parameters are not supported)")
+        if sys_el.findall("ssd:Elements/ssd:System", NS):
+            self.problems.append("nested systems are not supported")
+
+    def connections(self, sys_el, system: System) -> None:
+        for conn in sys_el.findall("ssd:Connectors/ssd:Connector", NS):
+            if conn.get("kind") == "input":
+                system.inputs[conn.get("name")] = []
+            elif conn.get("kind") in ("output", "parameter", "calculatedParameter"):
+                self.problems.append(f"system connector {conn.get('name')}: only system inputs are supported")
+        for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
+            start_el, start, end_el, end = (c.get("startElement"), c.get("startConnector"),
+                                            c.get("endElement"), c.get("endConnector"))
+            if c.find("ssc:LinearTransformation", NS) is not None or c.find("ssd:LinearTransformation", NS) is not None:
+                self.problems.append(f"connection {start_el}.{start} -> {end_el}.{end}: transformations are not "
+                                     "supported")
+            if end_el is None:
+                self.problems.append(f"connection to system connector {end}: only system inputs are supported")
+            elif start_el is None:
+                if start not in system.inputs:
+                    self.problems.append(f"connection from {start}: the system has no input connector {start!r}")
+                else:
+                    system.inputs[start].append((end_el, end))
+            else:
+                system.connections.append(Connection((start_el, start), (end_el, end)))
+
+
+def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool = True, files=None) -> System:
+    """A System from an SSP 1.0 system structure file. Component sources and parameter files
+    are paths inside the .ssd's folder (an absolute path, a backslash, a drive letter or a '..'
+    that leads outside is refused); with fmu_dir, an FMU source is looked up there by file
+    name instead (for FMUs that are build outputs). `files` resolves those paths (read_ssp
+    passes the archive's members)."""
+    path = Path(path)
+    root = parse(path, "SystemStructureDescription.xsd", validate)
+    reader = _Reader(path, files or _Folder(path.parent), validate)
+    sys_el = root.find("ssd:System", NS)
+    system = System(name=sys_el.get("name") or root.get("name") or path.stem)
+    reader.components(sys_el, system, fmu_dir)
+    reader.connections(sys_el, system)
+    system.experiment = _experiment(root, sys_el, path, reader.problems)
+    if reader.problems:
+        raise SystemDescriptionError(reader.problems, FILE_PROBLEM)
+    return system
+
+
+def _annotation(parent: etree._Element, type_: str) -> etree._Element | None:
+    for a in parent.findall("ssd:Annotations/ssc:Annotation", NS):
+        if a.get("type") == type_:
+            return a
+    return None
+
+
+
+def _number(text: str | None, where: str, problems: list[str], positive: bool = False) -> float | None:
+    if text is None:
+        return None
+    try:
+        value = float(parse_number(text))
+    except NumberTextError:
+        value = math.nan
+    if not math.isfinite(value) or (positive and value <= 0):
+        problems.append(f"{where} = {text!r} is not a {'positive ' if positive else ''}number")
+        return None
+    return value
+
+
+def _experiment(root, sys_el, path: Path, problems: list[str]) -> Experiment:
+    """DefaultExperiment's times and the fixed step of the OSP and OpenModelica annotations."""
+    de = root.find("ssd:DefaultExperiment", NS)
+    start = stop = None
+    steps = {}
+    if de is not None:
+        start = _number(de.get("startTime"), f"{path}: DefaultExperiment startTime", problems)
+        stop = _number(de.get("stopTime"), f"{path}: DefaultExperiment stopTime", problems)
+        osp = _annotation(de, OSP)
+        algorithm = osp.find(f"{{{OSP_NS}}}Algorithm/{{{OSP_NS}}}FixedStepAlgorithm") if osp is not None else None
+        if algorithm is not None:
+            steps["osp:FixedStepAlgorithm baseStepSize"] = _number(
+                algorithm.get("baseStepSize"), f"{path}: osp:FixedStepAlgorithm baseStepSize", problems, True)
+    oms = _annotation(sys_el, OMS)
+    master = oms.find(f"{{{OMS_NS}}}Annotations/{{{OMS_NS}}}SimulationInformation/{{{OMS_NS}}}FixedStepMaster") \
+        if oms is not None else None
+    if master is not None:
+        steps["oms:FixedStepMaster stepSize"] = _number(
+            master.get("stepSize"), f"{path}: oms:FixedStepMaster stepSize", problems, True)
+    found = {v for v in steps.values() if v is not None}
+    if len(found) > 1:
+        problems.append(f"{path}: the annotations give different steps: " +
+                        ", ".join(f"{k} = {v!r}" for k, v in steps.items()))
+    start = 0.0 if start is None else start
+    if stop is not None and stop <= start:
+        problems.append(f"{path}: DefaultExperiment stopTime {stop!r} is not after startTime {start!r}")
+    return Experiment(start, stop, found.pop() if len(found) == 1 else None)
+
+
+
+# ------------------------------------------------------------------ writing
+
+
+def _connectors(parent, comp: Component) -> None:
+    """The FMU's scalar inputs and outputs as the component's connectors (with their units)."""
+    connectors = element(parent, "ssd", "Connectors")
+    for v in comp.model_description.modelVariables:
+        if v.causality in ("input", "output") and not v.dimensions and kind(v) in ("Real", "Integer", "Boolean"):
+            c = element(connectors, "ssd", "Connector", name=v.name, kind=v.causality)
+            element(c, "ssc", kind(v), unit=getattr(v, "unit", None) if kind(v) == "Real" else None)
+    if not len(connectors):
+        parent.remove(connectors)
+
+
+def ssd_xml(system: System, sources: dict[str, str], bindings: dict[str, str | None],
+             experiment: Experiment) -> bytes:
+    """The .ssd of system: component c's FMU at sources[c], its start values in the .ssv at
+    bindings[c] (a relative path), or inline where bindings[c] is None."""
+    nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "oms": OMS_NS}
+    root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=nsmap, version="1.0",
+                         name=system.name)
+    sys_el = element(root, "ssd", "System", name=system.name)
+    if system.inputs:
+        connectors = element(sys_el, "ssd", "Connectors")
+        for name in system.inputs:
+            element(element(connectors, "ssd", "Connector", name=name, kind="input"), "ssc", "Real")
+    elements = element(sys_el, "ssd", "Elements")
+    for name in system.order or system.components:  # the order is the Gauss-Seidel order read back
+        comp = system.components[name]
+        c = element(elements, "ssd", "Component", name=name, type="application/x-fmu-sharedlibrary",
+                source=sources[name])
+        _connectors(c, comp)
+        if comp.start_values:
+            pb = element(element(c, "ssd", "ParameterBindings"), "ssd", "ParameterBinding", source=bindings.get(name))
+            if bindings.get(name) is None:
+                pb.append(parameter_set_element(comp.start_values, name))
+    connections = element(sys_el, "ssd", "Connections")
+    for conn in system.connections:
+        element(connections, "ssd", "Connection", startElement=conn.source[0], startConnector=conn.source[1],
+            endElement=conn.target[0], endConnector=conn.target[1])
+    for name, ports in system.inputs.items():
+        for comp, var in ports:
+            element(connections, "ssd", "Connection", startConnector=name, endElement=comp, endConnector=var)
+    if not len(connections):
+        sys_el.remove(connections)
+    step = repr(float(experiment.step)) if experiment.step else None
+    if step:  # OMSimulator takes the system's type (a fixed-step master) from this annotation only
+        annotation = element(element(sys_el, "ssd", "Annotations"), "ssc", "Annotation", type=OMS)
+        oms = element(annotation, OMS_NS, "Annotations")
+        element(element(oms, OMS_NS, "SimulationInformation"), OMS_NS, "FixedStepMaster", description="oms-ma",
+            stepSize=step, relativeTolerance="0.0001")
+    de = element(root, "ssd", "DefaultExperiment", startTime=repr(float(experiment.start_time)),
+             stopTime=None if experiment.stop_time is None else repr(float(experiment.stop_time)))
+    if step:  # libcosim: its fixed-step algorithm at this step, stepping in the calling thread
+        annotations = element(de, "ssd", "Annotations")
+        element(element(element(annotations, "ssc", "Annotation", type=OSP), OSP_NS, "Algorithm"), OSP_NS,
+            "FixedStepAlgorithm", baseStepSize=step, numWorkerThreads="0")
+    return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
+
+def write_ssd(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
+    """Write system as an .ssd: FMU sources relative to the file's folder, start values inline.
+    Every FMU must lie inside that folder (a system file names nothing outside it: read_ssd
+    refuses such a path); write_ssp packs FMUs from anywhere. experiment: default
+    system.experiment."""
+    path = Path(path)
+    base = path.parent.resolve()
+    sources, outside = {}, []
+    for name, comp in system.components.items():
+        fmu = Path(comp.fmu).resolve()
+        if fmu.is_relative_to(base):
+            sources[name] = fmu.relative_to(base).as_posix()
+        else:
+            outside.append(f"component {name}: FMU {comp.fmu} is outside {base}")
+    if outside:
+        raise SystemDescriptionError(outside + ["(copy the FMUs beside the .ssd, or write an .ssp with write_ssp)"],
+                                     "the system cannot be written as an .ssd")
+    path.write_bytes(ssd_xml(system, sources, {}, experiment or system.experiment))
+    return path
+
+

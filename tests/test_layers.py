@@ -1,0 +1,104 @@
+"""The layers of docs/design.md, held by reading the imports (ast) of every module:
+
+    vdsiflc.cli, vdsiflc.commands   the command line and its commands (build FMUs, print, write folders)
+    vdsiflc.documents               the reports and the README, from data
+    vdsiflc.analysis                the paper's experiments and differences, computed
+    vdsiflc (domain)                declarations, depth loop, scenarios, metrics, objectives, tuning, ...
+    vdsiflc.fmu, cosim              the FMU build chain and the master, general: no UUV
+
+Arrows run down only. And the sizes the code keeps to: no function over 60 lines, no module over
+400 (generated code is not in the tree: it is written at build time)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ["commands", "documents", "analysis", "domain", "base"]  # top to bottom
+COMMANDS = {"vdsiflc.commands.simulate", "vdsiflc.commands.export", "vdsiflc.commands.reproduce",
+            "vdsiflc.commands.tune", "vdsiflc.commands.pick"}
+
+
+def modules() -> dict[str, Path]:
+    found = {}
+    for package in ("cosim", "vdsiflc"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            found[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    return found
+
+
+def imports(path: Path) -> set[str]:
+    """Every module this one imports, at the top or in a function, as dotted names."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{a.name}" for a in node.names)  # `from vdsiflc.fmu import builder`
+    return {n for n in names if n.split(".")[0] in ("cosim", "vdsiflc")}
+
+
+BASE = {"vdsiflc.paths", "vdsiflc._version"}  # where the product's files are, and its version: below everything
+
+
+def in_build_chain(module: str) -> bool:
+    return module == "vdsiflc.fmu" or module.startswith("vdsiflc.fmu.")
+
+
+def layer(module: str) -> str:
+    if module.startswith("cosim") or in_build_chain(module) or module in BASE:
+        return "base"
+    for name in ("commands", "documents", "analysis"):
+        if module.startswith(f"vdsiflc.{name}"):
+            return name
+    return "commands" if module == "vdsiflc.cli" else "domain"
+
+
+MODULES = modules()
+
+
+def test_the_layers_are_all_there():
+    assert {layer(m) for m in MODULES} == set(LAYERS)
+    assert COMMANDS <= set(MODULES)
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_imports_run_down_the_layers(module):
+    mine = LAYERS.index(layer(module))
+    for imported in imports(MODULES[module]):
+        target = next((m for m in (imported, imported.rpartition(".")[0]) if m in MODULES), None)
+        if target is None or target == "vdsiflc":
+            continue  # a name from a package's __init__ (vdsiflc.__version__ is vdsiflc._version's)
+        assert LAYERS.index(layer(target)) >= mine, f"{module} ({layer(module)}) imports {target} ({layer(target)})"
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("cosim")))
+def test_the_master_knows_no_uuv(module):
+    assert not any(i.startswith("vdsiflc") for i in imports(MODULES[module])), module
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if in_build_chain(m)))
+def test_the_build_chain_imports_nothing_of_the_product_but_paths_and_the_version(module):
+    product = {i for i in imports(MODULES[module]) if i.startswith("vdsiflc") and not in_build_chain(i)}
+    assert product <= {"vdsiflc.paths", "vdsiflc.paths.FMU_DIR", "vdsiflc.paths.FMU_SRC", "vdsiflc._version",
+                       "vdsiflc._version.__version__"}, (module, product)
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_only_the_command_line_imports_a_command(module):
+    used = {i for i in imports(MODULES[module]) if i in COMMANDS or i.rpartition(".")[0] in COMMANDS}
+    assert not used or module == "vdsiflc.cli", (module, used)
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_no_module_over_400_lines_and_no_function_over_60(module):
+    text = MODULES[module].read_text()
+    assert len(text.splitlines()) <= 400, module
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            assert node.end_lineno - node.lineno + 1 <= 60, f"{module}.{node.name}: {node.end_lineno - node.lineno + 1}"

@@ -1,0 +1,26 @@
+"""The analysis of the paper against our FMUs: the experiments behind its figures and tables
+(experiments.py), its headline claims judged (claims.py), and the four differences, one module
+each (siflc_a.py, ascent.py, alpha3.py, table7.py) over the shared rules of findings.py.
+Computation only: the report that shows it is vdsiflc.documents."""
+
+from __future__ import annotations
+
+from vdsiflc.analysis.alpha3 import alpha3_finding
+from vdsiflc.analysis.ascent import ascent_finding
+from vdsiflc.analysis.findings import Finding, MissionRuns
+from vdsiflc.analysis.siflc_a import siflc_a_finding
+from vdsiflc.analysis.table7 import table7_finding
+from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.scenario import load_scenario
+
+
+def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[dict]], known: MissionRuns,
+             progress=lambda line: None) -> tuple[list[Finding], list[list[str]]]:
+    """All four, on the paper mission, from the literal runs `known`; with (a)'s sweep of SIFLC-A
+    over its order."""
+    mission = load_scenario("paper_mission")
+    progress("differences from the paper: (a) SIFLC-A")
+    a, sweep = siflc_a_finding(loop, mission, params, paper, known)
+    progress("differences from the paper: (b) the ascent, (c) alpha3, (d) Table 7")
+    return [a, ascent_finding(loop, mission, params, paper, known), alpha3_finding(loop, mission, paper, fronts),
+            table7_finding(loop, mission, params, paper, known)], sweep

@@ -1,0 +1,65 @@
+"""Difference (c): does alpha3 at its lower bound better the paper's Pareto solutions under each
+reading (no objective worse by more than SLACK, one better)? Where it does, NSGA-II's front
+collapses onto the bound (docs/paper.md)."""
+
+from __future__ import annotations
+
+import math
+
+from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time
+from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.objectives import OBJECTIVES, candidate_metrics
+from vdsiflc.paper import pareto_solution
+from vdsiflc.scenario import load_scenario
+from vdsiflc.tuning.config import load_config
+
+SLACK = 0.01  # a change of alpha3 'betters' a solution when no objective gets worse by more than 1 %
+
+
+def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list[dict]]) -> Finding:
+    """(c): does alpha3 at its lower bound better the paper's Pareto solutions under each reading
+    (no objective worse by more than SLACK, one better)? Where it does, a front collapses onto the
+    bound. `fronts`: label -> the Pareto set (pareto.csv rows) of an NSGA-II run, for the notes."""
+    config = load_config("paper")
+    bound = config.variables["alpha3"][0]
+    short_l = load_config("paper_L20").fixed  # d_range = 20 m
+    tuning = load_scenario("tuning")
+    t5, t6 = paper["table5"], paper["table6"]
+    row1 = dict(zip(t5["columns"], t5["rows"][0]))
+    numbers = [Number(f"Table 5 solutions that alpha3 = {bound:g} betters (of {len(t5['rows'])})", 0, count=True),
+               Number("t_s, solution 1 [s]", row1["t_s"]), Number("ln ITAE, solution 1", row1["log_ITAE"]),
+               Number("|q|_max, solution 1 [rad/s]", row1["q_max"])]
+
+    def values(scenario, extra: dict | None = None, plant: dict | None = None) -> list[float]:
+        bettered, keys = 0, OBJECTIVES
+        for i in range(len(t5["rows"])):
+            p = {**pareto_solution(i + 1), **(extra or {})}
+            own = candidate_metrics(loop.run(scenario, p, plant=plant))
+            low = candidate_metrics(loop.run(scenario, {**p, "alpha3": bound}, plant=plant))
+            if all(low[k] <= (1 + SLACK) * own[k] for k in keys) and any(low[k] < own[k] for k in keys):
+                bettered += 1
+            if i == 0:
+                first = own
+        return [bettered, first["settling_time"], math.log(first["itae"]), first["q_max"]]
+
+    hypotheses = [
+        Hypothesis("objectives over the whole mission", "Table 5's ITAE and |q|_max of solution 1 are Table 6's "
+                   f"mission values (e^{row1['log_ITAE']} against e^{t6['log_itae_vdsiflc']}; {row1['q_max']} = "
+                   f"step {1 + max(range(4), key=lambda i: abs(t6['q_extremum_vdsiflc'][i]))}'s q)", values(mission)),
+        Hypothesis(f"range of the fractional distance L = {short_l['d_range']:g} m", "L is not stated "
+                   "(docs/models.md 2.3)", values(tuning, short_l)),
+        Hypothesis("L = 100 m", "the same, the other way", values(tuning, {"d_range": 100.0})),
+        Hypothesis("full fractional memory", "the Riemann-Liouville derivative from t = 0 (section 2.1.1)",
+                   values(tuning, {"memory": 0.0})),
+        Hypothesis("memory 2 s", "a short window, as a real-time controller would keep",
+                   values(tuning, {"memory": 2.0})),
+        Hypothesis("a 10 x stronger sea (noise_psd = 1)", "the noise scaling is not stated (docs/models.md 1.2)",
+                   values(tuning, plant={"noise_psd": 1.0})),
+        Hypothesis("the mission with 10 x internal waves (sigma_w_strong = 50)", "the strength Table 7's magnitude "
+                   "asks for, so that the internal waves count in the objectives",
+                   values(mission, plant={"sigma_w_strong": STRONG_X10})),
+    ]
+    facts = {"q_peak_time": extremum_time(loop.run(tuning, pareto_solution(1)), 0.0, tuning.stop_time),
+             "bound": bound, "fronts": {label: [r["alpha3"] for r in front] for label, front in fronts.items()}}
+    return Finding("c", "alpha3 at its lower bound in NSGA-II", numbers, values(tuning), hypotheses, facts)
+

@@ -1,0 +1,91 @@
+"""Difference (a): SIFLC-A's pitch rate and pitch angle, against the order, the gain and the
+step of its reading (docs/paper.md). SIFLC-A is the paper's baseline whose K_s gives VD-SIFLC's
+mission ITAE (vdsiflc.baselines)."""
+
+from __future__ import annotations
+
+from vdsiflc.analysis.findings import Finding, Hypothesis, MissionRuns, Number, extremum_time
+from vdsiflc.baselines import matched_gain, siflc_a, siflc_a_candidate
+from vdsiflc.declarations.controller import CONTROLLER
+from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.metrics import mission_metrics
+
+SIFLC_ORDERS = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.3)  # SIFLC-A's fixed order, swept
+
+
+def _numbers(t6: dict) -> list[Number]:
+    return [Number("SIFLC-A q, step 1 [rad/s]", t6["q_extremum_siflc_a"][0]),
+            Number("SIFLC-A theta, step 1 [deg]", t6["theta_extremum_deg_siflc_a"][0]),
+            Number("SIFLC-A t_s, step 1 [s]", t6["settling_time_siflc_a"][0]),
+            Number("q of VD-SIFLC / SIFLC-A, step 1",
+                   abs(t6["q_extremum_vdsiflc"][0]) / abs(t6["q_extremum_siflc_a"][0])),
+            Number("VD-SIFLC q, step 1 [rad/s]", t6["q_extremum_vdsiflc"][0]),
+            Number("VD-SIFLC theta, step 1 [deg]", t6["theta_extremum_deg_vdsiflc"][0])]
+
+
+def _values(a: dict, v: dict) -> list[float]:
+    """The numbers of (a) from SIFLC-A's mission metrics `a` and VD-SIFLC's `v`."""
+    va, vv = a["blocks"][0], v["blocks"][0]
+    return [va["q_extremum"], va["theta_extremum_deg"], va["settling_time"],
+            abs(vv["q_extremum"]) / abs(va["q_extremum"]), vv["q_extremum"], vv["theta_extremum_deg"]]
+
+
+def _other_loops(loop: DepthLoop, mission, params: dict) -> dict:
+    """The two readings that change VD-SIFLC too, each with its own SIFLC-A: the PWM's low phase
+    first (alpha2 for (1 - D) T, then alpha1 for D T), and the whole loop at h = 0.005 s."""
+    alpha1, alpha2 = (params.get(a, CONTROLLER.variable(a).start) for a in ("alpha1", "alpha2"))
+    low_first = {**params, "alpha1": alpha2, "alpha2": alpha1, "D_PWM": 100.0 - params["D_PWM"]}
+    vd_low = mission_metrics(loop.run(mission, low_first))
+    _, a_low = siflc_a(loop, mission, params, vd_low["itae"])
+    with DepthLoop(step=0.005) as fine:  # the whole loop at half the step, the controller with it
+        p_fine = {**params, "h": 0.005}
+        vd_fine = mission_metrics(fine.run(mission, p_fine))
+        _, a_fine = siflc_a(fine, mission, p_fine, vd_fine["itae"])
+    return {"low": (a_low, vd_low), "fine": (a_fine, vd_fine)}
+
+
+def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
+                    known: MissionRuns) -> tuple[Finding, list[list[str]]]:
+    """(a), and the sweep of SIFLC-A over its fixed order as table rows."""
+    t6, vd = paper["table6"], known.metrics["vdsiflc"]
+    numbers = _numbers(t6)
+    values = lambda a, v=vd: _values(a, v)
+    sweep = {order: (known.k_a, known.metrics["siflc_a"]) if order == 1.0 else
+             siflc_a(loop, mission, params, vd["itae"], order) for order in SIFLC_ORDERS}
+    sweep_rows = [[f"{o:g}", f"{k:.4f}", *(f"{x:.4f}" for x in values(m)[:3])] for o, (k, m) in sweep.items()]
+    # the order below 1 nearest the paper on SIFLC-A's three numbers (largest relative gap)
+    best = min((o for o in SIFLC_ORDERS if o < 1), key=lambda o: max(
+        abs(x - n.paper) / abs(n.paper) for n, x in zip(numbers[:3], values(sweep[o][1]))))
+    alpha3 = params["alpha3"]
+    k_3, m_3 = siflc_a(loop, mission, params, vd["itae"], alpha3)
+    k_1k, m_1k = siflc_a(loop, mission, params, vd["itae"], 1.0, one_k=True)
+    order_1 = siflc_a_candidate(params)
+    k_q, _ = matched_gain(loop, mission, order_1, lambda r: abs(mission_metrics(r)["blocks"][0]["q_extremum"]),
+                          abs(t6["q_extremum_siflc_a"][0]), lo=params["b"] / 2, hi=params["b"])
+    m_q = mission_metrics(loop.run(mission, order_1(k_q)))
+    other = _other_loops(loop, mission, params)
+    hypotheses = [
+        Hypothesis(f"order 1.1 (K_s = {sweep[1.1][0]:.4f})", "section 2.1.3 runs its fixed-scale-factor "
+                   "experiment (Figures 8-9) with a SIFLC of order 1.1", values(sweep[1.1][1])),
+        Hypothesis(f"order alpha3 = {alpha3:g} (K_s = {k_3:.4f})", "the order VD-SIFLC holds outside its "
+                   "switching window (section 2.1.2), the natural fixed order of 'the same controller, selectors "
+                   "off'", values(m_3)),
+        Hypothesis(f"one k: slope k = K_s = {k_1k:.4f}", "the paper names both the slope of d_FD and the scale "
+                   "factor 'k' (Table 1: 'k: scale factor'); section 3.2 tunes SIFLC-A 'by adjusting k'",
+                   values(m_1k)),
+        Hypothesis(f"order {best:g}, below 1 (K_s = {sweep[best][0]:.4f}; fitted over the sweep)", "section 2.1.2: "
+                   "'smaller orders will perform better on ITAE', orders above 1 reverse the propeller, and "
+                   "0 < alpha1 <= 1: a fixed-order SIFLC tuned for ITAE would sit below 1 (the text does not give "
+                   "its order)", values(sweep[best][1]), fitted=True),
+        Hypothesis(f"order 1, K_s = {k_q:.4f} for the paper's q", "a larger gain instead of another order: "
+                   "K_s root-found to Table 6's q of step 1, ITAE left free", values(m_q), fitted=True),
+        Hypothesis("the loop at h = 0.005 s", "VD-SIFLC's theta is short by a third at a matching q; the "
+                   "sampling of the first second could do that", values(*other["fine"])),
+        Hypothesis("VD-SIFLC's PWM low phase first (alpha2 before alpha1)", "section 2.1.2 puts alpha1 first; the "
+                   "reverse order is the other reading of y_PWM, tried because it acts on the first second",
+                   values(*other["low"])),
+    ]
+    facts = {"log_itae_vdsiflc": vd["log_itae"],
+             "q_peak_time": extremum_time(known.results["vdsiflc"], 0.0, mission.times[1])}
+    return Finding("a", "SIFLC-A's pitch rate and pitch angle", numbers, values(sweep[1.0][1]), hypotheses,
+                   facts), sweep_rows

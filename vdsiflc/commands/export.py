@@ -1,0 +1,76 @@
+"""`vdsiflc export`: what a supplier hands over, in one folder.
+
+    README.md, README.html    what each file is, the FMUs' interfaces and timing, how to run
+    uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (FMI 2.0 FMUs)
+    fmus/...                  every FMU that was built (FMI 2.0 and 3.0), each with its
+                              cross-check results (vdsiflc.fmu.cross_check)
+    SHA256SUMS                a checksum of every other file (sha256sum -c SHA256SUMS)
+
+The same inputs (FMUs, scenario, parameter files) give the same bytes: nothing in the folder
+depends on when, where or by whom it was written.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from cosim.files import MARKER, check_replaceable, written_whole
+from cosim.ssp import write_ssp
+from vdsiflc._version import __version__
+from vdsiflc.depth_loop import default_parameters, parameter_values
+from vdsiflc.documents.handoff_readme import readme
+from vdsiflc.fmu import cross_check
+from vdsiflc.fmu.builder import fmu_platforms
+from vdsiflc.fmus import DEFAULT_OUT, build_all
+from vdsiflc.handoff import SSP_NAME, STEP, cross_check_cases, handoff_system
+from vdsiflc.paths import OUTPUT_ROOT
+from vdsiflc.scenario import load_scenario
+
+EXPORT_DIR = OUTPUT_ROOT / "export"
+SUMS = "SHA256SUMS"
+WRITER = "vdsiflc export"
+
+
+class ExportError(RuntimeError):
+    """The export cannot be written, or what it wrote failed its own checks."""
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_files: list[str] = (),
+           fmu_dir: Path = DEFAULT_OUT, progress=lambda line: None) -> list[Path]:
+    """Write the handoff folder `out` whole (cosim.files.written_whole: an earlier export there is
+    replaced only when this one is complete, and a folder holding anything an export did not
+    write is refused, untouched); returns the files written."""
+    out = Path(out)
+    check_replaceable(out, WRITER)  # before anything is built or run
+    scenario = load_scenario(scenario_name)
+    parameters = {**default_parameters(), **parameter_values(list(param_files))}
+    fmus = {version: build_all(fmu_dir, fmi_version=version) for version in (2, 3)}
+    with written_whole(out, WRITER) as stage:
+        system = handoff_system(scenario, parameters, fmu_dir)
+        write_ssp(system, stage / SSP_NAME)
+        progress(f"{SSP_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
+        files = {SSP_NAME: "the depth loop as an SSP 1.0 archive: SystemStructure.ssd, resources/ with the three "
+                           "FMI 2.0 FMUs and one .ssv parameter set per component"}
+        problems = []
+        for case in cross_check_cases(fmu_dir):
+            for version in (2, 3):
+                folder = cross_check.write_case(stage, fmus[version][case.model], version, __version__, case)
+                problems += cross_check.validate(folder)
+                rel = folder.relative_to(stage).as_posix()
+                files[f"{rel}/"] = (f"{case.model}.fmu (FMI {version}.0, binaries "
+                                    f"{', '.join(fmu_platforms(fmus[version][case.model]))}) and its cross-check "
+                                    "results")
+            progress(f"cross-check: {case.model} ({case.stop_time:g} s at {case.step:g} s)")
+        if problems:
+            raise ExportError("the cross-check files fail fmpy's validation:\n  " + "\n  ".join(problems))
+        files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of each file above",
+                      MARKER: "the list of the files vdsiflc export wrote here (it replaces only these)"})
+        readme(system, scenario, [Path(p).name for p in param_files], files, SUMS).write(stage, "README")
+        written = sorted(p for p in stage.rglob("*") if p.is_file())
+        (stage / SUMS).write_text("".join(f"{_sha256(p)}  {p.relative_to(stage).as_posix()}\n" for p in written))
+    return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

@@ -1,0 +1,57 @@
+"""One vocabulary for what a run is judged by: the metrics of a candidate (docs/models.md 4),
+which of them NSGA-II minimises, and how each is named where it appears (the metric key of
+the evaluator and checkpoints, the column of pareto.csv and of the paper's Table 5, the key
+`vdsiflc pick` takes, its unit, its label in figures and reports, what a failed candidate scores).
+Tuning, pick, the reproduce report and the fidelity findings all read it here."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from vdsiflc.metrics import mission_metrics
+
+
+@dataclass(frozen=True)
+class Metric:
+    key: str  # in Evaluation.metrics, checkpoints and tuning configurations ([constraints], [penalty])
+    column: str  # in pareto.csv, which has the paper's Table 5 columns
+    pick: tuple[str, ...]  # what `vdsiflc pick --weights/--max` accepts for it
+    unit: str
+    label: str  # in figures and reports
+    penalty: float | None  # what a failed or diverged candidate scores, if it is an objective
+    objective: bool  # minimised by NSGA-II
+
+
+METRICS = (
+    Metric("settling_time", "t_s", ("ts", "t_s"), "s", "t_s [s]", 240.0, True),
+    Metric("itae", "ITAE", (), "m s^2", "ITAE", 1e7, True),
+    Metric("q_max", "q_max", ("q",), "rad/s", "|q|_max [rad/s]", 10.0, True),
+    Metric("theta_max_deg", "theta_max_deg", ("theta",), "deg", "|theta|_max [deg]", None, False),
+)
+BY_KEY = {m.key: m for m in METRICS}
+OBJECTIVES = tuple(m.key for m in METRICS if m.objective)  # all minimised, in this order everywhere
+METRIC_KEYS = tuple(m.key for m in METRICS)
+LOG_ITAE = "log_ITAE"  # pareto.csv's and Table 5's ln ITAE, beside ITAE itself
+PARETO_COLUMNS = ("t_s", "ITAE", LOG_ITAE, "q_max", "theta_max_deg")  # the metric columns of pareto.csv
+PICK_KEYS = {**{k: m.column for m in METRICS for k in m.pick}, "itae": LOG_ITAE}  # `pick`: the normalised ln ITAE
+PENALTIES = {**{m.key: m.penalty for m in METRICS if m.penalty is not None}, "constraint": 1e3}
+
+
+def candidate_metrics(result) -> dict[str, float]:
+    """The metrics of a run (keys METRIC_KEYS) from its mission metrics: t_s (2 %, the slowest
+    step), ITAE (from the start; for a single-step scenario, t is measured from the step),
+    |q|_max, and |theta|_max in degrees (for constraints). A one-step scenario is the paper's
+    set-up; a mission (several steps) works the same way."""
+    m = mission_metrics(result)
+    return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
+            "itae": m["itae"],
+            "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),
+            "theta_max_deg": max(abs(b["theta_extremum_deg"]) for b in m["blocks"])}
+
+
+def pareto_columns(metrics: dict[str, float]) -> dict[str, float]:
+    """A candidate's metrics (METRIC_KEYS of `metrics`) as the columns of pareto.csv (and of Table 5)."""
+    row = {m.column: metrics[m.key] for m in METRICS}
+    row[LOG_ITAE] = math.log(metrics["itae"])
+    return {c: row[c] for c in PARETO_COLUMNS}
