@@ -23,6 +23,50 @@ typedef int (*Set3)(void *, const uint32_t *, size_t, const double *, size_t);
 typedef int (*Get3)(void *, const uint32_t *, size_t, double *, size_t);
 typedef int (*Step3)(void *, double, double, bool, bool *, bool *, bool *, double *);
 
+/* A fault (cosim.manipulators): what is delivered instead of a clean value of the frame.
+   Mirrors cosim.kernel.Fault; deliver() is the C twin of cosim.manipulators.deliver. */
+enum { FAULT_OVERRIDE = 0, FAULT_STUCK, FAULT_BIAS, FAULT_GAIN, FAULT_NOISE, FAULT_DELAY, FAULT_DROPOUT, FAULT_NAN };
+
+typedef struct {
+    int64_t kind;
+    uint64_t source_col; /* the clean value, written by the component this fault follows */
+    uint64_t col;        /* the delivered value; the faulted connections read it */
+    uint64_t first, last; /* active at the communication points first <= n < last */
+    double value;
+    const double *noise;  /* FAULT_NOISE: a standard normal draw per communication point */
+    const uint8_t *drop;  /* FAULT_DROPOUT: 1 where the value delivered before is kept */
+    double *ring;         /* FAULT_DELAY: the last delay + 1 clean values */
+    uint64_t delay;
+    double held;          /* FAULT_STUCK: the value held; FAULT_DROPOUT: the value delivered last */
+    int64_t have_held;
+    int64_t check;        /* 1: the clean value is an FMU's own; refuse it when not finite */
+} Fault;
+
+static double deliver(Fault *f, uint64_t n, double clean) {
+    if (f->kind == FAULT_DELAY) f->ring[n % (f->delay + 1)] = clean;
+    if (!(f->first <= n && n < f->last)) {
+        if (f->kind == FAULT_DROPOUT) f->held = clean;
+        return clean;
+    }
+    switch (f->kind) {
+    case FAULT_OVERRIDE: return f->value;
+    case FAULT_STUCK:
+        if (!f->have_held) {
+            f->held = clean;
+            f->have_held = 1;
+        }
+        return f->held;
+    case FAULT_BIAS: return clean + f->value;
+    case FAULT_GAIN: return clean * f->value;
+    case FAULT_NOISE: return clean + f->value * f->noise[n];
+    case FAULT_DELAY: return n >= f->delay ? f->ring[(n - f->delay) % (f->delay + 1)] : f->ring[0];
+    case FAULT_DROPOUT:
+        if (!(f->drop[n] && n > 0)) f->held = clean;
+        return f->held;
+    default: return NAN;
+    }
+}
+
 /* One component, in stepping order. Mirrors cosim.kernel.Component (ctypes). */
 typedef struct {
     int64_t version; /* 2 or 3 */
@@ -40,9 +84,12 @@ typedef struct {
     const int64_t *feed_slot;
     const int64_t *feed_col;
     const int64_t *feed_fresh; /* 1: the value of this step's row (source stepped earlier) */
+    const int64_t *feed_check; /* 1: refuse a non-finite value (0: a fault delivered it, on purpose) */
     uint64_t n_out;            /* outputs read after each step into the row, from column col0 */
     const uint32_t *out_vr;
     uint64_t col0;
+    uint64_t n_faults;         /* the faults of this component's outputs, applied after its get */
+    Fault *faults;
 } Component;
 
 typedef struct {
@@ -58,7 +105,7 @@ typedef struct {
 } Plan;
 
 enum { KERNEL_OK = 0, KERNEL_SET = 1, KERNEL_STEP = 2, KERNEL_GET = 3, KERNEL_CONNECTION = 4,
-       KERNEL_TERMINATE = 5 };
+       KERNEL_TERMINATE = 5, KERNEL_FAULT = 6 };
 
 typedef struct {
     uint64_t i;        /* in: the next step; out: the step that failed, or end */
@@ -67,9 +114,9 @@ typedef struct {
     int64_t what;      /* KERNEL_*: what failed */
     int64_t status;    /* the FMI status it returned */
     int64_t component; /* its index in plan->components */
-    int64_t slot;      /* for KERNEL_CONNECTION: the input slot */
+    int64_t slot;      /* for KERNEL_CONNECTION: the input slot; for KERNEL_FAULT: the fault */
     double time;       /* the start of the failed step */
-    double value;      /* for KERNEL_CONNECTION: the value that arrived */
+    double value;      /* for KERNEL_CONNECTION and KERNEL_FAULT: the non-finite value */
 } State;
 
 #if defined(_WIN32)
@@ -102,7 +149,7 @@ KERNEL_EXPORT int64_t cosim_kernel_run(const Plan *p, State *s, uint64_t end) {
             const Component *c = &p->components[k];
             for (uint64_t f = 0; f < c->n_feeds; f++) {
                 const double v = (c->feed_fresh[f] ? row_ptr : prev_ptr)[c->feed_col[f]];
-                if (p->check_finite && !isfinite(v)) {
+                if (p->check_finite && c->feed_check[f] && !isfinite(v)) {
                     s->slot = c->feed_slot[f];
                     s->value = v;
                     return fail(s, i, KERNEL_CONNECTION, 0, k, t);
@@ -128,6 +175,16 @@ KERNEL_EXPORT int64_t cosim_kernel_run(const Plan *p, State *s, uint64_t end) {
                 if (c->n_out && (st = c->get3(c->instance, c->out_vr, c->n_out, row_ptr + c->col0, c->n_out)) > 1)
                     return fail(s, i, KERNEL_GET, st, k, t);
             }
+            for (uint64_t j = 0; j < c->n_faults; j++) {
+                Fault *fault = &c->faults[j];
+                const double clean = row_ptr[fault->source_col];
+                if (p->check_finite && fault->check && !isfinite(clean)) {
+                    s->slot = (int64_t)j;
+                    s->value = clean;
+                    return fail(s, i, KERNEL_FAULT, 0, k, t);
+                }
+                row_ptr[fault->col] = deliver(fault, n, clean);
+            }
         }
         prev_row = row;
     }
@@ -138,10 +195,11 @@ KERNEL_EXPORT int64_t cosim_kernel_run(const Plan *p, State *s, uint64_t end) {
 
 /* The sizes of the structs as this compiler lays them out, for cosim.kernel to compare with
    its ctypes mirrors before the first run. */
-KERNEL_EXPORT void cosim_kernel_sizes(uint64_t sizes[3]) {
+KERNEL_EXPORT void cosim_kernel_sizes(uint64_t sizes[4]) {
     sizes[0] = sizeof(Component);
     sizes[1] = sizeof(Plan);
     sizes[2] = sizeof(State);
+    sizes[3] = sizeof(Fault);
 }
 
 static struct PyModuleDef kernel_module = {

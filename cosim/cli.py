@@ -1,11 +1,12 @@
 """`cosim`: run any SSP system (.ssd or .ssp) of FMI 2.0 / 3.0 co-simulation FMUs, in the
 style of `fmpy simulate`. Start, stop and step default to the file's DefaultExperiment and
 fixed-step annotation; results go to a CSV file (fmpy's format: 'time', then one column per
-recorded variable)."""
+recorded variable). `cosim verify PLAN.toml` runs a test plan instead (cosim verify --help)."""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -35,6 +36,31 @@ def _version() -> str:
 
 class UsageError(ValueError):
     """A command-line value that cannot be used; the message names the option."""
+
+
+class _Stderr(logging.StreamHandler):
+    """A handler writing to whatever sys.stderr is when a message comes (not when it was made)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value):
+        pass
+
+
+def show_messages(loggers: tuple[str, ...], prefix: str) -> None:
+    """What the library modules log (a build, a penalised candidate, a capped --workers) shown on
+    stderr, after `prefix: `, as a command line shows it; once per logger."""
+    for name in loggers:
+        logger = logging.getLogger(name)
+        handler = next((h for h in logger.handlers if isinstance(h, _Stderr)), None)
+        if handler is None:
+            handler = _Stderr()
+            logger.addHandler(handler)
+            logger.setLevel(logging.INFO)
+        handler.setFormatter(logging.Formatter(f"{prefix}: %(message)s"))
 
 
 def error_text(exc: BaseException) -> str:
@@ -176,7 +202,13 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["verify"]:  # `cosim verify PLAN`: requirement-based tests (cosim.verify)
+        from cosim.verify.cli import main as verify_main
+
+        return verify_main(argv[1:])
     args = parser().parse_args(argv)
+    show_messages(("cosim",), "cosim")
     try:
         with terminate_as_interrupt():
             out = run(args)

@@ -14,8 +14,15 @@ from functools import lru_cache
 c_u64, c_i64, c_double, c_void_p = ctypes.c_uint64, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
 P_U32, P_I64, P_DOUBLE = ctypes.POINTER(ctypes.c_uint32), ctypes.POINTER(c_i64), ctypes.POINTER(c_double)
 
-OK, SET, STEP, GET, CONNECTION, TERMINATE = range(6)  # _kernel.c's KERNEL_* return codes
+OK, SET, STEP, GET, CONNECTION, TERMINATE, FAULT = range(7)  # _kernel.c's KERNEL_* return codes
 ROLES = {SET: "set", STEP: "step", GET: "get"}  # the FMI call that failed, by its role (cosim.slave)
+
+
+class Fault(ctypes.Structure):
+    _fields_ = [("kind", c_i64), ("source_col", c_u64), ("col", c_u64), ("first", c_u64), ("last", c_u64),
+                ("value", c_double), ("noise", P_DOUBLE), ("drop", ctypes.POINTER(ctypes.c_uint8)),
+                ("ring", P_DOUBLE), ("delay", c_u64), ("held", c_double), ("have_held", c_i64),
+                ("check", c_i64)]
 
 
 class Component(ctypes.Structure):
@@ -24,7 +31,8 @@ class Component(ctypes.Structure):
                 ("set3", c_void_p), ("step3", c_void_p), ("get3", c_void_p),
                 ("n_in", c_u64), ("in_vr", P_U32), ("in_buf", P_DOUBLE),
                 ("n_feeds", c_u64), ("feed_slot", P_I64), ("feed_col", P_I64), ("feed_fresh", P_I64),
-                ("n_out", c_u64), ("out_vr", P_U32), ("col0", c_u64)]
+                ("feed_check", P_I64), ("n_out", c_u64), ("out_vr", P_U32), ("col0", c_u64),
+                ("n_faults", c_u64), ("faults", ctypes.POINTER(Fault))]
 
 
 class Plan(ctypes.Structure):
@@ -50,9 +58,9 @@ def load():
         raise KernelMissing("cosim's compiled kernel (cosim/_kernel.c) is not built: install the package with "
                             "pip (pip install -e . or a wheel), or run with kernel='python'")
     lib = ctypes.CDLL(spec.origin)
-    sizes = (c_u64 * 3)()
+    sizes = (c_u64 * 4)()
     lib.cosim_kernel_sizes(sizes)
-    mirrors = (Component, Plan, State)
+    mirrors = (Component, Plan, State, Fault)
     if list(sizes) != [ctypes.sizeof(m) for m in mirrors]:
         raise KernelMissing(f"cosim's compiled kernel ({spec.origin}) does not match cosim/kernel.py: struct sizes "
                             f"{list(sizes)} against {[ctypes.sizeof(m) for m in mirrors]}; reinstall the package")

@@ -2,7 +2,8 @@
 
 The frame of cosim.plan holds every output a run gets; the recorder decides which rows persist
 (every `every`-th communication point, the others written into two scratch rows) and which
-columns and system inputs make the result, a numpy structured array with a time column."""
+columns and system inputs make the result, a numpy structured array with a time column. What
+each fault delivers is kept beside the FMUs' own values, as 'delivered:component.variable'."""
 
 from __future__ import annotations
 
@@ -19,7 +20,8 @@ class Recorder:
 
     @property
     def names(self) -> list[str]:
-        return [*self.record_inputs, *(f"{c}.{v}" for c, v in self.record)]
+        return [*self.record_inputs, *(f"{c}.{v}" for c, v in self.record),
+                *(delivered_name(port) for port in self.plan.delivered)]
 
     def rows(self, n_steps: int) -> int:
         return n_steps // self.every + 1
@@ -34,8 +36,11 @@ class Recorder:
         n_rows = self.rows(n_steps)
         return 8 * ((n_rows + 2) * self.plan.ncols + (n_steps + 1) + n_rows * (1 + len(self.names)))
 
-    def result(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline]) -> np.ndarray:
-        n_rows = len(frame) - 2
+    def result(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline],
+               points: int | None = None) -> np.ndarray:
+        """The result of a run; points: how many communication points are complete when the run
+        stopped early (its rows up to there), None when it ran to the end."""
+        n_rows = len(frame) - 2 if points is None else (points + self.every - 1) // self.every
         rows, times = frame[:n_rows], times[::self.every][:n_rows]
         result = np.zeros(n_rows, dtype=[("time", "f8")] + [(n, "f8") for n in self.names])
         result["time"] = times
@@ -43,4 +48,11 @@ class Recorder:
             result[name] = inputs[name].sample(times)
         for port in self.record:
             result[".".join(port)] = rows[:, self.plan.column[port]]
+        for port, col in self.plan.delivered.items():
+            result[delivered_name(port)] = rows[:, col]
         return result
+
+
+def delivered_name(port: Port) -> str:
+    """The result column of what a fault on port delivers."""
+    return "delivered:" + ".".join(port)

@@ -24,6 +24,8 @@ from fmpy.fmi1 import FMICallException
 
 from cosim import kernel as native
 from cosim.algorithm import ALGORITHMS, GAUSS_SEIDEL, derive_order
+from cosim.errors import CosimError
+from cosim.manipulators import Fault
 from cosim.numbers import format_number
 from cosim.observers import Recorder
 from cosim.plan import Plan
@@ -75,8 +77,9 @@ class Simulation:
         record_inputs = [r for r in wanted if r in system.inputs]  # system inputs by name
         ports = [parse_port(r) for r in wanted if r not in system.inputs]
         self._check_record(ports)
-        self.plan = Plan(system, order, ports)
-        self.recorder = Recorder(self.plan, ports, record_inputs, record_every)
+        self._ports, self._record_inputs, self._every = ports, record_inputs, record_every
+        self.plan, self.recorder = self._layout(())
+        self._layouts = {(): (self.plan, self.recorder)}
         self._slaves: dict[str, Slave] = {}
         self._tmp = Path(tempfile.mkdtemp(prefix="cosim-"))
         self._runs = 0
@@ -86,6 +89,17 @@ class Simulation:
         except BaseException:
             self.close()
             raise
+
+    def _layout(self, faults: tuple[Fault, ...]) -> tuple[Plan, Recorder]:
+        plan = Plan(self.system, self.algorithm.order, self._ports, faults)
+        return plan, Recorder(plan, self._ports, self._record_inputs, self._every)
+
+    def layout(self, faults=()) -> tuple[Plan, Recorder]:
+        """The frame's plan and the recorder of runs with these faults (made once per set)."""
+        key = tuple(faults)
+        if key not in self._layouts:
+            self._layouts[key] = self._layout(key)
+        return self._layouts[key]
 
     @property
     def order(self) -> list[str]:
@@ -119,18 +133,21 @@ class Simulation:
 
     # ------------------------------------------------------------ running
 
-    def memory_needed(self, n_steps: int) -> int:
+    def memory_needed(self, n_steps: int, faults=()) -> int:
         """Bytes a run of n_steps allocates (cosim.observers.Recorder.memory_needed)."""
-        return self.recorder.memory_needed(n_steps)
+        return self.layout(faults)[1].memory_needed(n_steps)
 
     def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
             start_values: dict[str, float | int | bool] | None = None,
-            progress: Callable[[float], None] | None = None) -> np.ndarray:
+            progress: Callable[[float], None] | None = None, faults=()) -> np.ndarray:
         """Run from start_time to stop_time; returns a structured array with a 'time' column,
         one column per recorded system input (by its name) and one column 'component.variable'
         per recorded variable. inputs: a Timeline or a constant per system input (a missing one
         is an error). start_values: 'comp.var' -> value, applied over the system's start values
-        for this run only. progress(fraction) is called as the run goes (cosim.progress)."""
+        for this run only. progress(fraction) is called as the run goes (cosim.progress).
+        faults: cosim.manipulators.Fault, for this run only; what each delivers is recorded as
+        'delivered:component.variable'. A CosimError carries `partial`, the result up to the last
+        complete communication point."""
         n_steps = step_count(start_time, stop_time, self.step)
         inputs = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
         missing = sorted(set(self.system.inputs) - set(inputs))
@@ -139,20 +156,29 @@ class Simulation:
             raise SystemDescriptionError([f"system input {m} has no signal" for m in missing] +
                                          [f"{u} is not a system input" for u in unknown])
         overrides = self._overrides(start_values or {})
-        require_memory(self.memory_needed(n_steps), f"a run of {n_steps} steps of {self.step:g} s recording "
-                       f"{len(self.recorder.names)} variables")
+        plan, recorder = self.layout(faults)
+        require_memory(recorder.memory_needed(n_steps), f"a run of {n_steps} steps of {self.step:g} s recording "
+                       f"{len(recorder.names)} variables")
         times = start_time + self.step * np.arange(n_steps + 1)
-        frame, scratch = self.recorder.frame(n_steps)
-        bufs = self.plan.buffers()
-        events = self.plan.input_events(inputs, times, bufs)
-        self._initialise(start_time, stop_time, overrides, events, bufs, frame)
-        self._runs += 1
-        loop = Loop(self.plan.step_specs(self._slaves, bufs, self.algorithm), frame, scratch, times, self.step,
-                    self.recorder.every, self.check_finite, self.plan.inputs)
-        (loop.native if self.kernel == NATIVE else loop.python)(n_steps, events, progress)
-        for slave in self._slaves.values():  # the run is over (the next one resets)
-            self._call(slave, slave.fn("terminate"), float(times[-1]), slave.terminate)
-        return self.recorder.result(frame, times, inputs)
+        frame, scratch = recorder.frame(n_steps)
+        bufs = plan.buffers()
+        events = plan.input_events(inputs, times, bufs)
+        armed, arrays = plan.arm(times)
+        complete = 0  # communication points done: none until initialisation is over
+        try:
+            self._runs += 1  # from now on the instances need a reset first (also after a failed start)
+            self._initialise(plan, start_time, stop_time, overrides, events, bufs, frame, armed)
+            complete = 1
+            loop = Loop(plan.step_specs(self._slaves, bufs, self.algorithm, armed, arrays), frame, scratch, times,
+                        self.step, recorder.every, self.check_finite, plan.inputs)
+            (loop.native if self.kernel == NATIVE else loop.python)(n_steps, events, progress)
+            complete = n_steps + 1
+            for slave in self._slaves.values():  # the run is over (the next one resets)
+                self._call(slave, slave.fn("terminate"), float(times[-1]), slave.terminate)
+        except CosimError as exc:  # the loops say how far they came (exc.points)
+            exc.partial = recorder.result(frame, times, inputs, getattr(exc, "points", complete))
+            raise
+        return recorder.result(frame, times, inputs)
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
         merged = {n: dict(c.start_values) for n, c in self.system.components.items()}
@@ -180,9 +206,10 @@ class Simulation:
         except FMICallException as exc:
             raise slave.failure(function, t, exc.status) from exc
 
-    def _initialise(self, start_time, stop_time, start_values, events, bufs, frame) -> None:
+    def _initialise(self, plan: Plan, start_time, stop_time, start_values, events, bufs, frame, armed) -> None:
         """Reset (after the first run), start values, initialisation mode with the inputs at
-        the start time and connections propagated in stepping order, then the first row."""
+        the start time and connections propagated in stepping order (through the faults), then
+        the first row, with what the faults deliver at the start time."""
         for buf, slot, value in events.get(0, []):
             buf[slot] = value
         t = start_time
@@ -190,29 +217,41 @@ class Simulation:
             slave = self._slaves[name]
             slave.log.clear()  # a run's errors are its own, not an earlier run's
             for function, call, args in slave.initialization_calls(start_time, stop_time, start_values[name],
-                                                                    reset=self._runs > 0):
+                                                                    reset=self._runs > 1):
                 self._call(slave, function, t, call, *args)
         for _ in range(len(self.order)):  # connections at the start time: each pass one more link of a chain
             for name in self.order:
-                self._propagate(name, t, bufs)
+                self._propagate(plan, name, t, bufs, armed)
+        for fault in armed:  # the passes above were trials: the run's faults start from nothing
+            fault.reset()
         for name in self.order:
             slave = self._slaves[name]
             self._call(slave, slave.fn("exit"), t, slave.exit_initialization)
-            reads = self.plan.reads[name]
+            reads = plan.reads[name]
             if reads:
                 values = self._call(slave, slave.fn("get"), t, slave.get_reals,
                                     [slave.variables[v].valueReference for v in reads])
                 for var, value in zip(reads, values):
-                    frame[0, self.plan.column[(name, var)]] = value
+                    frame[0, plan.column[(name, var)]] = value
+        for fault, spec in zip(armed, plan.faults):  # in plan order: a chain's faults in turn
+            clean = frame[0, fault.c.source_col]
+            if self.check_finite and fault.check and not math.isfinite(clean):
+                raise Loop.nonfinite_output(self._slaves[spec.owner], fault, clean, t)
+            frame[0, fault.c.col] = fault.deliver(0, clean)
 
-    def _propagate(self, name: str, t: float, bufs) -> None:
-        """The component's connected inputs set from its sources' outputs at t (initialisation)."""
-        slave, inputs = self._slaves[name], self.plan.inputs[name]
-        for slot, (src, var) in self.plan.feeds[name]:
+    def _propagate(self, plan: Plan, name: str, t: float, bufs, armed) -> None:
+        """The component's connected inputs set from its sources' outputs at t (initialisation),
+        through the faults on the way."""
+        slave, inputs = self._slaves[name], plan.inputs[name]
+        for slot, (src, var) in plan.feeds[name]:
             source = self._slaves[src]
             value = self._call(source, source.fn("get"), t, source.get_reals, [source.variables[var].valueReference])[0]
+            chain = plan.chains.get((name, slot), ())
             if self.check_finite and not math.isfinite(value):
-                raise slave.nonfinite(".".join(inputs[slot]), value, t)
+                raise (Loop.nonfinite_output(source, armed[chain[0]], value, t) if chain else
+                       slave.nonfinite(".".join(inputs[slot]), value, t))
+            for index in chain:
+                value = armed[index].deliver(0, value)
             bufs[name][slot] = value
         if inputs:
             vrs = [slave.variables[v].valueReference for _, v in inputs]

@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from cosim import kernel as native
+from cosim.errors import CosimError, Errc
 
 STRETCH_SECONDS = 0.05
 _MAX_STRETCH = 1_000_000
@@ -55,6 +56,14 @@ class Loop:
         port = ".".join(self.inputs[slave.name][slot])
         return slave.nonfinite(port, value, t)
 
+    @staticmethod
+    def nonfinite_output(slave, fault, value: float, t: float) -> CosimError:
+        """The output of `slave` that a fault follows is not finite: what would have crossed the
+        connection without the fault, refused as a connection refuses it."""
+        return CosimError(f"{slave.name}: non-finite value {value} reaches the fault on {fault.fault.variable} at "
+                          f"t = {t:.17g}", slave.name, None, t, slave.log_lines(), Errc.NONFINITE,
+                          fault.fault.variable)
+
     def python(self, n_steps: int, events: dict, progress) -> None:
         """The reference loop: the FMI functions through ctypes, one call at a time."""
         frame = self.frame
@@ -67,7 +76,8 @@ class Loop:
             out_ptr = ctypes.c_void_p()
             set_args, step_args, get_args, terminate = s.python_calls(sp, t_c, h_c, out_ptr)
             plan.append((s, dll[s.fn("set")] if sp.n_in else None, set_args, sp.buf, dll[s.fn("step")], step_args,
-                         terminate, dll[s.fn("get")] if sp.n_out else None, get_args, out_ptr, 8 * sp.col0, sp.feeds))
+                         terminate, dll[s.fn("get")] if sp.n_out else None, get_args, out_ptr, 8 * sp.col0, sp.feeds,
+                         sp.faults))
         check = self.check_finite
         prev_row = 0
         time_list = self.times.tolist()  # Python floats: no numpy scalar per step
@@ -82,10 +92,10 @@ class Loop:
                     new_off, prev_off = row * ncols, prev_row * ncols
                     row_addr = base + row * row_bytes
                     for (s, fset, set_args, buf, fstep, step_args, terminate, fget, get_args, out_ptr, col0,
-                         feeds) in plan:
-                        for slot, col, fresh in feeds:
+                         feeds, faults) in plan:
+                        for slot, col, fresh, feed_check in feeds:
                             v = frame_ct[(new_off if fresh else prev_off) + col]
-                            if check and v - v != 0.0:  # NaN and inf, not 0: the cheapest test
+                            if check and feed_check and v - v != 0.0:  # NaN and inf, not 0: the cheapest test
                                 raise self.nonfinite(s, slot, v, t)
                             buf[slot] = v
                         if fset and (st := fset(*set_args)) > 1:
@@ -98,7 +108,15 @@ class Loop:
                             out_ptr.value = row_addr + col0
                             if (st := fget(*get_args)) > 1:
                                 raise s.failure(s.fn("get"), t + h, st)
+                        for fault in faults:
+                            clean = frame_ct[new_off + fault.c.source_col]
+                            if check and fault.check and clean - clean != 0.0:
+                                raise self.nonfinite_output(s, fault, clean, t + h)
+                            frame_ct[new_off + fault.c.col] = fault.deliver(i, clean)
                     prev_row = row
+        except CosimError as exc:
+            exc.points = i  # the communication points 0 .. i - 1 are complete
+            raise
         finally:
             del frame_ct  # release the export of frame's buffer
 
@@ -121,7 +139,11 @@ class Loop:
             c.feed_slot = array(ctypes.c_int64, [f[0] for f in sp.feeds])
             c.feed_col = array(ctypes.c_int64, [f[1] for f in sp.feeds])
             c.feed_fresh = array(ctypes.c_int64, [int(f[2]) for f in sp.feeds])
+            c.feed_check = array(ctypes.c_int64, [int(f[3]) for f in sp.feeds])
             c.n_out, c.out_vr, c.col0 = sp.n_out, ctypes.cast(sp.out_vr, native.P_U32), sp.col0
+            c.n_faults = len(sp.faults)
+            if sp.faults:
+                c.faults = ctypes.cast(sp.fault_array, ctypes.POINTER(native.Fault))
         plan = native.Plan(len(self.specs), comps, self.frame.ctypes.data_as(native.P_DOUBLE), self.frame.shape[1],
                            self.scratch[0], self.scratch[1], self.times.ctypes.data_as(native.P_DOUBLE), self.h,
                            self.every, int(self.check_finite))
@@ -129,10 +151,14 @@ class Loop:
         for i, end in stretches(n_steps, events, progress):
             state.i = i
             if run(ctypes.byref(plan), ctypes.byref(state), end) != native.OK:
-                raise self._kernel_failure(self.specs[state.component].slave, state)
+                error = self._kernel_failure(self.specs[state.component], state)
+                error.points = state.i + 1  # the communication points 0 .. state.i are complete
+                raise error
 
-    def _kernel_failure(self, slave, state):
-        t = state.time
+    def _kernel_failure(self, spec, state):
+        slave, t = spec.slave, state.time
+        if state.what == native.FAULT:
+            return self.nonfinite_output(slave, spec.faults[state.slot], state.value, t + self.h)
         if state.what == native.CONNECTION:
             return self.nonfinite(slave, state.slot, state.value, t)
         if state.what == native.TERMINATE:

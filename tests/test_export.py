@@ -9,8 +9,6 @@ import hashlib
 import subprocess
 import sys
 import zipfile
-from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
-from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -26,6 +24,8 @@ from vdsiflc.cli import main as vdsiflc_main
 from vdsiflc.fmu.cross_check import read_case, validate
 from vdsiflc.commands.export import export
 from vdsiflc.handoff import SSP_NAME
+
+from peers import libcosim_run
 
 SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
 
@@ -44,40 +44,6 @@ def mission_export(tmp_path_factory):
     return out
 
 
-def libcosim_run(ssp: Path, stop: float, step: float) -> dict[str, np.ndarray]:
-    """The archive in libcosim exactly as it is: its algorithm, step and thread count come from
-    the file's OSP annotation. Every communication point of SIGNALS, by 'component.variable'."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy._internal import libcosimc, wrap_function
-
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_ssp_file(str(ssp))
-    n = int(round(stop / step)) + 1
-    observer = CosimObserver.create_time_series(buffer_size=n + 10)
-    execution.add_observer(observer)
-    index = {info.name.decode(): info.index for info in execution.slave_infos()}
-    refs = {}
-    for comp, var in SIGNALS:
-        refs[comp, var] = next(v.reference for v in execution.slave_variables(index[comp]) if v.name.decode() == var)
-        observer.start_time_series(index[comp], refs[comp, var], CosimVariableType.REAL)
-    assert execution.simulate_until(int(round(stop * 1e9)))
-    # libcosimpy's own reader drops samples whose step number is 0; read through the C API
-    samples = wrap_function(lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples",
-                            argtypes=[POINTER(CosimObserver), c_int, c_uint32, c_int64, c_size_t, c_double * n,
-                                      c_int64 * n, c_int64 * n], restype=c_int64)
-    out = {}
-    for comp, var in SIGNALS:
-        values, steps, times = (c_double * n)(), (c_int64 * n)(), (c_int64 * n)()
-        got = samples(observer._CosimObserver__ptr, index[comp], refs[comp, var], 0, n, values, steps, times)
-        assert got == n, f"libcosim returned {got} samples of {comp}.{var}, expected {n}"
-        out[f"{comp}.{var}"] = np.array(values[:])
-        out["time"] = np.array(times[:]) * 1e-9
-    return out
-
-
 @pytest.mark.parametrize("which,stop", [("tuning", 120.0), pytest.param("mission", 1440.0, marks=pytest.mark.slow)])
 def test_libcosim_runs_the_archive_unmodified_as_cosim_jacobi_does(tuning_export, mission_export, tmp_path,
                                                                    which, stop):
@@ -86,7 +52,7 @@ def test_libcosim_runs_the_archive_unmodified_as_cosim_jacobi_does(tuning_export
     record = [".".join(s) for s in SIGNALS]
     assert cosim_main([str(ssp), "--method", "jacobi", "--record", *record, "--output-file", str(out)]) == 0
     ours = load_csv(out)
-    theirs = libcosim_run(ssp, stop, 0.01)
+    theirs = libcosim_run(ssp, stop, 0.01, SIGNALS)
     assert len(ours) == len(theirs["time"]) == round(stop / 0.01) + 1
     np.testing.assert_allclose(theirs["time"], ours["time"], rtol=0, atol=1e-9)  # libcosim counts in ns
     for name in record:

@@ -162,7 +162,8 @@ def test_the_kernels_structs_match_the_c_layout():
     """The compiler's sizes of the structs (cosim_kernel_sizes) are ctypes' sizes of their mirrors."""
     from importlib.util import find_spec
 
-    sizes = (ctypes.c_uint64 * 3)()
+    sizes = (ctypes.c_uint64 * 4)()
     ctypes.CDLL(find_spec("cosim._kernel").origin).cosim_kernel_sizes(sizes)
-    assert list(sizes) == [ctypes.sizeof(kernel.Component), ctypes.sizeof(kernel.Plan), ctypes.sizeof(kernel.State)]
-    assert list(sizes) == [18 * 8, 10 * 8, 8 * 8]
+    assert list(sizes) == [ctypes.sizeof(kernel.Component), ctypes.sizeof(kernel.Plan), ctypes.sizeof(kernel.State),
+                           ctypes.sizeof(kernel.Fault)]
+    assert list(sizes) == [21 * 8, 10 * 8, 8 * 8, 13 * 8]

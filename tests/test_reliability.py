@@ -378,7 +378,7 @@ def test_5_an_empty_input_file_is_named(tmp_path, ssp, text, words):
 
 
 def test_6_workers_are_capped_at_the_cores(tmp_path):
-    from vdsiflc.tuning.backends import cores
+    from cosim.parallel import cores
 
     done = vdsiflc("tune", "--workers", "1000", "--pop", "4", "--gens", "1", "--out", tmp_path / "run")
     assert done.returncode == 0, done.stderr

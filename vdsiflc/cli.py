@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 from pathlib import Path
 
-from cosim.cli import error_text
+from cosim.cli import error_text, show_messages
 from cosim.interrupts import interrupt_signal, terminate_as_interrupt
 from cosim.errors import CosimError
 from cosim.numbers import option_number
@@ -88,29 +87,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     reproduce(Path(args.out), quick=args.quick, tune_dir=Path(args.tune_dir) if args.tune_dir else None,
               progress=lambda line: print(line, file=sys.stderr, flush=True))
     return 0
-
-
-class _Stderr(logging.StreamHandler):
-    """A handler writing to whatever sys.stderr is when a message comes (not when it was made)."""
-
-    @property
-    def stream(self):
-        return sys.stderr
-
-    @stream.setter
-    def stream(self, value):
-        pass
-
-
-def _show_library_messages() -> None:
-    """vdsiflc's library modules log (the builder what it compiles, tuning what it penalises);
-    the command line shows it on stderr."""
-    logger = logging.getLogger("vdsiflc")
-    if not any(isinstance(h, _Stderr) for h in logger.handlers):
-        handler = _Stderr()
-        handler.setFormatter(logging.Formatter("vdsiflc: %(message)s"))
-        logger.addHandler(handler)
-        logger.setLevel(logging.INFO)
 
 
 def _build_parser(sub) -> None:
@@ -203,7 +179,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    _show_library_messages()
+    show_messages(("vdsiflc", "cosim"), "vdsiflc")
     import matplotlib
 
     matplotlib.use("Agg")  # the commands write figures to files; no window

@@ -17,6 +17,7 @@ from vdsiflc.fmus import DEFAULT_OUT
 from vdsiflc.scenario import Scenario
 
 SSP_NAME = "uuv_depth_loop.ssp"
+ACCEPTANCE_PLAN = "uuv_depth_acceptance.toml"  # models/ -> the export's root (cosim verify; docs/acceptance.md)
 STEP = 0.01  # the communication step of the exported system: the controller's sample period
 CHECK_STOP = 30.0  # cross-check runs of the controller and the plant (their _ref.csv stay under 1 MB)
 MISSION_STEP = 0.1  # the mission source's cross-check step over the whole paper mission

@@ -18,7 +18,7 @@ from cosim.system import checked_value
 from vdsiflc.declarations.mission import CAPACITY
 from vdsiflc.declarations.plant import PLANT
 from vdsiflc.paths import MODELS
-from vdsiflc.toml_input import check_keys, check_tables, read_toml
+from cosim.toml_input import check_keys, check_tables, read_toml
 
 SCENARIOS = MODELS / "scenarios"
 

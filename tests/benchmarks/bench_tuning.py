@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from vdsiflc.fmus import build_all
-from vdsiflc.tuning.backends import PoolBackend, SerialBackend
+from vdsiflc.tuning import backends
 from vdsiflc.tuning.config import load_config
 
 
@@ -34,7 +34,7 @@ _PYTHON_LOOP = {}
 def _python_loop_batch(config, cands):
     """A pool worker's batch with the Python loop (the product's pool always runs native)."""
     if "backend" not in _PYTHON_LOOP:
-        _PYTHON_LOOP["backend"] = SerialBackend(config, kernel="python")
+        _PYTHON_LOOP["backend"] = backends.serial(config, kernel="python")
     return _PYTHON_LOOP["backend"].evaluate(cands)
 
 
@@ -65,12 +65,12 @@ def main() -> None:
     build_all()
     config = load_config("paper")
     cands = candidates(config, args.n)
-    python_serial = SerialBackend(config, kernel="python")
+    python_serial = backends.serial(config, kernel="python")
     try:
         python_serial_rate = rate(python_serial, cands)
     finally:
         python_serial.close()
-    serial = SerialBackend(config)
+    serial = backends.serial(config)
     try:
         serial_rate = rate(serial, cands)
         if args.profile:
@@ -81,7 +81,7 @@ def main() -> None:
             pstats.Stats(prof).sort_stats("cumtime").print_stats(12)
     finally:
         serial.close()
-    pool = PoolBackend(config, os.cpu_count())
+    pool = backends.pool(config, os.cpu_count())
     try:
         pool_rate = rate(pool, cands)
     finally:

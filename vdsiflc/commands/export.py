@@ -2,6 +2,8 @@
 
     README.md, README.html    what each file is, the FMUs' interfaces and timing, how to run
     uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (FMI 2.0 FMUs)
+    uuv_depth_acceptance.toml the loop's acceptance plan (cosim verify), with the paper mission
+                              and the controller's defaults only: its requirements and cases are theirs
     fmus/...                  every FMU that was built (FMI 2.0 and 3.0), each with its
                               cross-check results (vdsiflc.fmu.cross_check)
     SHA256SUMS                a checksum of every other file (sha256sum -c SHA256SUMS)
@@ -13,6 +15,7 @@ depends on when, where or by whom it was written.
 from __future__ import annotations
 
 import hashlib
+import shutil
 from pathlib import Path
 
 from cosim.files import MARKER, check_replaceable, written_whole
@@ -23,8 +26,8 @@ from vdsiflc.documents.handoff_readme import readme
 from vdsiflc.fmu import cross_check
 from vdsiflc.fmu.builder import fmu_platforms
 from vdsiflc.fmus import DEFAULT_OUT, build_all
-from vdsiflc.handoff import SSP_NAME, STEP, cross_check_cases, handoff_system
-from vdsiflc.paths import OUTPUT_ROOT
+from vdsiflc.handoff import ACCEPTANCE_PLAN, SSP_NAME, STEP, cross_check_cases, handoff_system
+from vdsiflc.paths import MODELS, OUTPUT_ROOT
 from vdsiflc.scenario import load_scenario
 
 EXPORT_DIR = OUTPUT_ROOT / "export"
@@ -56,6 +59,11 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
         progress(f"{SSP_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
         files = {SSP_NAME: "the depth loop as an SSP 1.0 archive: SystemStructure.ssd, resources/ with the three "
                            "FMI 2.0 FMUs and one .ssv parameter set per component"}
+        plan = scenario.name == "paper_mission" and not param_files
+        if plan:
+            shutil.copyfile(MODELS / ACCEPTANCE_PLAN, stage / ACCEPTANCE_PLAN)
+            files[ACCEPTANCE_PLAN] = ("the loop's acceptance plan: the paper mission over 24 seas, the cross-check "
+                                      "references and five faults, with the outcome each must have (cosim verify)")
         problems = []
         for case in cross_check_cases(fmu_dir):
             for version in (2, 3):
@@ -70,7 +78,7 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
             raise ExportError("the cross-check files fail fmpy's validation:\n  " + "\n  ".join(problems))
         files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of each file above",
                       MARKER: "the list of the files vdsiflc export wrote here (it replaces only these)"})
-        readme(system, scenario, [Path(p).name for p in param_files], files, SUMS).write(stage, "README")
+        readme(system, scenario, [Path(p).name for p in param_files], files, SUMS, plan).write(stage, "README")
         written = sorted(p for p in stage.rglob("*") if p.is_file())
         (stage / SUMS).write_text("".join(f"{_sha256(p)}  {p.relative_to(stage).as_posix()}\n" for p in written))
     return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

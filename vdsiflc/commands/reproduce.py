@@ -18,7 +18,7 @@ from vdsiflc.analysis.experiments import REPRO_RECORD, fixed_orders, fixed_scale
 from vdsiflc.commands.tuning_folder import run_in_folder
 from vdsiflc.depth_loop import DepthLoop, default_parameters
 from vdsiflc.documents.differences import QUICK_TUNING, finding_data, section
-from vdsiflc.documents.document import Paragraph
+from cosim.document import Paragraph
 from vdsiflc.documents.reproduce_report import report
 from vdsiflc.formats import strict_json
 from vdsiflc.fmus import build_all

@@ -97,7 +97,7 @@ def _run(state, backend, out: Path, progress) -> None:
     c = state.config
     progress(f"NSGA-II on {c.name}: {len(c.variables)} variables ({', '.join(c.names)}), population "
              f"{state.pop_size}, {state.generations} generations, seed {state.seed}, "
-             f"{type(backend).__name__} with {backend.workers} worker(s)")
+             f"{backend.name} with {backend.workers} worker(s)")
     try:
         with terminate_as_interrupt():
             run(state, backend, after_generation=lambda s: save_checkpoint(s, out), progress=progress)

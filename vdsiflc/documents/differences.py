@@ -12,7 +12,7 @@ import numpy as np
 from vdsiflc.analysis.findings import Finding, fmt, hypothesis_verdict, unexplained
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV
-from vdsiflc.documents.document import Bullets, Document, Heading, Paragraph, Table
+from cosim.document import Bullets, Document, Heading, Paragraph, Table
 from vdsiflc.tuning.config import DEFAULT_GENS, DEFAULT_POP, load_config
 
 QUICK_TUNING = (12, 4)  # `vdsiflc reproduce --quick`'s NSGA-II run (population, generations)

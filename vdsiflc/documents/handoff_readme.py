@@ -9,10 +9,10 @@ from pathlib import Path
 from cosim.system import System
 from vdsiflc._version import __version__
 from vdsiflc.declarations import ALL
-from vdsiflc.documents.document import Bullets, Code, Document, Heading, Paragraph, Table
+from cosim.document import Bullets, Code, Document, Heading, Paragraph, Table
 from vdsiflc.fmu.builder import fmu_platforms
 from vdsiflc.fmu.cross_check import case_folder
-from vdsiflc.handoff import SSP_NAME, STEP
+from vdsiflc.handoff import ACCEPTANCE_PLAN, SSP_NAME, STEP
 from vdsiflc.scenario import Scenario
 
 
@@ -100,6 +100,28 @@ def _running(doc: Document, scenario: Scenario) -> None:
                  f"result = simulate_ssp('{SSP_NAME}', stop_time={scenario.stop_time:g}, step_size={STEP:g})"))
 
 
+def _acceptance(doc: Document, shipped: bool) -> None:
+    doc.add(Heading("Acceptance tests (cosim verify)"))
+    if not shipped:
+        doc.add(Paragraph(f"This export is not of the paper mission with the controller's defaults, so it carries no "
+                          f"acceptance plan: {ACCEPTANCE_PLAN}'s requirements and expected outcomes are that loop's. "
+                          "Write one for this loop (the format: docs/verify.md of the vdsiflc sources)."))
+        return
+    doc.add(Paragraph(
+        f"{ACCEPTANCE_PLAN} states what the loop must do and checks it: the paper mission over 24 seas (4 wave seeds x "
+        "2 conventional-wave x 3 internal-wave strengths), the FMUs at their own defaults against their cross-check "
+        "references (as tubes), and five faults a depth loop meets in service (a stuck depth sensor, a 1 m bias, "
+        "0.1 m noise, a 5-step delay, a NaN command), each with the outcome it must have and why (comments in the "
+        "file). Requirements: per-step settling, overshoot, depth hold through internal waves, the depth envelope, "
+        "pitch angle and pitch rate bounds, the mission's ITAE, no FMU error, degraded-mode settling and the "
+        "fail-safe refusal of a NaN command. It runs in about 20 s on two cores; exit 0 when every verdict is the "
+        "one expected. The folder it writes holds verdicts.json, a JUnit file for a CI server, report.md and a "
+        "self-contained report.html with a figure per violation, and an OSP scenario per override or bias case "
+        "(load it into libcosim's scenario manager to run the same faults there)."),
+        Code(f"cosim verify {ACCEPTANCE_PLAN} --out acceptance --junit acceptance.xml\n"
+             f"cosim verify {ACCEPTANCE_PLAN} --cases 'fault: *' --results all   # the fault cases, every run kept"))
+
+
 def _cross_check(doc: Document, sums: str) -> None:
     doc.add(Heading("Cross-check results"))
     doc.add(Paragraph(
@@ -116,12 +138,15 @@ def _cross_check(doc: Document, sums: str) -> None:
     doc.add(Heading("Checksums"), Code(f"sha256sum -c {sums}"))
 
 
-def readme(system: System, scenario: Scenario, param_names: list[str], files: dict[str, str], sums: str) -> Document:
-    """The handoff's README: `files` names each file of the folder, `sums` the checksum file."""
+def readme(system: System, scenario: Scenario, param_names: list[str], files: dict[str, str], sums: str,
+           plan: bool) -> Document:
+    """The handoff's README: `files` names each file of the folder, `sums` the checksum file,
+    `plan` whether the acceptance plan is in it."""
     doc = Document(f"UUV depth loop: supplier handoff (vdsiflc {__version__})")
     _overview(doc, files)
     _system(doc, system, scenario, param_names)
     _fmus(doc, system)
     _running(doc, scenario)
+    _acceptance(doc, plan)
     _cross_check(doc, sums)
     return doc

@@ -11,7 +11,7 @@ import numpy as np
 from vdsiflc.analysis.experiments import LAG
 from vdsiflc.analysis.findings import STRONG_X10
 from vdsiflc.declarations import CONTROLLER, PLANT
-from vdsiflc.documents.document import Bullets, Document, Figure, Heading, Paragraph, Table
+from cosim.document import Bullets, Document, Figure, Heading, Paragraph, Table
 from vdsiflc.paper import table5_spans
 
 

@@ -11,7 +11,7 @@ from cosim.system import SystemDescriptionError, checked_value
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.objectives import METRIC_KEYS, PENALTIES
 from vdsiflc.paths import MODELS
-from vdsiflc.toml_input import check_keys, check_tables, read_toml
+from cosim.toml_input import check_keys, check_tables, read_toml
 
 TUNING = MODELS / "tuning"
 # NSGA-II's defaults (the paper's 100 x 100), for `vdsiflc tune` and `vdsiflc reproduce`

@@ -53,7 +53,8 @@ class Document:
     def add(self, *blocks) -> None:
         self.blocks.extend(blocks)
 
-    def markdown(self) -> str:
+    def markdown(self, folder: Path | None = None) -> str:
+        """The Markdown text; figures linked relative to `folder` (where the file goes), else by name."""
         out = [f"# {self.title}", ""]
         for b in self.blocks:
             if isinstance(b, Heading):
@@ -71,7 +72,9 @@ class Document:
                 out += ["| " + " | ".join(map(cell, b.header)) + " |", "|" + "---|" * len(b.header)]
                 out += ["| " + " | ".join(map(cell, row)) + " |" for row in b.rows] + [""]
             elif isinstance(b, Figure):
-                out += [f"![{b.caption}]({b.path.name})", "", f"*{b.caption}*", ""]
+                link = (b.path.relative_to(folder).as_posix() if folder is not None and b.path.is_relative_to(folder)
+                        else b.path.name)
+                out += [f"![{b.caption}]({link})", "", f"*{b.caption}*", ""]
         return "\n".join(out)
 
     def html(self) -> str:
@@ -103,6 +106,6 @@ class Document:
 
     def write(self, folder: Path, stem: str = "report") -> tuple[Path, Path]:
         md, page = folder / f"{stem}.md", folder / f"{stem}.html"
-        md.write_text(self.markdown())
+        md.write_text(self.markdown(folder))
         page.write_text(self.html())
         return md, page

@@ -1,4 +1,4 @@
-"""Strict reading of the project's TOML inputs (scenarios, tuning configurations): a file that
+"""Strict reading of TOML inputs (test plans, and vdsiflc's scenarios and tuning configurations): a file that
 is not TOML, and a key or table its reader does not know, are refused with the file and the key."""
 
 from __future__ import annotations

@@ -1,0 +1,227 @@
+"""Running many independent jobs (tuning candidates, verification cases) in this process, in a
+local process pool, or on a Dask cluster, with results in the order of the jobs whatever ran
+them and however many workers there were.
+
+A job is a picklable callable `task(folder, chunk) -> [result, ...]`: `folder` holds the files the
+jobs need (FMUs, an .ssp, reference CSVs) on the worker that runs them, `chunk` a run of
+consecutive items. `map(task, items, done)` calls done(results of a chunk) as each chunk
+comes back (progress, and results written and dropped as they come), in the order they
+finish. Jobs go out in a few chunks per worker: that balances the load and bounds
+what a dying worker loses, which is submitted again (at most MAX_RESUBMISSIONS times). Workers
+keep what they build between chunks (their FMU instances) in the task's own module.
+
+Pool workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent stops them at
+once) and keep their temporary folders under `tmp_root`, which the caller removes however the
+workers end. Dask workers that share no file system with this machine get the files from the
+client, scattered once and kept per worker by content hash.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import logging
+import os
+import signal
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+log = logging.getLogger("cosim.parallel")
+MAX_RESUBMISSIONS = 3
+Task = Callable[[str, list], list]
+Done = Callable[[list], None] | None
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def chunks(items: list, n: int) -> list[tuple[int, list]]:
+    """items in at most n runs of consecutive ones: [(index of the first, run)]."""
+    size = max(1, -(-len(items) // n))
+    return [(i, items[i:i + size]) for i in range(0, len(items), size)]
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _start_worker(tmp_root: str | None) -> None:
+    """A pool worker: SIGINT ignored, temporary folders under tmp_root."""
+    _ignore_sigint()
+    if tmp_root:
+        tempfile.tempdir = tmp_root
+
+
+class SerialRunner:
+    """In this process (tests, debugging, one worker)."""
+
+    workers = 1
+
+    def __init__(self, folder: Path):
+        self.folder = str(folder)
+
+    def map(self, task: Task, items: list, done: Done = None) -> list:
+        if done is None:
+            return task(self.folder, list(items))
+        results = []
+        for item in items:  # one at a time: done() hears of each
+            results += task(self.folder, [item])
+            done(results[-1:])
+        return results
+
+    def close(self) -> None:
+        pass
+
+    def terminate(self) -> None:
+        pass
+
+
+class PoolRunner:
+    """A local process pool of `workers` processes."""
+
+    def __init__(self, folder: Path, workers: int | None = None, tmp_root: str | None = None):
+        self.folder, self.tmp_root = str(folder), tmp_root
+        self.workers = workers or cores()
+        self.pool = self._new_pool()
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_start_worker, initargs=(self.tmp_root,))
+
+    def map(self, task: Task, items: list, done: Done = None) -> list:
+        results: dict[int, list] = {}
+        pending = dict(chunks(list(items), 4 * self.workers))
+        for attempt in range(MAX_RESUBMISSIONS + 1):
+            futures = {self.pool.submit(task, self.folder, chunk): start for start, chunk in pending.items()}
+            broken = False
+            for future in cf.as_completed(futures):
+                start = futures[future]
+                try:
+                    results[start] = future.result()
+                    del pending[start]
+                    if done:
+                        done(results[start])
+                except cf.process.BrokenProcessPool:
+                    broken = True
+            if not pending:
+                break
+            if broken:
+                log.warning("a worker process died; resubmitting %d jobs (attempt %d)",
+                            sum(len(c) for c in pending.values()), attempt + 1)
+                self.pool.shutdown(wait=False, cancel_futures=True)
+                self.pool = self._new_pool()
+        else:
+            raise RuntimeError(f"worker processes kept dying: {sum(len(c) for c in pending.values())} jobs could not "
+                               f"be run after {MAX_RESUBMISSIONS} resubmissions")
+        return [r for start in sorted(results) for r in results[start]]
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def terminate(self) -> None:
+        """Kill the worker processes now (an interrupt): ProcessPoolExecutor has no public call
+        for it before Python 3.14, so its process table is read."""
+        for process in list(getattr(self.pool, "_processes", {}).values()):
+            process.kill()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _on_dask_worker(task: Task, files: dict[str, bytes], tmp_root: str | None, chunk: list) -> list:
+    """On a Dask worker: the files arrive as bytes and are written once per content; a worker of a
+    LocalCluster (tmp_root is a folder on its host) keeps its temporaries there."""
+    if tmp_root and Path(tmp_root).is_dir():
+        tempfile.tempdir = tmp_root
+    digest = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / f"cosim-files-{digest}"
+    if not folder.is_dir():
+        tmp = Path(tempfile.mkdtemp(prefix="cosim-files-"))
+        for name, data in files.items():
+            (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / name).write_bytes(data)
+        try:
+            os.replace(tmp, folder)
+        except OSError:  # another worker on this host was first
+            pass
+    return task(str(folder), chunk)
+
+
+class DaskRunner:
+    """A Dask distributed scheduler at `address`, or a LocalCluster for address 'local'; the
+    files of `folder` named in `files` travel with the jobs."""
+
+    def __init__(self, folder: Path, files: list[str], address: str, workers: int | None = None,
+                 tmp_root: str | None = None):
+        try:
+            import dask
+            from distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise RuntimeError("--dask needs the 'distributed' package: pip install 'dask[distributed]'") from exc
+        self.cluster = None
+        self.tmp_root = tmp_root if address == "local" else None  # a remote worker's folders are its own
+        if address == "local":
+            # the cluster's scratch space in the run's temporary folder (removed however the run ends)
+            with dask.config.set({"temporary-directory": tmp_root}):
+                self.cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
+                                            dashboard_address=None, local_directory=tmp_root)
+            self.client = Client(self.cluster)
+            self.client.run(_ignore_sigint)  # Ctrl-C reaches the process group: the parent stops the workers
+        else:
+            self.client = Client(address)
+        self.workers = max(1, len(self.client.scheduler_info()["workers"]))
+        self.files = self.client.scatter({name: (Path(folder) / name).read_bytes() for name in files}, broadcast=True)
+
+    def map(self, task: Task, items: list, done: Done = None) -> list:
+        from distributed import as_completed
+
+        # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
+        futures = [self.client.submit(_on_dask_worker, task, self.files, self.tmp_root, chunk,
+                                      retries=MAX_RESUBMISSIONS, pure=False)
+                   for _, chunk in chunks(list(items), 4 * self.workers)]
+        if done is None:
+            return [r for batch in self.client.gather(futures) for r in batch]
+        results = {}
+        for future in as_completed(futures):
+            results[futures.index(future)] = future.result()
+            done(results[futures.index(future)])
+        return [r for i in sorted(results) for r in results[i]]
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def terminate(self) -> None:
+        """Close at once: the client releases its tasks and a LocalCluster's workers end. The
+        gather that was interrupted ends in the client's event loop with an exception no one
+        awaits; asyncio and distributed would log it as a traceback: they are silenced first."""
+        for name in ("asyncio", "distributed"):
+            logging.getLogger(name).setLevel(logging.CRITICAL)
+        self.close()
+
+
+def worker_count(workers: int | None, option: str = "--workers") -> int | None:
+    """`--workers` checked: at least 1; more than the machine's cores is capped to them, with a
+    notice (processes beyond the cores only add start-up time and memory)."""
+    if workers is None:
+        return None
+    if workers < 1:
+        raise ValueError(f"{option} {workers}: at least one worker is needed")
+    if workers > cores():
+        log.warning("note: %s %d: this machine has %d cores; using %d", option, workers, cores(), cores())
+        return cores()
+    return workers
+
+
+def make_runner(folder: Path, files: list[str], workers: int | None, dask: str | None, tmp_root: str | None):
+    """The runner --workers and --dask ask for: Dask, one process (workers = 1) or a pool."""
+    workers = worker_count(workers)
+    if dask:
+        return DaskRunner(folder, files, dask, workers, tmp_root)
+    if workers == 1:
+        return SerialRunner(folder)
+    return PoolRunner(folder, workers, tmp_root)

@@ -1,0 +1,73 @@
+"""`cosim verify PLAN.toml`: run a test plan's cases and judge its requirements (docs/verify.md).
+Exit 0 when every verdict is the one expected (satisfied, unless the case expects otherwise),
+1 when any is not, 2 for a plan or an option that cannot be used."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from cosim.errors import CosimError
+from cosim.files import FolderRefused
+from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.numbers import option_number
+from cosim.resources import ResourceError
+from cosim.system import SystemDescriptionError
+from cosim.verify.testplan import PlanError, read_plan
+from cosim.verify.verdicts import VERDICTS
+from cosim.verify.verification import RESULTS
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cosim verify", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("plan", help="the test plan (TOML)")
+    p.add_argument("--out", help="the folder for verdicts.json, junit.xml, report.md/.html, results/ "
+                   "(default: <plan stem>_verify in this folder)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=option_number("Integer", minimum=1),
+                       help="processes to run cases in (default: the machine's cores; 1: in this process)")
+    where.add_argument("--dask", metavar="ADDR", help="a Dask scheduler address, or 'local' for a LocalCluster")
+    p.add_argument("--junit", help="also write the JUnit XML here (a CI server's test report)")
+    p.add_argument("--cases", metavar="GLOB", action="append",
+                   help="run only the cases whose names match this glob (repeat for more)")
+    p.add_argument("--results", choices=RESULTS, default="failing",
+                   help="which cases' runs to keep as results/*.csv: those with a verdict not as expected "
+                   "(default), all, or none")
+    return p
+
+
+def main(argv: list[str]) -> int:
+    from cosim.cli import error_text, show_messages
+    from cosim.verify.verification import verify
+
+    args = parser().parse_args(argv)
+    show_messages(("cosim",), "cosim verify")
+    try:
+        plan = read_plan(args.plan).select(args.cases)
+        out = Path(args.out or f"{Path(args.plan).stem}_verify")
+        with terminate_as_interrupt():
+            summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
+                             shlex.join(["cosim", "verify", *argv]), results=args.results)
+    except PlanError as exc:
+        print(f"cosim verify: {exc}", file=sys.stderr)
+        return 2
+    except (SystemDescriptionError, CosimError, FolderRefused, ResourceError, ValueError, OSError,
+            RuntimeError) as exc:
+        print(f"cosim verify: {error_text(exc)}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as exc:
+        sig = interrupt_signal(exc)
+        print(f"cosim verify: interrupted ({sig.name}); nothing written", file=sys.stderr)
+        return 128 + sig
+    s = summary.verdicts["summary"]
+    counts = ", ".join(f"{s['verdicts'][v]} {v}" for v in VERDICTS)
+    outcome = "all as expected" if summary.passed else f"{s['not_as_expected']} not as expected"
+    print(f"{s['results']} verdicts over {s['cases']} cases ({counts}): {outcome}")
+    for name in ("report.html", "report.md", "verdicts.json", "junit.xml"):
+        print(summary.out / name)
+    if args.junit:
+        print(args.junit)
+    return 0 if summary.passed else 1

@@ -1,0 +1,115 @@
+"""What a verification leaves for machines: verdicts.json and a JUnit XML file.
+
+verdicts.json: {"cases": [{name, number, start, faults, error, result}], "results": [{case, requirement,
+verdict, expected, passed, first_violation: {time, value, bound} or null, margin, note}],
+"summary": {...}}. It holds no timing, so the same plan gives the same file.
+
+JUnit (as Jenkins and junitparser read it): a testsuite per case, a testcase per requirement
+that applies to it; a verdict other than the expected one is a <failure> (with the time, the
+value and the bound) or, when undecided, <skipped>; the suite's time is the case's wall time."""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import asdict
+from xml.etree import ElementTree as ET
+
+from cosim.verify.runner import Outcome
+from cosim.verify.testplan import TestPlan
+from cosim.verify.verdicts import UNDECIDED, VERDICTS, Verdict, json_number, shown
+
+
+def file_stem(case) -> str:
+    """A case's files are named by its number in the plan (whatever --cases ran), then its name
+    made safe: '003-sensor_bias'."""
+    slug = re.sub(r"[^A-Za-z0-9._=-]+", "_", case.name).strip("_")[:80] or "case"
+    return f"{case.number:03d}-{slug}"
+
+
+def result_file(case) -> str:
+    """The CSV of a case's run, in the output folder."""
+    return f"results/{file_stem(case)}.csv"
+
+
+def rows(plan: TestPlan, outcomes: list[Outcome]) -> list[dict]:
+    """One row per (case, requirement that applies to it), in the plan's orders."""
+    by_case = {o.case: o for o in outcomes}
+    out = []
+    for case in plan.cases:
+        outcome = by_case[case.name]
+        for rid, verdict in outcome.verdicts:
+            expected = case.expect.get(rid, "satisfied")
+            out.append({"case": case.name, "requirement": rid, "verdict": verdict.verdict, "expected": expected,
+                        "passed": verdict.verdict == expected, "first_violation": _violation(verdict),
+                        "margin": json_number(verdict.margin), "note": verdict.note})
+    return out
+
+
+def _violation(verdict: Verdict) -> dict | None:
+    v = verdict.first_violation
+    if v is None:
+        return None
+    return {"time": json_number(v.time), "value": json_number(v.value), "bound": json_number(v.bound)}
+
+
+def _fault(f) -> dict:
+    d = asdict(f)
+    d["end"] = None if math.isinf(f.end) else f.end
+    return d
+
+
+def verdicts_json(plan: TestPlan, outcomes: list[Outcome]) -> dict:
+    by_case = {o.case: o for o in outcomes}
+    results = rows(plan, outcomes)
+    counts = {v: sum(r["verdict"] == v for r in results) for v in VERDICTS}
+    cases = []
+    for case in plan.cases:
+        o = by_case[case.name]
+        error = None if o.error is None else {**asdict(o.error), "time": json_number(o.error.time)}
+        cases.append({"name": case.name, "number": case.number, "start": case.start,
+                      "faults": [_fault(f) for f in case.faults], "error": error, "result": o.kept})
+    return {"plan": str(plan.path), "system": str(plan.system_path), "stop_time": plan.stop_time, "step": plan.step,
+            "method": plan.method, "cases": cases, "results": results,
+            "summary": {"cases": len(plan.cases), "results": len(results), "verdicts": counts,
+                        "not_as_expected": sum(not r["passed"] for r in results),
+                        "passed": all(r["passed"] for r in results)}}
+
+
+def junit_xml(plan: TestPlan, outcomes: list[Outcome]) -> bytes:
+    by_case = {o.case: o for o in outcomes}
+    results = rows(plan, outcomes)
+    root = ET.Element("testsuites", name=plan.path.stem)
+    totals = dict(tests=0, failures=0, skipped=0, errors=0, time=0.0)
+    for case in plan.cases:
+        o = by_case[case.name]
+        mine = [r for r in results if r["case"] == case.name]
+        failures = sum(not r["passed"] and r["verdict"] != UNDECIDED for r in mine)
+        skipped = sum(not r["passed"] and r["verdict"] == UNDECIDED for r in mine)
+        suite = ET.SubElement(root, "testsuite", name=case.name, tests=str(len(mine)), failures=str(failures),
+                              errors="0", skipped=str(skipped), time=f"{o.seconds:.3f}")
+        for r in mine:
+            _testcase(suite, plan, case.name, r)
+        for key, value in (("tests", len(mine)), ("failures", failures), ("skipped", skipped), ("time", o.seconds)):
+            totals[key] += value
+    for key, value in totals.items():
+        root.set(key, f"{value:.3f}" if key == "time" else str(value))
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
+
+
+def _testcase(suite: ET.Element, plan: TestPlan, case: str, r: dict) -> None:
+    test = ET.SubElement(suite, "testcase", classname=f"{plan.path.stem}.{case}", name=r["requirement"], time="0")
+    if r["passed"]:
+        if r["verdict"] != "satisfied":
+            ET.SubElement(test, "system-out").text = f"{r['verdict']}, as expected: {r['note']}"
+        return
+    v = r["first_violation"]
+    if r["verdict"] == UNDECIDED:
+        ET.SubElement(test, "skipped", message=f"undecided (expected {r['expected']}): {r['note']}")
+        return
+    where = "" if v is None else (f" at t = {shown(v['time'])} s, value {shown(v['value'])}"
+                                  + (f", bound {shown(v['bound'])}" if v["bound"] is not None else ""))
+    failure = ET.SubElement(test, "failure", type=r["verdict"],
+                            message=f"{r['verdict']} (expected {r['expected']}){where}")
+    failure.text = r["note"]

@@ -1,0 +1,103 @@
+"""What a verification leaves for people: report.md and a self-contained report.html, from one
+document (cosim.document): the outcome, the requirements, the requirements-by-cases table, the
+tightest margin of each requirement, the cases' faults and errors, and the figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from cosim.document import Bullets, Document, Figure, Heading, Paragraph, Table
+from cosim.numbers import format_number
+from cosim.verify.outputs import rows
+from cosim.verify.runner import Outcome
+from cosim.verify.testplan import TestPlan
+from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, shown
+
+MARK = {SATISFIED: "pass", VIOLATED: "FAIL", UNDECIDED: "undecided"}
+
+
+def _cell(r: dict) -> str:
+    """A table cell: the verdict, its margin, where it broke, and the expectation if not met or
+    not 'satisfied'."""
+    text = MARK[r["verdict"]]
+    if r["margin"] is not None:
+        text += f" {shown(r['margin'])}"
+    if r["first_violation"] is not None:
+        text += f" @{shown(r['first_violation']['time'])} s"
+    if r["expected"] != SATISFIED:
+        text += f" (expected {r['expected']}{'' if r['passed'] else ': NOT MET'})"
+    return text
+
+
+def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, command: str,
+          scenarios: dict[str, str]) -> Document:
+    """figures: (case, requirement id) -> the PNG drawn for it; scenarios: case -> its OSP
+    scenario file, or why it has none (cosim.verify.osp)."""
+    results = rows(plan, outcomes)
+    failed = [r for r in results if not r["passed"]]
+    doc = Document(f"Verification: {plan.path.name}")
+    counts = ", ".join(f"{sum(r['verdict'] == v for r in results)} {v}" for v in MARK)
+    doc.add(Paragraph(plan.description or f"The requirements of {plan.path.name} over {plan.system_path.name}."),
+            Paragraph(f"{'ALL AS EXPECTED' if not failed else f'{len(failed)} OF {len(results)} NOT AS EXPECTED'}: "
+                      f"{len(plan.cases)} cases x {len(plan.requirements)} requirements, {len(results)} verdicts "
+                      f"({counts}); "
+                      f"{format_number(plan.stop_time)} s in steps of {format_number(plan.step)} s "
+                      f"({plan.method}), {wall:.1f} s wall time."),
+            Paragraph(f"Command: {command}"))
+    doc.add(Heading("Requirements"),
+            Table(["id", "kind", "what it asks", "cases"],
+                  [[q.id, q.kind or type(q).__name__.lower(), q.text, ", ".join(q.cases)] for q in plan.requirements]))
+    ids = [q.id for q in plan.requirements]
+    by = {(r["case"], r["requirement"]): r for r in results}
+    doc.add(Heading("Verdicts"),
+            Paragraph("Each cell: the verdict, its margin (how far from failing, in the requirement's unit: "
+                      ">= 0 passed; negative by as much as the worst break), the time of the first violation, "
+                      "and the expectation where it is not 'satisfied'. '-': the requirement does not apply."),
+            Table(["case", *ids], [[c.name, *(_cell(by[(c.name, i)]) if (c.name, i) in by else "-" for i in ids)]
+                                   for c in plan.cases]))
+    if failed:
+        doc.add(Heading("Not as expected"),
+                Bullets([f"{r['case']} / {r['requirement']}: {r['verdict']} (expected {r['expected']}): {r['note']}"
+                         for r in failed]))
+    doc.add(Heading("Tightest margins"), Table(["requirement", "smallest margin", "in case", "verdicts"],
+                                               [_tightest(rid, results) for rid in ids]))
+    _cases_section(doc, plan, outcomes)
+    if scenarios:
+        doc.add(Heading("The faults in libcosim"), Paragraph(
+            "The cases whose faults an OSP scenario expresses have one; loaded into libcosim's scenario manager "
+            "before the first step, it gives this verification's results in Jacobi mode."),
+                Table(["case", "OSP scenario"], [[case, file] for case, file in scenarios.items()]))
+    if figures:
+        doc.add(Heading("Violations"))
+        for (case, rid), path in figures.items():
+            r = by[(case, rid)]
+            doc.add(Figure(Path(path), f"{rid} on {case}: {r['note']}"))
+    return doc
+
+
+def _tightest(rid: str, results: list[dict]) -> list[str]:
+    mine = [r for r in results if r["requirement"] == rid]
+    margins = [r for r in mine if r["margin"] is not None and r["verdict"] == SATISFIED]
+    counts = ", ".join(f"{n} {v}" for v in MARK if (n := sum(r["verdict"] == v for r in mine)))
+    if not margins:
+        return [rid, "-", "-", counts]
+    low = min(margins, key=lambda r: r["margin"])
+    return [rid, shown(low["margin"]), low["case"], counts]
+
+
+def _cases_section(doc: Document, plan: TestPlan, outcomes: list[Outcome]) -> None:
+    by_case = {o.case: o for o in outcomes}
+    faulted = [c for c in plan.cases if c.faults]
+    if faulted:
+        doc.add(Heading("Faults"), Paragraph(
+            "A fault changes what crosses a connection: the FMUs' own values are what the requirements read; "
+            "what the fault delivered is recorded as delivered:<variable> beside them."),
+            Table(["case", "variable", "kind", "value", "seed", "active"],
+                  [[c.name, f.variable, f.kind, shown(f.value), str(f.seed),
+                    f"{shown(f.start)} s to {'the end' if math.isinf(f.end) else f'{shown(f.end)} s'}"]
+                   for c in faulted for f in c.faults]))
+    errors = [(c.name, by_case[c.name].error) for c in plan.cases if by_case[c.name].error is not None]
+    if errors:
+        doc.add(Heading("Runs that stopped on an error"),
+                Bullets([f"{name}: at t = {shown(e.time)} s, {e.kind}: {e.message}" for name, e in errors]))
