@@ -19,6 +19,7 @@ client, scattered once and kept per worker by content hash.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import hashlib
 import logging
 import os
@@ -172,7 +173,10 @@ class DaskRunner:
             self.client.run(_ignore_sigint)  # Ctrl-C reaches the process group: the parent stops the workers
         else:
             self.client = Client(address)
-        self.workers = max(1, len(self.client.scheduler_info()["workers"]))
+        info = self.client.scheduler_info()["workers"]
+        self.workers = max(1, len(info))
+        # a LocalCluster's worker processes, for terminate() to stop at once
+        self._local_pids = [w["pid"] for w in info.values() if "pid" in w] if self.cluster is not None else []
         self.files = self.client.scatter({name: (Path(folder) / name).read_bytes() for name in files}, broadcast=True)
 
     def map(self, task: Task, items: list, done: Done = None) -> list:
@@ -198,9 +202,14 @@ class DaskRunner:
     def terminate(self) -> None:
         """Close at once: the client releases its tasks and a LocalCluster's workers end. The
         gather that was interrupted ends in the client's event loop with an exception no one
-        awaits; asyncio and distributed would log it as a traceback: they are silenced first."""
+        awaits; asyncio and distributed would log it as a traceback: they are silenced first. A
+        LocalCluster's worker processes are killed first: left to notice the scheduler's end,
+        they would log a failed heartbeat from their own processes."""
         for name in ("asyncio", "distributed"):
             logging.getLogger(name).setLevel(logging.CRITICAL)
+        for pid in self._local_pids:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
         self.close()
 
 

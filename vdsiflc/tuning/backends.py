@@ -79,8 +79,10 @@ class Backend:
             _EVALUATORS.pop(self._local).close()
 
     def terminate(self) -> None:
+        """Stop the workers now (an interrupt); the runner closes itself."""
         self.runner.terminate()
-        self.close()
+        if self._local in _EVALUATORS:
+            _EVALUATORS.pop(self._local).close()
 
 
 def serial(config: TuningConfig, fmu_dir: Path = DEFAULT_OUT, kernel: str = NATIVE) -> Backend:
