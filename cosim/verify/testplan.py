@@ -46,12 +46,10 @@ class TestPlan:
     cases: tuple[Case, ...]
     requirements: tuple[Requirement, ...]
     sources: dict  # each connected input 'comp.var' -> the output 'comp.var' that feeds it
+    __test__ = False  # not a pytest class, whatever its name
 
     def applies(self, requirement: Requirement, case: Case) -> bool:
         return applies(requirement, case.name)
-
-    def expected(self, requirement: Requirement, case: Case) -> str:
-        return case.expect.get(requirement.id, "satisfied")
 
     def recorded(self) -> list[str]:
         """What every run records: the plan's record, what the requirements read and what each
@@ -61,10 +59,6 @@ class TestPlan:
         names += [f.variable for c in self.cases for f in c.faults]
         return [n for n in dict.fromkeys(names) if not n.startswith("delivered:")]
 
-    def files(self) -> list[Path]:
-        """The files a run needs besides the plan: the system (with an .ssd, its FMUs)."""
-        return [self.system_path]
-
     def select(self, patterns: list[str] | None) -> "TestPlan":
         """The plan with only the cases whose names match one of the globs (--cases)."""
         if not patterns:
@@ -73,7 +67,7 @@ class TestPlan:
             if not any(fnmatch.fnmatchcase(c.name, pattern) for c in self.cases):
                 raise PlanError([f"--cases {pattern!r}: matches none of {', '.join(repr(c.name) for c in self.cases)}"])
         cases = tuple(c for c in self.cases if any(fnmatch.fnmatchcase(c.name, p) for p in patterns))
-        return TestPlan(**{**{f.name: getattr(self, f.name) for f in fields(self)}, "cases": cases})
+        return replace(self, cases=cases)
 
 
 def _field(r: Reader, type_: str, value, where: str):

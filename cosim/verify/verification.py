@@ -53,6 +53,8 @@ def verify(plan: TestPlan, out: Path, workers: int | None = None, dask: str | No
            junit: Path | None = None, command: str = "cosim verify", stream=None, results: str = "failing") -> Summary:
     """Run the plan's cases and write the folder `out`; results: which cases' runs to keep (RESULTS)."""
     todo = jobs(plan)
+    if junit is not None and not junit.resolve().parent.is_dir():
+        raise ValueError(f"--junit {junit}: {junit.parent} is not a folder")
     if dask and Path(todo[0].settings.system).is_absolute():
         raise ValueError(f"--dask: the system {plan.system_path} must be inside the plan's folder "
                          f"{plan.path.parent} (the files travel to the workers by their place there)")
