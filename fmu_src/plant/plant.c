@@ -16,10 +16,17 @@
    the gate `strong`, so transitions are cached per (gate, dt): a new pair costs one
    exponential (no heap), the common case none.
 
-   Noise: per internal step of length dt each filter gets one N(0, noise_psd / dt) sample,
-   both from one Box-Muller pair of the instance's xoshiro256** generator (seeded by
-   splitmix64 from `seed`), drawn whether or not the internal wave is gated on, so the sea
-   does not depend on the mission timeline. */
+   Noise: the sea is a function of time and seed alone, whatever the importer's step. Time
+   from the start is cut into cells of h_int; each cell holds one N(0, noise_psd / h_int)
+   sample per filter, both from one Box-Muller pair of the instance's xoshiro256** generator
+   (seeded by splitmix64 from `seed`), drawn in cell order whether or not the internal wave is
+   gated on, so the sea depends neither on the mission timeline nor on the communication
+   step. A communication step is integrated exactly piece by piece: up to each cell boundary
+   inside it, then the part of the last cell it reaches (the instance keeps where in its cell
+   it stands, and that cell's sample). A step that is a multiple of h_int is whole cells:
+   one piece of h_int each, the results of integrating by h_int. A piece that ends within
+   1e-9 h_int of a cell's end reaches it (the round-off of the master's times), and a rest
+   shorter than that is no piece. */
 
 #include <math.h>
 #include <stdint.h>
@@ -49,6 +56,9 @@ struct ModelState {
     uint64_t rng[4];
     double gate;      /* strong, as used over the last step */
     double u_applied; /* u after the limit, as used over the last step */
+    double cell_pos;  /* how far into its noise cell the instance stands, in [0, h_int) */
+    int have_noise;   /* the current cell's samples are drawn (noise) */
+    double noise[2];  /* the current cell's samples: conventional, internal wave */
     uint64_t clock;   /* for the cache's least-recently-used choice */
     Transition cache[N_CACHE];
 };
@@ -91,16 +101,21 @@ static void normal_pair(uint64_t s[4], double *a, double *b) {
 
 /* ---------------------------------------------------------------- exact discretisation */
 
-static void matmul(double a[NA][NA], double b[NA][NA], double out[NA][NA]) /* (C99 cannot pass 2-D arrays as const) */ {
-    for (int i = 0; i < NA; i++)
+/* The top NX rows of a b. Every matrix here is [[., .], [0, 0]] (the augmented one) or
+   [[., .], [0, I]] (its exponential and the Taylor partial sums): b's last NV rows are the
+   identity's, so the k >= NX terms of a row are a[i][j] alone (j >= NX) or nothing, and the
+   product's last NV rows are b's. A third of the work of the whole product, and the same sums
+   in the same order, zeros left out. (C99 cannot pass 2-D arrays as const.) */
+static void matmul_top(double a[NA][NA], double b[NA][NA], double out[NA][NA]) {
+    for (int i = 0; i < NX; i++)
         for (int j = 0; j < NA; j++) {
             double sum = 0.0;
-            for (int k = 0; k < NA; k++) sum += a[i][k] * b[k][j];
-            out[i][j] = sum;
+            for (int k = 0; k < NX; k++) sum += a[i][k] * b[k][j];
+            out[i][j] = j < NX ? sum : sum + a[i][j];
         }
 }
 
-/* out = expm(m): scaling and squaring, Taylor core in Horner form. */
+/* out = expm(m) for the augmented m: scaling and squaring, Taylor core in Horner form. */
 static void expm(double m[NA][NA], double out[NA][NA]) {
     double norm = 0.0;
     for (int j = 0; j < NA; j++) {
@@ -116,14 +131,14 @@ static void expm(double m[NA][NA], double out[NA][NA]) {
             a[i][j] = m[i][j] * scale;
             t[i][j] = i == j;
         }
-    for (int k = TAYLOR_DEGREE; k >= 1; k--) { /* t = I + a t / k */
-        matmul(a, t, tmp);
-        for (int i = 0; i < NA; i++)
+    for (int k = TAYLOR_DEGREE; k >= 1; k--) { /* t = I + a t / k; its last rows stay I's */
+        matmul_top(a, t, tmp);
+        for (int i = 0; i < NX; i++)
             for (int j = 0; j < NA; j++) t[i][j] = (i == j) + tmp[i][j] / k;
     }
     for (int s = 0; s < squarings; s++) {
-        matmul(t, t, tmp);
-        memcpy(t, tmp, sizeof t);
+        matmul_top(t, t, tmp);
+        memcpy(t, tmp, sizeof(double) * NX * NA);
     }
     memcpy(out, t, sizeof t);
 }
@@ -179,15 +194,22 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
     return slot;
 }
 
+/* The current cell's noise samples, drawn on entering it. */
+static void draw_cell(ModelState *m, const ModelVariables *v) {
+    m->noise[0] = m->noise[1] = 0.0;
+    if (v->waves) {
+        double sd = sqrt(v->noise_psd / v->h_int);
+        normal_pair(m->rng, &m->noise[0], &m->noise[1]);
+        m->noise[0] *= sd;
+        m->noise[1] *= sd;
+    }
+    m->have_noise = 1;
+}
+
+/* dt of the current cell, its samples and u held. */
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double held[NV - 1] = { m->u_applied, 0.0, 0.0 }, next[NX];
-    if (v->waves) {
-        double sd = sqrt(v->noise_psd / dt);
-        normal_pair(m->rng, &held[1], &held[2]);
-        held[1] *= sd;
-        held[2] *= sd;
-    }
+    double held[NV - 1] = { m->u_applied, m->noise[0], m->noise[1] }, next[NX];
     const int current = v->current != 0.0; /* its input is 1: Gamma's last column, added as it is */
     for (int i = 0; i < NX; i++) {
         double sum = 0.0;
@@ -225,6 +247,8 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     seed_rng(m->rng, (uint64_t)v->seed);
     m->gate = v->strong;
     m->u_applied = limited(v);
+    m->cell_pos = 0.0;
+    m->have_noise = 0;
     m->initialised = 1;
     set_outputs(m, v);
     return MODEL_OK;
@@ -236,21 +260,29 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     if (ratio > MAX_INTERNAL_STEPS) {
         MODEL_FAIL(&m->host, "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
     }
-    /* whole internal steps, then the remainder as one shorter step; a remainder below
-       1e-9 h_int is the round-off of h / h_int, not a step */
-    double whole = floor(ratio + 1e-9);
-    double rest = h - whole * v->h_int;
-    if (rest < 1e-9 * v->h_int) rest = 0.0;
+    const double tol = 1e-9 * v->h_int; /* the round-off of the master's times (header) */
     m->gate = v->strong;
     m->u_applied = limited(v);
-    for (double i = 0; i < whole; i++) internal_step(m, v, v->h_int);
-    if (rest > 0.0) internal_step(m, v, rest);
+    for (double left = h; left > tol;) {
+        if (!m->have_noise) draw_cell(m, v);
+        const double room = v->h_int - m->cell_pos;
+        if (left >= room - tol) { /* to the cell's end: the next piece is in the next cell */
+            internal_step(m, v, room);
+            left -= room;
+            m->cell_pos = 0.0;
+            m->have_noise = 0;
+        } else {
+            internal_step(m, v, left);
+            m->cell_pos += left;
+            left = 0.0;
+        }
+    }
     set_outputs(m, v);
     return MODEL_OK;
 }
 
-/* Blob share: u64 initialised; f64 x[NX]; u64 rng[4]; f64 gate; f64 u_applied. The cache is
-   not part of the state: it is rebuilt on demand. */
+/* Blob share: u64 initialised; f64 x[NX]; u64 rng[4]; f64 gate; f64 u_applied; f64 cell_pos;
+   u64 have_noise; f64 noise[2]. The cache is not part of the state: it is rebuilt on demand. */
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->initialised);
@@ -258,25 +290,34 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     for (int i = 0; i < 4; i++) blob_put_u64(w, m->rng[i]);
     blob_put_f64(w, m->gate);
     blob_put_f64(w, m->u_applied);
+    blob_put_f64(w, m->cell_pos);
+    blob_put_u64(w, (uint64_t)m->have_noise);
+    for (int i = 0; i < 2; i++) blob_put_f64(w, m->noise[i]);
 }
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
                              int apply) {
     (void)x;
     uint64_t initialised = blob_get_u64(r);
-    double state[NX], gate, u_applied;
-    uint64_t rng[4];
+    double state[NX], gate, u_applied, cell_pos, noise[2];
+    uint64_t rng[4], have_noise;
     for (int i = 0; i < NX; i++) state[i] = blob_get_f64(r);
     for (int i = 0; i < 4; i++) rng[i] = blob_get_u64(r);
     gate = blob_get_f64(r);
     u_applied = blob_get_f64(r);
+    cell_pos = blob_get_f64(r);
+    have_noise = blob_get_u64(r);
+    for (int i = 0; i < 2; i++) noise[i] = blob_get_f64(r);
     const char *why = NULL;
     if (r->failed) why = "truncated";
     else if (initialised > 1) why = "a bad 'initialised' flag";
     else if (initialised && !(rng[0] | rng[1] | rng[2] | rng[3])) why = "an all-zero generator state";
     else if (!(gate >= 0.0 && gate <= 1.0) || !(fabs(u_applied) <= v->u_max)) why = "inputs out of range";
+    else if (!(cell_pos >= 0.0 && cell_pos < v->h_int) || have_noise > 1) why = "a bad place in the noise cell";
     for (int i = 0; !why && i < NX; i++)
         if (!isfinite(state[i])) why = "a non-finite state";
+    for (int i = 0; !why && i < 2; i++)
+        if (!isfinite(noise[i])) why = "a non-finite noise sample";
     if (why) {
         MODEL_FAIL(&m->host, "plant state rejected: %s", why);
     }
@@ -286,6 +327,9 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     memcpy(m->rng, rng, sizeof rng);
     m->gate = gate;
     m->u_applied = u_applied;
+    m->cell_pos = cell_pos;
+    m->have_noise = (int)have_noise;
+    memcpy(m->noise, noise, sizeof noise);
     m->initialised = (int)initialised;
     return MODEL_OK;
 }
