@@ -17,7 +17,7 @@ from fmpy.validation import validate_fmu
 from fmu_driver import run_controller, run_plant, run_mission
 from vdsiflc.fmu import c_interface
 from vdsiflc.fmu.versions import FMI2
-from vdsiflc.fmu.builder import build_fmu, win64_compiler
+from vdsiflc.fmu.builder import aarch64_compiler, build_fmu, win64_compiler
 from vdsiflc.declarations import ALL, CONTROLLER
 from vdsiflc.fmu.declaration import Variable
 
@@ -166,6 +166,7 @@ def test_build_command_prints_the_fmu_paths(tmp_path):
     out = subprocess.run([sys.executable, "-m", "vdsiflc.cli", "build", "--out", str(tmp_path)],
                          capture_output=True, text=True, check=True).stdout.splitlines()
     platforms = "[linux64, win64]" if win64_compiler() else "[linux64]"
-    platforms3 = "[x86_64-linux, x86_64-windows]" if win64_compiler() else "[x86_64-linux]"
+    platforms3 = "[" + ", ".join(sorted(["x86_64-linux"] + ["x86_64-windows"] * bool(win64_compiler())
+                                        + ["aarch64-linux"] * bool(aarch64_compiler()))) + "]"
     assert sorted(out) == sorted([f"{tmp_path / f'{ident}.fmu'}  {platforms}" for ident in ALL] +
                                  [f"{tmp_path / 'fmi3' / f'{ident}.fmu'}  {platforms3}" for ident in ALL])

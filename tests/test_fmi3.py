@@ -49,11 +49,13 @@ def test_the_fmi3_description_maps_the_declaration(fmus3):
     assert md.fmiVersion == "3.0" and md.guid == PLANT.instantiation_token != PLANT.guid
     v = {x.name: x for x in md.modelVariables}
     assert v["time"].causality == "independent" and v["time"].valueReference == len(PLANT.variables)
-    assert [int(d.start) for d in v["A"].dimensions] == [4, 4]
-    assert [float(x) for x in v["A"].start.split()] == [a for row in A_DSRV for a in row]  # row-major
-    assert [float(x) for x in v["B"].start.split()] == list(B_DSRV)
-    assert v["A"].valueReference == PLANT.value_reference("A[1,1]")
-    assert "A[1,2]" not in v and "x0[4]" in v  # x0's elements have different units: scalars
+    # scalars, with the FMI 2.0 names and value references (OMSimulator reads no FMI 3.0 arrays)
+    assert not any(x.dimensions for x in md.modelVariables)
+    assert {x.name: x.valueReference for x in md.modelVariables if x.name != "time"} == \
+        {x.name: i for i, x in enumerate(PLANT.variables)}
+    assert [float(v[f"A[{i},{j}]"].start) for i in range(1, 5) for j in range(1, 5)] == \
+        [a for row in A_DSRV for a in row]
+    assert [float(v[f"B[{i}]"].start) for i in range(1, 5)] == list(B_DSRV)
     assert (v["seed"].type, v["waves"].type, v["u"].type) == ("Int32", "Boolean", "Float64")
     assert (v["theta"].unit, v["theta"].displayUnit) == ("rad", "deg")
     assert [o.variable.name for o in md.outputs] == [x.name for x in PLANT.variables if x.causality == "output"]
@@ -64,6 +66,21 @@ def test_the_fmi3_description_maps_the_declaration(fmus3):
     controller = read_model_description(str(fmus3["vdsiflc_controller"]))
     scalars = {x.name: x.valueReference for x in controller.modelVariables if x.name != "time"}
     assert scalars == {x.name: i for i, x in enumerate(CONTROLLER.variables)}  # same value references
+
+
+def test_a_declaration_that_asks_for_arrays_gets_fmi3_array_variables(tmp_path):
+    """The build chain's FMI 3.0 arrays (ModelDeclaration.arrays), for a model that wants them:
+    one variable with Dimension elements, row-major starts, the value reference of its first element."""
+    from vdsiflc.fmu.description3 import model_description_xml
+
+    decl = replace(PLANT, arrays=(("A", "state matrix"), ("B", "input matrix")))
+    (tmp_path / "modelDescription.xml").write_bytes(model_description_xml(decl))
+    v = {x.name: x for x in read_model_description(str(tmp_path / "modelDescription.xml")).modelVariables}
+    assert [int(d.start) for d in v["A"].dimensions] == [4, 4]
+    assert [float(x) for x in v["A"].start.split()] == [a for row in A_DSRV for a in row]  # row-major
+    assert [float(x) for x in v["B"].start.split()] == list(B_DSRV)
+    assert v["A"].valueReference == PLANT.value_reference("A[1,1]")
+    assert "A[1,2]" not in v and "x0[4]" in v  # x0's elements have different units: scalars
 
 
 def test_the_shipped_sources_rebuild_with_fmpy_from_the_build_description(fmus3, tmp_path):

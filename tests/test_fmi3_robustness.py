@@ -5,6 +5,7 @@ tests/c/fmu3_lifecycle.c (test_memory_safety.py)."""
 
 import ctypes
 import math
+from dataclasses import replace
 
 import pytest
 from fmpy import extract, read_model_description
@@ -12,7 +13,13 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 from fmu_driver import refused
+from vdsiflc.declarations import PLANT
+from vdsiflc.fmu.builder import build_fmu
 from vdsiflc.fmus import build_all
+
+# The shipped FMUs declare scalars only (OMSimulator reads no FMI 3.0 arrays); the wrapper's
+# array support is held by a plant built with A and B as arrays.
+PLANT_WITH_ARRAYS = replace(PLANT, arrays=(("A", "state matrix"), ("B", "input matrix")))
 
 
 class Slave3:
@@ -105,8 +112,15 @@ def test_values_are_checked_against_type_domain_and_permission(plant):
     assert f.getFloat64([vr["time"]]) == [0.25]
 
 
-def test_arrays_are_read_and_written_whole(plant):
+@pytest.fixture(scope="module")
+def array_plant_fmu(tmp_path_factory):
+    return build_fmu(PLANT_WITH_ARRAYS, tmp_path_factory.mktemp("array-plant"), fmi_version=3)
+
+
+def test_arrays_are_read_and_written_whole(array_plant_fmu, tmp_path):
+    plant = Slave3(array_plant_fmu, tmp_path)
     f, vr = plant.fmu, plant.vr
+    assert [d for v in plant.md.modelVariables if v.name == "A" for d in v.dimensions]  # an array variable
     f.reset()
     a = [float(k) for k in range(16)]
     f.setFloat64([vr["A"], vr["B"]], a + [1.0, 2.0, 3.0, 4.0])

@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi2_prefix.h" /* FMI2_FUNCTION_PREFIX, whatever the header set */
 #include "wrapper_core.h"
 
 #if MODEL_FMI_VERSION != 2

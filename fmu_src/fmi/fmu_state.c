@@ -1,4 +1,6 @@
 #include <string.h>
+
+#include "model_interface.h" /* first: the FMU's external names (fmu_names.h) */
 #include "fmu_state.h"
 
 void blob_put(BlobWriter *w, const void *data, size_t n) {

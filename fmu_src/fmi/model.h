@@ -8,6 +8,7 @@
 #define MODEL_H
 
 #include <stddef.h>
+#include "glibc_floor.h"
 #include "model_interface.h"
 #include "fmu_state.h"
 

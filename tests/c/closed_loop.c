@@ -8,9 +8,12 @@
    bit pattern of the double: the comparison sees every bit, with no printf rounding between.
 
    usage: closed_loop CONTROLLER_LIB CONTROLLER_GUID PLANT_LIB PLANT_GUID VRS STOP STEP PRECISION
+                      [CONTROLLER_PREFIX PLANT_PREFIX]
      VRS: controller z_ref,z,u then plant u,strong,z,q,theta,d (value references, commas)
      PRECISION: 53 or 64 sets the x87 precision control before anything runs (Windows only:
                 mingw-w64's math library is x87 code that depends on it), "default" leaves it.
+     PREFIXES: the FMI function prefixes of source-code FMUs linked into one library
+               (FMI2_FUNCTION_PREFIX / FMI3_FUNCTION_PREFIX: vdsiflc_plant_fmi2DoStep).
    Output: one line per step: t u z q theta d, each as 16 hex digits. Exit 0 if every call
    returned OK or Warning. */
 
@@ -42,17 +45,25 @@ typedef fmi2Status Status;
 #include <windows.h>
 typedef HMODULE Library;
 static Library open_library(const char *path) { return LoadLibraryA(path); }
-static void *symbol(Library lib, const char *name) { return (void *)(intptr_t)GetProcAddress(lib, name); }
+static void *raw_symbol(Library lib, const char *name) { return (void *)(intptr_t)GetProcAddress(lib, name); }
 #else
 #include <dlfcn.h>
 typedef void *Library;
 static Library open_library(const char *path) { return dlopen(path, RTLD_NOW | RTLD_LOCAL); }
-static void *symbol(Library lib, const char *name) { return dlsym(lib, name); }
+static void *raw_symbol(Library lib, const char *name) { return dlsym(lib, name); }
 #endif
 
 static void die(const char *what) {
     fprintf(stderr, "closed_loop: %s\n", what);
     exit(2);
+}
+
+static const char *prefix = ""; /* of the library being loaded */
+
+static void *symbol(Library lib, const char *name) {
+    char full[256];
+    snprintf(full, sizeof full, "%s%s", prefix, name);
+    return raw_symbol(lib, full);
 }
 
 #define GET(api, lib, field, name) \
@@ -176,7 +187,8 @@ static void print_bits(double x) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 9) die("usage: CONTROLLER_LIB CONTROLLER_GUID PLANT_LIB PLANT_GUID VRS STOP STEP PRECISION");
+    if (argc != 9 && argc != 11)
+        die("usage: CONTROLLER_LIB CONTROLLER_GUID PLANT_LIB PLANT_GUID VRS STOP STEP PRECISION [PREFIXES]");
 #if defined(_WIN32) && defined(__x86_64__)
     /* the precision-control bits 8-9 of the x87 control word, set directly: the CRT's
        _controlfp ignores _MCW_PC on x64 */
@@ -198,7 +210,10 @@ int main(int argc, char **argv) {
     const double stop = atof(argv[6]), step = atof(argv[7]);
     if (!(stop > 0.0 && step > 0.0)) die("STOP and STEP must be > 0");
 
-    Api ca = load(argv[1]), pa = load(argv[3]);
+    prefix = argc == 11 ? argv[9] : "";
+    Api ca = load(argv[1]);
+    prefix = argc == 11 ? argv[10] : "";
+    Api pa = load(argv[3]);
     Instance c = instantiate(&ca, "controller", argv[2]);
     Instance p = instantiate(&pa, "plant", argv[4]);
     if (!c || !p) die("instantiation failed");

@@ -68,10 +68,6 @@ MISSION = ModelDeclaration(
     default_step=0.01,
     default_stop=1440.0,
     rules=(Rule("ref_time increasing over 1..n_ref; windows ordered, each start before its end", _breakpoints),),
-    arrays=(("ref_time", "times from which each reference depth holds (first n_ref entries used)"),
-            ("ref_depth", "reference depths (first n_ref entries used)"),
-            ("window_start", "starts of the internal-wave windows (first n_windows entries used)"),
-            ("window_end", "ends of the internal-wave windows (first n_windows entries used)")),
     documentation=(
         "Timing: the outputs are the signals at the FMU's current time: after fmi2ExitInitializationMode at "
         "the start time, after fmi2DoStep(t, H) at t + H. z_ref(T) is ref_depth[k] for the last k <= n_ref "

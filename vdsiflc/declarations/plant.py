@@ -85,20 +85,20 @@ PLANT = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
-    arrays=(("A", "state matrix of dx/dt = A x + B u + E d, x = (w, q, theta, z): A[i,j] = dx_i/dt per unit x_j"),
-            ("B", "input matrix: B[i] = dx_i/dt per unit u (rad)")),
     documentation=(
-        "Integration: exact for the linear dynamics. Over each internal step (h_int, and one shorter step "
-        "for the remainder of a communication step) the input u and the two noise samples are held and the "
-        "state advances by the matrix exponential of the augmented system (scaling and squaring, degree-18 "
-        "Taylor core: truncation below 1e-22 relative; the rest is rounding, ~1e-15).",
+        "Integration: exact for the linear dynamics. A communication step is cut at the boundaries of the "
+        "noise cells (h_int long, from the start time) inside it; over each piece the input u and the two "
+        "noise samples are held and the state advances by the matrix exponential of the augmented system "
+        "(scaling and squaring, degree-18 Taylor core: truncation below 1e-22 relative; the rest is "
+        "rounding, ~1e-15).",
         "Sea: two independent wave filters K s / (s^2 + 2 zeta w0 s + w0^2), K = 2 zeta w0 sigma, each driven "
-        "by one N(0, noise_psd / dt) sample per internal step from the instance's seeded xoshiro256** "
-        "generator. d = d_wave + strong * d_strong + current enters dz/dt. The samples are drawn whatever the "
-        "gate, so the same seed gives the same sea for any mission; the generator is part of the FMU state.",
+        "by one N(0, noise_psd / h_int) sample per noise cell from the instance's seeded xoshiro256** "
+        "generator. d = d_wave + strong * d_strong + current enters dz/dt. The samples are drawn in cell order "
+        "whatever the gate, so the same seed gives the same sea for any mission and any communication step; "
+        "the generator, the place in the cell and its samples are part of the FMU state.",
         "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
-        "FMI 3.0: A (4 x 4) and B (4) are array variables (Dimension), row-major, with the value references "
-        "of A[1,1] and B[1]; x0 stays four scalars x0[1] .. x0[4], whose units differ.",
+        "FMI 3.0: A[i,j], B[i] and x0[i] are scalar variables, as in FMI 2.0, so that importers without "
+        "FMI 3.0 array support (OMSimulator) read them.",
         "No limit on the command is u_max = 1e60 (Modelica.Constants.inf), the default: every variable is "
         "finite, so that every importer can read it.",
     ),

@@ -10,8 +10,11 @@ What is compiled is exactly what is shipped in sources/, so fmpy.build.build_pla
 rebuilds it. Where the mingw-w64 cross compiler is installed, the same sources are also
 compiled to binaries/win64/<id>.dll (FMI 3.0: binaries/x86_64-windows/; statically linked, so
 the DLL needs nothing beside Windows' own DLLs); where it is not, the FMU is Linux-only and
-`vdsiflc build` says so. The .fmu's zip comment holds a hash of every input (sources,
-declaration, flags, compilers); a build whose hash matches is skipped.
+`vdsiflc build` says so. Where the aarch64 cross compiler is installed (Debian:
+gcc-aarch64-linux-gnu), the FMI 3.0 FMUs also get binaries/aarch64-linux/ (FMI 2.0 names no
+such platform). Every Linux binary is held to a glibc floor (GLIBC_FLOOR). The .fmu's zip
+comment holds a hash of every input (sources, declaration, flags, compilers); a build whose
+hash matches is skipped.
 """
 
 from __future__ import annotations
@@ -32,19 +35,26 @@ from cosim.files import replaced, zip_member
 from vdsiflc.fmu import c_interface
 from vdsiflc.fmu.declaration import ModelDeclaration
 from vdsiflc.fmu.documentation import index_html
+from vdsiflc.fmu.elf import glibc_above
 from vdsiflc.fmu.versions import WRAPPER_HEADERS, FmiVersion, version
 from vdsiflc.paths import FMU_DIR, FMU_SRC
 
 DEFAULT_OUT = FMU_DIR  # vdsiflc.paths: build/fmu of a checkout, the user's cache for an installed package
 WARNINGS = ("-Wall", "-Wextra", "-Wpedantic", "-Werror")
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", *WARNINGS)
+# -ffp-contract=off: no a*b+c fused into one rounding (GCC does it on aarch64 in its GNU modes;
+# -std=c99 implies off, said here explicitly): every platform's binary gives the same bits.
+# -DFMU_GLIBC_FLOOR: the Linux binaries ask for no glibc newer than GLIBC_FLOOR (glibc_floor.h).
+CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-fvisibility=hidden", "-DFMU_GLIBC_FLOOR",
+          *WARNINGS)
+AARCH64_CC = "aarch64-linux-gnu-gcc"
 # Windows: only the functions marked FMI2_Export / FMI3_Export (__declspec(dllexport)) are exported;
 # mingw's C99 printf (its own %zu), the runtime linked in statically; no time stamp in the PE
 # header and a fixed image base (ld otherwise derives one from the output path), so that the
 # same sources give the same bytes.
 WIN64_CC = "x86_64-w64-mingw32-gcc"
-WIN64_CFLAGS = ("-std=c99", "-O2", "-shared", "-D__USE_MINGW_ANSI_STDIO=1", *WARNINGS,
+WIN64_CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-shared", "-D__USE_MINGW_ANSI_STDIO=1", *WARNINGS,
                 "-static", "-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base")
+GLIBC_FLOOR = (2, 17)  # the newest glibc a Linux binary may need (fmu_src/fmi/glibc_floor.h says why)
 _KEY_PREFIX = b"vdsiflc-build-key:"
 log = logging.getLogger("vdsiflc.build")  # the commands show it: a first run compiles, and says where
 
@@ -64,6 +74,12 @@ def _compiler() -> str:
 def win64_compiler() -> str | None:
     """The mingw-w64 cross compiler (VDSIFLC_WIN64_CC overrides; empty disables), or None."""
     cc = os.environ.get("VDSIFLC_WIN64_CC", WIN64_CC)
+    return shutil.which(cc) if cc else None
+
+
+def aarch64_compiler() -> str | None:
+    """The aarch64 Linux cross compiler (VDSIFLC_AARCH64_CC overrides; empty disables), or None."""
+    cc = os.environ.get("VDSIFLC_AARCH64_CC", AARCH64_CC)
     return shutil.which(cc) if cc else None
 
 
@@ -88,7 +104,7 @@ def _stage_sources(decl: ModelDeclaration, sources_dir: Path, v: FmiVersion) -> 
         raise BuildError(f"{FMU_SRC} not found: the package was installed without its FMU sources")
     sources_dir.mkdir(parents=True)
     c_files: list[str] = []
-    for rel in (*decl.sources, *v.sources, *decl.headers, *WRAPPER_HEADERS):
+    for rel in (*decl.sources, *v.sources, *decl.headers, *WRAPPER_HEADERS, *v.headers):
         src = FMU_SRC / rel
         if not src.is_file():
             raise BuildError(f"{decl.model_identifier}: source {src} is missing")
@@ -112,10 +128,12 @@ def _tree_digest(root: Path, extra: list[str]) -> str:
     return h.hexdigest()
 
 
-def _existing_key(fmu: Path) -> str | None:
+def build_key(fmu: Path) -> str | None:
+    """The hash of the inputs fmu was built from (None: not an FMU of this builder). The zip
+    comment's first line: what is attached later (vdsiflc.fmu.ls_ref) follows on its own line."""
     try:
         with zipfile.ZipFile(fmu) as zf:
-            comment = zf.comment
+            comment = zf.comment.partition(b"\n")[0]
     except (OSError, zipfile.BadZipFile):
         return None
     return comment[len(_KEY_PREFIX):].decode() if comment.startswith(_KEY_PREFIX) else None
@@ -140,6 +158,17 @@ def compile_binary(name: str, cc: str, flags: tuple[str, ...], sources: Path, c_
         raise BuildError(f"compiling {name} failed:\n{' '.join(cmd)}\n{result.stderr}")
 
 
+def check_glibc_floor(name: str, binary: Path) -> None:
+    """BuildError if a Linux binary needs a glibc newer than GLIBC_FLOOR, naming the symbols:
+    it would not load on the systems the FMUs promise to load on (docs/fmus.md)."""
+    above = glibc_above(binary, GLIBC_FLOOR)
+    if above:
+        floor = ".".join(map(str, GLIBC_FLOOR))
+        raise BuildError(f"{name}: {binary.name} needs a glibc newer than {floor}: "
+                         + ", ".join(f"{sym} ({version})" for sym, version in sorted(above.items()))
+                         + "; pin their symbol versions in fmu_src/fmi/glibc_floor.h")
+
+
 def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool = False,
               fmi_version: int = 2) -> Path:
     """Build decl as an FMI `fmi_version` FMU at fmu_path(...) unless an up-to-date one is there."""
@@ -155,19 +184,27 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         (root / "documentation").mkdir()
         (root / "documentation" / "index.html").write_text(index_html(decl, v))
         win_cc = win64_compiler()
+        arm_cc = aarch64_compiler() if "aarch64" in v.platforms else None
         compilers = [*CFLAGS, _compiler_identity(cc)]
         if win_cc:
             compilers += [*WIN64_CFLAGS, _compiler_identity(win_cc)]
+        if arm_cc:
+            compilers += ["aarch64", _compiler_identity(arm_cc)]
         key = _tree_digest(root, [*compilers, fmpy.__version__])
-        if not force and target.is_file() and _existing_key(target) == key:
+        if not force and target.is_file() and build_key(target) == key:
             return target
         ident = decl.model_identifier
         log.info("compiling %s (FMI %s) into %s (once, until its sources change)", ident, v.name, target.parent)
-        compile_binary(ident, cc, CFLAGS, root / "sources", c_files,
-                       root / "binaries" / v.platforms["linux"] / f"{ident}{fmpy.sharedLibraryExtension}")
+        linux = root / "binaries" / v.platforms["linux"] / f"{ident}{fmpy.sharedLibraryExtension}"
+        compile_binary(ident, cc, CFLAGS, root / "sources", c_files, linux)
+        check_glibc_floor(ident, linux)
         if win_cc:
             compile_binary(ident, win_cc, WIN64_CFLAGS, root / "sources", c_files,
                            root / "binaries" / v.platforms["win64"] / f"{ident}.dll")
+        if arm_cc:
+            arm = root / "binaries" / v.platforms["aarch64"] / f"{ident}.so"
+            compile_binary(ident, arm_cc, CFLAGS, root / "sources", c_files, arm)
+            check_glibc_floor(ident, arm)
         _zip(root, target, key)
     return target
 

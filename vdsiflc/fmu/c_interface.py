@@ -74,6 +74,8 @@ def _banner(decl: ModelDeclaration) -> str:
 
 def header(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     lines = [_banner(decl), "#ifndef MODEL_INTERFACE_H", "#define MODEL_INTERFACE_H", "",
+             "/* the FMU's own external names carry it (fmu_names.h) */",
+             f"#define MODEL_IDENTIFIER {decl.model_identifier}", '#include "fmu_names.h"', "",
              "#include <stdint.h>", '#include "variable_info.h"', "",
              f"#define MODEL_IDENTIFIER_STRING {_c_string(decl.model_identifier)}",
              f"#define MODEL_FMI_VERSION {fmi.number}",

@@ -16,7 +16,8 @@ from vdsiflc.fmu.declaration import ModelDeclaration
 
 # The FMI wrappers (fmu_src/fmi/) every model is compiled with, one per FMI version, over what they share.
 SHARED_SOURCES = ("fmi/wrapper_core.c", "fmi/fmu_state.c")
-WRAPPER_HEADERS = ("fmi/model.h", "fmi/wrapper_core.h", "fmi/fmu_state.h", "fmi/variable_info.h")
+WRAPPER_HEADERS = ("fmi/model.h", "fmi/wrapper_core.h", "fmi/fmu_state.h", "fmi/variable_info.h", "fmi/fmu_names.h",
+                   "fmi/glibc_floor.h")
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,8 @@ class FmiVersion:
     number: int  # 2 or 3
     prefix: str  # of the FMI functions: fmi2, fmi3
     subdir: str  # where the builder puts this version's FMUs, below its output folder ('' = the folder)
-    platforms: dict[str, str]  # 'linux', 'win64' -> the folder under binaries/ (fmpy's names for this machine)
+    platforms: dict[str, str]  # 'linux', 'win64' (, 'aarch64') -> the folder under binaries/ (linux: fmpy's
+    # name for this machine)
     wrapper: str  # the FMI wrapper of this version, in fmu_src/
     type_names: dict[str, str]  # a declaration's Real, Integer, Boolean -> this version's type names
     identity_name: str  # what the identity is called: GUID, instantiation token (ModelDeclaration's attribute)
@@ -32,6 +34,7 @@ class FmiVersion:
     describe: Callable[[ModelDeclaration, list[str]], dict[str, bytes]]  # the XML files, by path in the FMU
     array_variables: bool  # a structured block declared an array is one variable (FMI 3.0 Dimension)
     renamed_calls: tuple[tuple[str, str], ...] = field(default=())  # FMI 2.0 calls in documentation -> this version's
+    headers: tuple[str, ...] = ()  # the wrapper's own headers, beside WRAPPER_HEADERS
 
     @property
     def name(self) -> str:
@@ -54,8 +57,9 @@ class FmiVersion:
 FMI2 = FmiVersion(2, "fmi2", "", {"linux": fmpy.platform, "win64": "win64"}, "fmi/fmi2_wrapper.c",
                   {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}, "GUID", "state",
                   lambda decl, c_files: {"modelDescription.xml": description2.model_description_xml(decl, c_files)},
-                  False)
-FMI3 = FmiVersion(3, "fmi3", "fmi3", {"linux": fmpy.platform_tuple, "win64": "x86_64-windows"}, "fmi/fmi3_wrapper.c",
+                  False, headers=("fmi/fmi2_prefix.h",))
+FMI3 = FmiVersion(3, "fmi3", "fmi3", {"linux": fmpy.platform_tuple, "win64": "x86_64-windows",
+                                      "aarch64": "aarch64-linux"}, "fmi/fmi3_wrapper.c",
                   description3.FMI3_TYPES, "instantiation token", "State",
                   lambda decl, c_files: {"modelDescription.xml": description3.model_description_xml(decl),
                                          "sources/buildDescription.xml": description3.build_description_xml(decl,
