@@ -9,6 +9,7 @@ import hashlib
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -23,7 +24,8 @@ from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
 from vdsiflc.fmu.cross_check import read_case, validate
 from vdsiflc.commands.export import export
-from vdsiflc.handoff import SSP_NAME
+from vdsiflc.documents.handoff_readme import fmpy_ssp_call
+from vdsiflc.handoff import FMPY_SCRIPT, SSP2_NAME, SSP_NAME
 
 from peers import libcosim_run
 
@@ -153,8 +155,8 @@ def test_the_readmes_libcosim_snippet_runs_quietly(tuning_export):
 def test_the_readme_names_every_file_and_how_to_run_the_archive(tuning_export):
     md, page = (tuning_export / "README.md").read_text(), (tuning_export / "README.html").read_text()
     for text in (md, page):
-        for needle in (SSP_NAME, "SHA256SUMS", "cosim uuv_depth_loop.ssp", "from_ssp_file", "OMSimulator",
-                       "simulate_ssp", "vdsiflc_mission", "z_ref", "Jacobi"):
+        for needle in (SSP_NAME, SSP2_NAME, FMPY_SCRIPT, "SHA256SUMS", "cosim uuv_depth_loop.ssp", "from_ssp_file",
+                       "OMSimulator", "simulate_ssp", "vdsiflc_mission", "z_ref", "Jacobi", "fmi-ls-ref"):
             assert needle in text, needle
     assert str(tuning_export) not in md  # nothing in it depends on where it was written
 
@@ -164,3 +166,66 @@ def test_export_refuses_to_replace_a_folder_that_is_not_an_export(tmp_path):
     (tmp_path / "mine" / "thesis.tex").write_text("precious")
     assert vdsiflc_main(["export", "--out", str(tmp_path / "mine"), "--scenario", "tuning"]) == 2
     assert (tmp_path / "mine" / "thesis.tex").read_text() == "precious"
+
+
+SSP2_SCHEMAS = Path(__file__).resolve().parents[1] / "cosim" / "ssp" / "schema" / "2.0"
+
+
+def test_the_ssp2_archive_of_the_fmi3_fmus_validates_and_gives_the_ssp1_archives_results(tuning_export, tmp_path):
+    with zipfile.ZipFile(tuning_export / SSP2_NAME) as zf:
+        ssd = etree.fromstring(zf.read("SystemStructure.ssd"))
+        assert etree.XMLSchema(file=str(SSP2_SCHEMAS / "SystemStructureDescription.xsd")).validate(ssd)
+        assert ssd.get("version") == "2.0"
+        types = {etree.QName(t).localname for t in ssd.iterfind(".//ssd:Connector/*", NS)}
+        assert types == {"Float64"}  # every connector of the loop is a Float64 in FMI 3.0
+        for member in (n for n in zf.namelist() if n.endswith(".ssv")):
+            ssv = etree.fromstring(zf.read(member))
+            assert etree.XMLSchema(file=str(SSP2_SCHEMAS / "SystemStructureParameterValues.xsd")).validate(ssv)
+            assert {etree.QName(t).localname for t in ssv.iterfind(".//ssv:Parameter/*", NS)} <= {
+                "Float64", "Int32", "Boolean"}
+        for member in (n for n in zf.namelist() if n.endswith(".fmu")):
+            with zipfile.ZipFile(zf.open(member)) as fmu:
+                assert b'fmiVersion="3.0"' in fmu.read("modelDescription.xml")
+    runs = {}
+    for name in (SSP_NAME, SSP2_NAME):
+        out = tmp_path / f"{name}.csv"
+        assert cosim_main([str(tuning_export / name), "--output-file", str(out)]) == 0
+        runs[name] = load_csv(out)
+    assert runs[SSP_NAME].dtype.names == runs[SSP2_NAME].dtype.names and len(runs[SSP_NAME]) == 12001
+    for column in runs[SSP_NAME].dtype.names:
+        np.testing.assert_array_equal(runs[SSP2_NAME][column], runs[SSP_NAME][column], err_msg=column)
+
+
+def _jacobi(ssp: Path, out: Path) -> np.ndarray:
+    assert cosim_main([str(ssp), "--method", "jacobi", "--output-file", str(out)]) == 0
+    return load_csv(out)
+
+
+def test_run_with_fmpy_gives_the_jacobi_masters_results_bit_for_bit(tuning_export, tmp_path):
+    """The shipped script, with fmpy alone (no vdsiflc or cosim imported), in the export folder."""
+    done = subprocess.run([sys.executable, "-I", FMPY_SCRIPT, SSP_NAME, "--output", str(tmp_path / "fmpy.csv")],
+                          cwd=tuning_export, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    ours, theirs = _jacobi(tuning_export / SSP_NAME, tmp_path / "jacobi.csv"), load_csv(tmp_path / "fmpy.csv")
+    assert ours.dtype.names == theirs.dtype.names and len(theirs) == 12001
+    for column in ours.dtype.names:
+        np.testing.assert_array_equal(theirs[column], ours[column], err_msg=column)
+
+
+@pytest.mark.slow  # fmpy's SSP master over the paper mission: ~12 s
+def test_the_readmes_fmpy_ssp_call_differs_as_it_says(mission_export, tmp_path, monkeypatch):
+    """The README's simulate_ssp call, run as printed: its results differ from the Jacobi masters'
+    from the first step to 300.03 s, by what the README says, and are theirs bit for bit after."""
+    monkeypatch.chdir(mission_export)
+    scope = {}
+    exec(fmpy_ssp_call(1440.0), scope)
+    r, ours = scope["result"], _jacobi(mission_export / SSP_NAME, tmp_path / "jacobi.csv")
+    assert len(r) == len(ours)  # it steps while t < stop, t += h: one step past the stop time
+    last, biggest = 0.0, {}
+    for name in ("plant.z", "plant.q", "controller.u"):
+        diff = np.abs(r[name][:-1] - ours[name][1:])  # fmpy's row k is cosim's row k + 1
+        differ = np.flatnonzero(diff)
+        assert ours["time"][1:][differ[0]] == 0.01  # from the first step on
+        last, biggest[name] = max(last, ours["time"][1:][differ[-1]]), diff.max()
+    assert round(last, 2) == 300.03 and round(biggest["controller.u"], 1) == 6.1
+    assert round(biggest["plant.z"], 3) == 0.039

@@ -7,18 +7,9 @@ import math
 
 from scipy.optimize import brentq
 
-from vdsiflc.declarations.controller import CONTROLLER
+from vdsiflc.declarations.controller import baseline_of  # noqa: F401 (SIFLC-B is defined beside the defaults)
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
-
-
-def baseline_of(params: dict) -> dict:
-    """SIFLC-B of the paper (its one definition): the same controller parameters, SIFLC mode
-    with K_s = b, the b of this parameter set or, if it sets none, the FMU's, and the fixed order
-    alpha_siflc of this parameter set (1, the FMU's default, unless it sets one: the reproduce
-    report tests SIFLCs below order 1)."""
-    b = params.get("b", CONTROLLER.variable("b").start)
-    return {**params, "mode": 1, "K_s": b, "alpha_siflc": params.get("alpha_siflc", 1.0)}
 
 
 def matched_gain(loop: DepthLoop, scenario, candidate, measure, target: float, lo: float = 1.0,

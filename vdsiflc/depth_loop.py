@@ -17,7 +17,7 @@ from cosim.algorithm import GAUSS_SEIDEL
 from cosim.simulation import NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
 from cosim.system import Component, System, SystemDescriptionError, checked_value, value_from_text
-from vdsiflc.fmus import DEFAULT_OUT, fmu_path
+from vdsiflc.fmu.builder import DEFAULT_OUT, fmu_path
 from vdsiflc.declarations import CONTROLLER, MISSION, PLANT
 from vdsiflc.paper import pareto_solution
 from vdsiflc.paths import MODELS

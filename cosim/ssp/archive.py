@@ -9,16 +9,19 @@ from pathlib import Path
 
 from cosim.archives import ArchiveError, Unpacker
 from cosim.files import replaced, zip_member
-from cosim.ssp.common import FILE_PROBLEM, SSD_NAME
+from cosim.ssp.common import FILE_PROBLEM, SSD_NAME, written_version
 from cosim.ssp.ssd import read_ssd, ssd_xml
 from cosim.ssp.ssv import ssv_xml
 from cosim.system import Experiment, System, SystemDescriptionError
 
 
-def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
-    """Write system as a self-contained SSP 1.0 archive: SystemStructure.ssd, the FMUs in
+def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None, *,
+              ssp_version: str = "1.0") -> Path:
+    """Write system as a self-contained SSP archive: SystemStructure.ssd, the FMUs in
     resources/ (by file name) and each component's start values as resources/<component>.ssv.
-    The same system gives the same bytes."""
+    The same system gives the same bytes. ssp_version: "1.0" or "2.0", of the .ssd and every
+    .ssv (2.0: FMI 3.0's type names, cosim.ssp.ssd.ssd_xml)."""
+    written_version(ssp_version)
     path = Path(path)
     sources, bindings, files = {}, {}, {}
     for name, comp in system.components.items():
@@ -32,11 +35,12 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
         if comp.start_values:
             bindings[name] = f"resources/{name}.ssv"
     with replaced(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        zip_member(zf, SSD_NAME, ssd_xml(system, sources, bindings, experiment or system.experiment))
+        zip_member(zf, SSD_NAME, ssd_xml(system, sources, bindings, experiment or system.experiment,
+                                         ssp_version=ssp_version))
         for member, fmu in sorted(files.items()):
             zip_member(zf, member, fmu.read_bytes())
         for name, member in sorted(bindings.items(), key=lambda kv: kv[1]):
-            zip_member(zf, member, ssv_xml(system.components[name].start_values, name))
+            zip_member(zf, member, ssv_xml(system.components[name].start_values, name, ssp_version=ssp_version))
     return path
 
 

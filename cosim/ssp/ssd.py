@@ -1,4 +1,4 @@
-"""SSP system structure (.ssd): read into a cosim System, and written from one."""
+"""SSP system structure (.ssd), SSP 1.0 or 2.0: read into a cosim System, and written from one."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from lxml import etree
 
 from cosim.archives import ArchiveError, confined, inside, why_not_confined
 from cosim.numbers import NumberTextError, parse_number
-from cosim.ssp.common import FILE_PROBLEM, NS, OMS, OMS_NS, OSP, OSP_NS, element, parse
+from cosim.ssp.common import (FILE_PROBLEM, KINDS, NS, OMS, OMS_NS, OSP, OSP_NS, TAKEN, WRITTEN_TYPES, element,
+                              parse, schema_dir, type_element, written_version)
 from cosim.ssp.ssv import parameter_set, parameter_set_element, read_ssv
 from cosim.system import Component, Connection, Experiment, System, SystemDescriptionError, kind
 
@@ -46,11 +47,15 @@ class _Reader:
         for b in el.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
             prefix = b.get("prefix", "")
             bound: dict[str, float | int | bool] = {}
+            if b.find("ssd:ParameterMapping", NS) is not None:
+                self.problems.append(f"{where}: parameter binding {b.get('source') or '(inline)'}: parameter "
+                                     "mappings are not supported")
             if b.get("source") is not None:
                 ssv = self.located(b.get("source"), f"{where}: parameter binding source")
                 if ssv is not None:
                     bound.update(read_ssv(ssv, self.validate))
             for inline in b.findall("ssd:ParameterValues/ssv:ParameterSet", NS):
+                schema_dir(inline.get("version"), f"{where}: inline parameter set")  # not validated: laxly in the .ssd
                 bound.update(parameter_set(inline, where))
             values.update({k[len(prefix):] if prefix and k.startswith(prefix) else k: v for k, v in bound.items()})
         return values
@@ -60,6 +65,10 @@ class _Reader:
             name, source = c.get("name"), c.get("source")
             if c.get("type", FMU_TYPE) != FMU_TYPE:
                 self.problems.append(f"component {name}: type {c.get('type')} is not an FMU")
+                continue
+            if source is None:  # SSP 2.0 allows it: a component of a design, not yet implemented
+                self.problems.append(f"component {name} has no source (an architecture placeholder): "
+                                     "cosim needs an FMU")
                 continue
             what = f"component {name}: source"
             if fmu_dir is not None:  # the file name only, but the reference must be a confined one too
@@ -82,18 +91,41 @@ class _Reader:
         if sys_el.findall("ssd:Elements/ssd:System", NS):
             self.problems.append("nested systems are not supported")
 
+    def connector(self, conn, where: str) -> None:
+        """A connector cosim uses (a system connector, or one a connection names): a scalar of a
+        type cosim has a kind for, not clocked; else the problem is reported."""
+        typed = type_element(conn, "ssc")
+        problem = None
+        if typed is not None and etree.QName(typed).localname not in KINDS:
+            problem = f"{where} is of type {etree.QName(typed).localname}: cosim takes {TAKEN} connectors only"
+        elif conn.find("ssc:Dimension", NS) is not None:
+            problem = f"{where} is an array connector (ssc:Dimension): array connectors are not supported"
+        elif conn.find("ssd:Clock", NS) is not None:
+            problem = f"{where} is clocked (ssd:Clock): clocks are not supported"
+        if problem and problem not in self.problems:
+            self.problems.append(problem)
+
     def connections(self, sys_el, system: System) -> None:
         for conn in sys_el.findall("ssd:Connectors/ssd:Connector", NS):
+            self.connector(conn, f"system connector {conn.get('name')}")
             if conn.get("kind") == "input":
                 system.inputs[conn.get("name")] = []
-            elif conn.get("kind") in ("output", "parameter", "calculatedParameter"):
+            elif conn.get("kind") in ("output", "parameter", "calculatedParameter", "structuralParameter",
+                                      "constant", "local"):
                 self.problems.append(f"system connector {conn.get('name')}: only system inputs are supported")
+        ports = {(c.get("name"), k.get("name")): k for c in sys_el.findall("ssd:Elements/ssd:Component", NS)
+                 for k in c.findall("ssd:Connectors/ssd:Connector", NS)}
         for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
             start_el, start, end_el, end = (c.get("startElement"), c.get("startConnector"),
                                             c.get("endElement"), c.get("endConnector"))
-            if c.find("ssc:LinearTransformation", NS) is not None or c.find("ssd:LinearTransformation", NS) is not None:
-                self.problems.append(f"connection {start_el}.{start} -> {end_el}.{end}: transformations are not "
-                                     "supported")
+            what = f"connection {start_el}.{start} -> {end_el}.{end}"
+            if any(isinstance(t.tag, str) and t.tag.endswith("Transformation") for t in c):
+                self.problems.append(f"{what}: transformations are not supported")
+            if c.get("startIndices") is not None or c.get("endIndices") is not None:
+                self.problems.append(f"{what}: startIndices/endIndices (array elements) are not supported")
+            for port in ((start_el, start), (end_el, end)):
+                if port in ports:
+                    self.connector(ports[port], f"connector {port[0]}.{port[1]}")
             if end_el is None:
                 self.problems.append(f"connection to system connector {end}: only system inputs are supported")
             elif start_el is None:
@@ -106,7 +138,7 @@ class _Reader:
 
 
 def read_ssd(path: str | Path, fmu_dir: str | Path | None = None, validate: bool = True, files=None) -> System:
-    """A System from an SSP 1.0 system structure file. Component sources and parameter files
+    """A System from an SSP 1.0 or 2.0 system structure file. Component sources and parameter files
     are paths inside the .ssd's folder (an absolute path, a backslash, a drive letter or a '..'
     that leads outside is refused); with fmu_dir, an FMU source is looked up there by file
     name instead (for FMUs that are build outputs). `files` resolves those paths (read_ssp
@@ -178,39 +210,43 @@ def _experiment(root, sys_el, path: Path, problems: list[str]) -> Experiment:
 # ------------------------------------------------------------------ writing
 
 
-def _connectors(parent, comp: Component) -> None:
-    """The FMU's scalar inputs and outputs as the component's connectors (with their units)."""
+def _connectors(parent, comp: Component, types: dict[str, str]) -> None:
+    """The FMU's scalar inputs and outputs as the component's connectors (with their units), of
+    types[kind]: for SSP 2.0 the FMI 3.0 names, which are an FMI 3.0 FMU's own (kind() takes
+    Float64, Int32 and Boolean only) and an FMI 2.0 FMU's Real (a double) and Integer (an int32)."""
     connectors = element(parent, "ssd", "Connectors")
     for v in comp.model_description.modelVariables:
         if v.causality in ("input", "output") and not v.dimensions and kind(v) in ("Real", "Integer", "Boolean"):
             c = element(connectors, "ssd", "Connector", name=v.name, kind=v.causality)
-            element(c, "ssc", kind(v), unit=getattr(v, "unit", None) if kind(v) == "Real" else None)
+            element(c, "ssc", types[kind(v)], unit=getattr(v, "unit", None) if kind(v) == "Real" else None)
     if not len(connectors):
         parent.remove(connectors)
 
 
 def ssd_xml(system: System, sources: dict[str, str], bindings: dict[str, str | None],
-             experiment: Experiment) -> bytes:
+            experiment: Experiment, *, ssp_version: str = "1.0") -> bytes:
     """The .ssd of system: component c's FMU at sources[c], its start values in the .ssv at
-    bindings[c] (a relative path), or inline where bindings[c] is None."""
+    bindings[c] (a relative path), or inline where bindings[c] is None. ssp_version: "1.0" or
+    "2.0" (the root's version, and FMI 3.0's type names: Float64, Int32, Boolean)."""
+    types = WRITTEN_TYPES[written_version(ssp_version)]
     nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "oms": OMS_NS}
-    root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=nsmap, version="1.0",
+    root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=nsmap, version=ssp_version,
                          name=system.name)
     sys_el = element(root, "ssd", "System", name=system.name)
     if system.inputs:
         connectors = element(sys_el, "ssd", "Connectors")
         for name in system.inputs:
-            element(element(connectors, "ssd", "Connector", name=name, kind="input"), "ssc", "Real")
+            element(element(connectors, "ssd", "Connector", name=name, kind="input"), "ssc", types["Real"])
     elements = element(sys_el, "ssd", "Elements")
     for name in system.order or system.components:  # the order is the Gauss-Seidel order read back
         comp = system.components[name]
         c = element(elements, "ssd", "Component", name=name, type="application/x-fmu-sharedlibrary",
                 source=sources[name])
-        _connectors(c, comp)
+        _connectors(c, comp, types)
         if comp.start_values:
             pb = element(element(c, "ssd", "ParameterBindings"), "ssd", "ParameterBinding", source=bindings.get(name))
             if bindings.get(name) is None:
-                pb.append(parameter_set_element(comp.start_values, name))
+                pb.append(parameter_set_element(comp.start_values, name, ssp_version))
     connections = element(sys_el, "ssd", "Connections")
     for conn in system.connections:
         element(connections, "ssd", "Connection", startElement=conn.source[0], startConnector=conn.source[1],
@@ -236,11 +272,13 @@ def ssd_xml(system: System, sources: dict[str, str], bindings: dict[str, str | N
 
 
 
-def write_ssd(system: System, path: str | Path, experiment: Experiment | None = None) -> Path:
+def write_ssd(system: System, path: str | Path, experiment: Experiment | None = None, *,
+              ssp_version: str = "1.0") -> Path:
     """Write system as an .ssd: FMU sources relative to the file's folder, start values inline.
     Every FMU must lie inside that folder (a system file names nothing outside it: read_ssd
     refuses such a path); write_ssp packs FMUs from anywhere. experiment: default
-    system.experiment."""
+    system.experiment. ssp_version: "1.0" or "2.0" (see ssd_xml)."""
+    written_version(ssp_version)
     path = Path(path)
     base = path.parent.resolve()
     sources, outside = {}, []
@@ -253,7 +291,7 @@ def write_ssd(system: System, path: str | Path, experiment: Experiment | None = 
     if outside:
         raise SystemDescriptionError(outside + ["(copy the FMUs beside the .ssd, or write an .ssp with write_ssp)"],
                                      "the system cannot be written as an .ssd")
-    path.write_bytes(ssd_xml(system, sources, {}, experiment or system.experiment))
+    path.write_bytes(ssd_xml(system, sources, {}, experiment or system.experiment, ssp_version=ssp_version))
     return path
 
 

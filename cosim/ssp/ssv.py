@@ -3,83 +3,109 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 from lxml import etree
 
 from cosim.numbers import NumberTextError, parse_number
-from cosim.ssp.common import NS, PARAMETER_PROBLEM, TYPES, parse
+from cosim.ssp.common import (INTEGER_RANGES, KINDS, NS, PARAMETER_PROBLEM, TAKEN, WRITTEN_TYPES, parse, type_element,
+                              written_version)
 from cosim.system import SystemDescriptionError
+
+_FLOAT32_MAX = 3.4028234663852886e38
+_XML_BLANKS = re.compile(r"[ \t\n\r]+")  # what separates the items of an xs:list
+
+
+def _refuse(where: str, why: str):
+    raise SystemDescriptionError([f"{where}: {why}"], PARAMETER_PROBLEM)
 
 
 def _value(type_: str, text: str | None, where: str) -> float | int | bool:
-    """An .ssv value attribute in its type, by cosim.numbers' grammar (no underscores, ASCII
-    digits, finite), as the SSP schema's xs:double, xs:int and xs:boolean write them."""
+    """An .ssv value attribute of SSP type type_ in its cosim kind, by cosim.numbers' grammar
+    (no underscores, ASCII digits, finite), as the SSP schema's xs:double, xs:int and
+    xs:boolean write them; an integer inside its type's range (UInt8: 0 to 255, ...)."""
+    items = _XML_BLANKS.split((text or "").strip(" \t\n\r"))
+    if len(items) > 1:
+        _refuse(where, f"{text!r} is an array value ({len(items)} elements): array parameters are not supported")
     if type_ == "Boolean":
         if text not in ("true", "false", "1", "0"):
-            raise SystemDescriptionError([f"{where}: {text!r} is not a valid Boolean (true, false, 1, 0)"],
-                                         PARAMETER_PROBLEM)
+            _refuse(where, f"{text!r} is not a valid Boolean (true, false, 1, 0)")
         return text in ("true", "1")
     try:
         value = parse_number(text or "")
     except NumberTextError as exc:
         raise SystemDescriptionError([f"{where}: {exc}"], PARAMETER_PROBLEM) from None
-    if type_ == "Integer" and not isinstance(value, int):
-        raise SystemDescriptionError([f"{where}: {text!r} is not a valid Integer"], PARAMETER_PROBLEM)
-    return float(value) if type_ == "Real" else value
+    if KINDS[type_] == "Integer":
+        if not isinstance(value, int):
+            _refuse(where, f"{text!r} is not a valid {type_}")
+        lo, hi = INTEGER_RANGES[type_]
+        if not lo <= value <= hi:
+            _refuse(where, f"{text!r} is outside the range of a{'n' if type_[0] == 'I' else ''} {type_} [{lo}, {hi}]")
+        return value
+    if type_ == "Float32" and abs(value) > _FLOAT32_MAX:
+        _refuse(where, f"{text!r} is outside the range of a Float32")
+    return float(value)
 
 
 def parameter_set(element: etree._Element, where: str) -> dict[str, float | int | bool]:
+    """The values of a ParameterSet (a file's root or inline in an .ssd), by name."""
     values: dict[str, float | int | bool] = {}
     for p in element.findall("ssv:Parameters/ssv:Parameter", NS):
         name = p.get("name")
         if name in values:
-            raise SystemDescriptionError([f"{where}: parameter {name} is given twice"], PARAMETER_PROBLEM)
-        for type_ in TYPES:
-            typed = p.find(f"ssv:{type_}", NS)
-            if typed is not None:
-                values[name] = _value(type_, typed.get("value"), f"{where}: parameter {name}")
-                break
-        else:
-            raise SystemDescriptionError([f"{where}: parameter {name} has no Real, Integer or Boolean value"],
-                                         PARAMETER_PROBLEM)
+            _refuse(where, f"parameter {name} is given twice")
+        typed = type_element(p, "ssv")
+        type_ = None if typed is None else etree.QName(typed).localname
+        if type_ is None:
+            _refuse(where, f"parameter {name} has no Real, Integer or Boolean value")
+        if type_ not in KINDS:
+            _refuse(where, f"parameter {name} is of type {type_}: cosim takes {TAKEN} values only")
+        if p.find("ssc:Dimension", NS) is not None:
+            _refuse(where, f"parameter {name} is an array (ssc:Dimension): array parameters are not supported")
+        values[name] = _value(type_, typed.get("value"), f"{where}: parameter {name}")
     return values
 
 
 def read_ssv(path: str | Path, validate: bool = True) -> dict[str, float | int | bool]:
-    """The parameter values of an SSP parameter-value file, by name."""
+    """The parameter values of an SSP 1.0 or 2.0 parameter-value file, by name."""
     path = Path(path)
     return parameter_set(parse(path, "SystemStructureParameterValues.xsd", validate, PARAMETER_PROBLEM), str(path))
 
 
 def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str = "parameters",
-              description: str | None = None) -> Path:
-    """Write values as an SSP 1.0 parameter set (bool -> Boolean, int -> Integer, else Real)."""
+              description: str | None = None, *, ssp_version: str = "1.0") -> Path:
+    """Write values as an SSP parameter set: bool -> Boolean, int -> Integer (SSP 2.0: Int32,
+    ValueError outside its range), else Real (SSP 2.0: Float64)."""
     path = Path(path)
-    path.write_bytes(ssv_xml(values, name, description))
+    path.write_bytes(ssv_xml(values, name, description, ssp_version=ssp_version))
     return path
 
 
-def ssv_xml(values: dict[str, float | int | bool], name: str, description: str | None = None) -> bytes:
-    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version="1.0", name=name)
+def ssv_xml(values: dict[str, float | int | bool], name: str, description: str | None = None, *,
+            ssp_version: str = "1.0") -> bytes:
+    types = WRITTEN_TYPES[written_version(ssp_version)]
+    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version=ssp_version, name=name)
     if description:
         root.set("description", description)
     params = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")
     for key, value in values.items():
         p = etree.SubElement(params, f"{{{NS['ssv']}}}Parameter", name=key)
         if isinstance(value, bool):
-            etree.SubElement(p, f"{{{NS['ssv']}}}Boolean", value="true" if value else "false")
+            etree.SubElement(p, f"{{{NS['ssv']}}}{types['Boolean']}", value="true" if value else "false")
         elif isinstance(value, int):
-            etree.SubElement(p, f"{{{NS['ssv']}}}Integer", value=str(value))
+            lo, hi = INTEGER_RANGES[types["Integer"]]
+            if ssp_version != "1.0" and not lo <= value <= hi:
+                raise ValueError(f"parameter {key} = {value} is outside the range of an {types['Integer']}")
+            etree.SubElement(p, f"{{{NS['ssv']}}}{types['Integer']}", value=str(value))
         else:
             if not math.isfinite(float(value)):
                 raise ValueError(f"parameter {key} = {value} is not finite")
-            etree.SubElement(p, f"{{{NS['ssv']}}}Real", value=repr(float(value)))
+            etree.SubElement(p, f"{{{NS['ssv']}}}{types['Real']}", value=repr(float(value)))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def parameter_set_element(values: dict, name: str) -> etree._Element:
+def parameter_set_element(values: dict, name: str, ssp_version: str = "1.0") -> etree._Element:
     wrapper = etree.Element(f"{{{NS['ssd']}}}ParameterValues")
-    wrapper.append(etree.fromstring(ssv_xml(values, name)))
+    wrapper.append(etree.fromstring(ssv_xml(values, name, ssp_version=ssp_version)))
     return wrapper
-

@@ -1,11 +1,14 @@
 """`vdsiflc export`: what a supplier hands over, in one folder.
 
     README.md, README.html    what each file is, the FMUs' interfaces and timing, how to run
-    uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (FMI 2.0 FMUs)
+    uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (SSP 1.0, FMI 2.0 FMUs)
+    uuv_depth_loop_fmi3.ssp   the same loop in SSP 2.0 with the FMI 3.0 FMUs (the same results)
+    run_with_fmpy.py          the .ssp in fmpy alone, as the Jacobi masters run it (models/handoff/)
     uuv_depth_acceptance.toml the loop's acceptance plan (cosim verify), with the paper mission
                               and the controller's defaults only: its requirements and cases are theirs
     fmus/...                  every FMU that was built (FMI 2.0 and 3.0), each with its
-                              cross-check results (vdsiflc.fmu.cross_check)
+                              cross-check results (vdsiflc.fmu.cross_check: the smoke test
+                              each FMU carries, vdsiflc.references)
     SHA256SUMS                a checksum of every other file (sha256sum -c SHA256SUMS)
 
 The same inputs (FMUs, scenario, parameter files) give the same bytes: nothing in the folder
@@ -26,7 +29,7 @@ from vdsiflc.documents.handoff_readme import readme
 from vdsiflc.fmu import cross_check
 from vdsiflc.fmu.builder import fmu_platforms
 from vdsiflc.fmus import DEFAULT_OUT, build_all
-from vdsiflc.handoff import ACCEPTANCE_PLAN, SSP_NAME, STEP, cross_check_cases, handoff_system
+from vdsiflc.handoff import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP, handoff_system
 from vdsiflc.paths import MODELS, OUTPUT_ROOT
 from vdsiflc.scenario import load_scenario
 
@@ -56,24 +59,30 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
     with written_whole(out, WRITER) as stage:
         system = handoff_system(scenario, parameters, fmu_dir)
         write_ssp(system, stage / SSP_NAME)
-        progress(f"{SSP_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
+        write_ssp(handoff_system(scenario, parameters, fmu_dir, 3), stage / SSP2_NAME, ssp_version="2.0")
+        progress(f"{SSP_NAME}, {SSP2_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
         files = {SSP_NAME: "the depth loop as an SSP 1.0 archive: SystemStructure.ssd, resources/ with the three "
-                           "FMI 2.0 FMUs and one .ssv parameter set per component"}
+                           "FMI 2.0 FMUs and one .ssv parameter set per component (libcosim reads this one)",
+                 SSP2_NAME: "the same loop as an SSP 2.0 archive of the three FMI 3.0 FMUs (Float64, Int32 and "
+                            "Boolean connectors and parameters); it gives the results of the first bit for bit"}
+        shutil.copyfile(MODELS / "handoff" / FMPY_SCRIPT, stage / FMPY_SCRIPT)
+        files[FMPY_SCRIPT] = (f"runs {SSP_NAME} with fmpy alone as the Jacobi masters do, bit for bit (fmpy's own "
+                              "SSP master cannot: see below)")
         plan = scenario.name == "paper_mission" and not param_files
         if plan:
             shutil.copyfile(MODELS / ACCEPTANCE_PLAN, stage / ACCEPTANCE_PLAN)
             files[ACCEPTANCE_PLAN] = ("the loop's acceptance plan: the paper mission over 24 seas, the cross-check "
                                       "references and five faults, with the outcome each must have (cosim verify)")
         problems = []
-        for case in cross_check_cases(fmu_dir):
+        for model in fmus[2]:
             for version in (2, 3):
-                folder = cross_check.write_case(stage, fmus[version][case.model], version, __version__, case)
+                folder = cross_check.write_case(stage, fmus[version][model], version, __version__)
                 problems += cross_check.validate(folder)
                 rel = folder.relative_to(stage).as_posix()
-                files[f"{rel}/"] = (f"{case.model}.fmu (FMI {version}.0, binaries "
-                                    f"{', '.join(fmu_platforms(fmus[version][case.model]))}) and its cross-check "
-                                    "results")
-            progress(f"cross-check: {case.model} ({case.stop_time:g} s at {case.step:g} s)")
+                files[f"{rel}/"] = (f"{model}.fmu (FMI {version}.0, binaries "
+                                    f"{', '.join(fmu_platforms(fmus[version][model]))}) and its cross-check "
+                                    "results (the smoke test the FMU carries)")
+            progress(f"cross-check: {model}")
         if problems:
             raise ExportError("the cross-check files fail fmpy's validation:\n  " + "\n  ".join(problems))
         files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of each file above",

@@ -149,3 +149,12 @@ CONTROLLER = ModelDeclaration(
         "section 3.1.1; mode = 1 turns the order and scale-factor selectors off (SIFLC, gain K_s).",
     ),
 )
+
+
+def baseline_of(params: dict) -> dict:
+    """SIFLC-B of the paper (its one definition): the same controller parameters, SIFLC mode
+    with K_s = b, the b of this parameter set or, if it sets none, the FMU's, and the fixed order
+    alpha_siflc of this parameter set (1, the FMU's default, unless it sets one: the reproduce
+    report tests SIFLCs below order 1)."""
+    b = params.get("b", CONTROLLER.variable("b").start)
+    return {**params, "mode": 1, "K_s": b, "alpha_siflc": params.get("alpha_siflc", 1.0)}

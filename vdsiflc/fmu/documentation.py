@@ -35,7 +35,9 @@ def index_html(decl: ModelDeclaration, v_: FmiVersion) -> str:
 <h1>{html.escape(decl.model_name)}</h1>
 <p>{html.escape(decl.description)}</p>
 <p>FMI {v_.name} co-simulation, model identifier <code>{decl.model_identifier}</code>,
-{v_.identity_name} <code>{v_.identity(decl)}</code>. The C sources are in <code>sources/</code>.</p>
+{v_.identity_name} <code>{v_.identity(decl)}</code>. The C sources are in <code>sources/</code>; a smoke
+test with its reference results, and the FMU's other related files, in <code>extra/org.fmi-standard.fmi-ls-ref/</code>
+(<a href="fmi-ls-ref.html">fmi-ls-ref.html</a>).</p>
 {"".join(f"<p>{html.escape(v_.in_words(par))}</p>" for par in decl.documentation)}
 <p>Errors and warnings are always passed to the logger; the categories
 {", ".join(name for name, _ in decl.log_categories)} can be switched with {fmi}SetDebugLogging.
