@@ -132,13 +132,21 @@ class PoolRunner:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
+_DIGESTS: dict[tuple, str] = {}  # on a Dask worker: the digest of the files it was sent, by their identity
+
+
 def _on_dask_worker(task: Task, files: dict[str, bytes], tmp_root: str | None, chunk: list) -> list:
     """On a Dask worker: the files arrive as bytes and are written once per content; a worker of a
     LocalCluster (tmp_root is a folder on its host) keeps its temporaries there."""
     if tmp_root and Path(tmp_root).is_dir():
         tempfile.tempdir = tmp_root
-    digest = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / f"cosim-files-{digest}"
+    # the worker holds the broadcast files as the same objects from chunk to chunk: their digest
+    # (megabytes hashed) is taken once, not once per chunk
+    key = tuple((name, id(files[name]), len(files[name])) for name in sorted(files))
+    if key not in _DIGESTS:
+        _DIGESTS[key] = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))
+                                       ).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / f"cosim-files-{_DIGESTS[key]}"
     if not folder.is_dir():
         tmp = Path(tempfile.mkdtemp(prefix="cosim-files-"))
         for name, data in files.items():
@@ -165,8 +173,13 @@ class DaskRunner:
         self.cluster = None
         self.tmp_root = tmp_root if address == "local" else None  # a remote worker's folders are its own
         if address == "local":
-            # the cluster's scratch space in the run's temporary folder (removed however the run ends)
-            with dask.config.set({"temporary-directory": tmp_root}):
+            # the cluster's scratch space in the run's temporary folder (removed however the run ends);
+            # and glibc's own malloc trimming: Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_
+            # = 65536, which hands every freed result frame back to the OS, so that each run faults
+            # its memory in again (a tuning evaluation took 10.2 ms instead of 7.7)
+            environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k != "MALLOC_TRIM_THRESHOLD_"}
+            with dask.config.set({"temporary-directory": tmp_root, "distributed.nanny.pre-spawn-environ": environ}):
                 self.cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
                                             dashboard_address=None, local_directory=tmp_root)
             self.client = Client(self.cluster)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from vdsiflc.metrics import mission_metrics
 
 
@@ -55,3 +57,33 @@ def pareto_columns(metrics: dict[str, float]) -> dict[str, float]:
     row = {m.column: metrics[m.key] for m in METRICS}
     row[LOG_ITAE] = math.log(metrics["itae"])
     return {c: row[c] for c in PARETO_COLUMNS}
+
+
+def combined(values: list[float], how: str, quantile: float = 0.9) -> float:
+    """One metric of a robust run over its seas: their mean, the worst (largest: every metric is
+    minimised or bounded from above) or a quantile (linear between the seas' values)."""
+    if how == "mean":
+        return float(np.mean(values))
+    if how == "worst":
+        return float(np.max(values))
+    return float(np.quantile(values, quantile))
+
+
+def worst_key(key: str) -> str:
+    """Where a robust run keeps a metric's worst sea (Evaluation.metrics, checkpoints)."""
+    return f"{key}_worst"
+
+
+def robust_columns(tag: str) -> list[str]:
+    """pareto.csv's metric columns of a robust run: per column the combined value (suffix tag:
+    mean, worst, q90) and the worst sea's."""
+    return [f"{c}_{t}" for c in PARETO_COLUMNS for t in dict.fromkeys((tag, "worst"))]
+
+
+def robust_pareto_columns(metrics: dict[str, float], tag: str) -> dict[str, float]:
+    """A robust candidate's metrics as robust_columns(tag), and under the plain column names the
+    combined values (what NSGA-II minimised, what `vdsiflc pick` weighs)."""
+    plain = pareto_columns(metrics)
+    worst = pareto_columns({k: metrics[worst_key(k)] for k in METRIC_KEYS})
+    return {**plain, **{f"{c}_{tag}": plain[c] for c in PARETO_COLUMNS},
+            **{f"{c}_worst": worst[c] for c in PARETO_COLUMNS}}

@@ -126,15 +126,23 @@ def front_figure(rows: list[dict], path: Path) -> None:
         ax.set_ylabel("ln ITAE")
         ax.set_zlabel("|q|_max [rad/s]")
         panels = []
-        for k, (x, y, xl, yl) in enumerate([(ts, li, "t_s [s]", "ln ITAE"), (ts, q, "t_s [s]", "|q|_max [rad/s]"),
-                                            (li, q, "ln ITAE", "|q|_max [rad/s]")], start=2):
+        robust = "t_s_worst" in rows[0]  # a robust run: each solution's worst sea too
+        value = {"t_s": ts, "log_ITAE": li, "q_max": q}
+        label = {"t_s": "t_s [s]", "log_ITAE": "ln ITAE", "q_max": "|q|_max [rad/s]"}
+        for k, (kx, ky) in enumerate([("t_s", "log_ITAE"), ("t_s", "q_max"), ("log_ITAE", "q_max")], start=2):
             a = fig.add_subplot(2, 2, k)
-            a.scatter(x, y, s=14, c=q, cmap="viridis")
+            x, y, xl, yl = value[kx], value[ky], label[kx], label[ky]
+            if robust:  # from the combined value to the worst sea's: the spread over the seas
+                xw, yw = (np.array([r[f"{key}_worst"] for r in rows]) for key in (kx, ky))
+                a.plot(np.vstack([x, xw]), np.vstack([y, yw]), color="0.65", lw=0.8, zorder=1)
+                a.scatter(xw, yw, s=8, marker="x", color="0.45", zorder=2)
+            a.scatter(x, y, s=14, c=q, cmap="viridis", zorder=3)
             a.set_xlabel(xl)
             a.set_ylabel(yl)
             a.grid(alpha=0.3)
             panels.append((a, x, y))
-    fig.suptitle(f"Pareto front: {len(rows)} solutions (colour: |q|_max; numbers: pareto.csv's #)")
+    spread = "; x and grey line: each solution's worst sea" if rows and "t_s_worst" in rows[0] else ""
+    fig.suptitle(f"Pareto front: {len(rows)} solutions (colour: |q|_max; numbers: pareto.csv's #{spread})")
     fig.tight_layout()
     if rows:
         fig.canvas.draw()  # the final limits and layout, so that display coordinates hold

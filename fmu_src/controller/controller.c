@@ -5,9 +5,10 @@
    the inputs as the master set them at t (co-simulation's zero-order hold) and leaves the
    outputs at the command of the last sample taken, which holds until the next sample. At
    H = h that is one sample per step, read at t: a Gauss-Seidel master that steps the
-   controller first has zero delay. The Grunwald-Letnikov derivative keeps a ring buffer of
-   the error history (the last N = memory / h samples, or every sample up to the stop time for
-   memory = 0) and precomputed weights for each of the orders; both are allocated in
+   controller first has zero delay. The Grunwald-Letnikov derivative keeps the error history
+   (the last N = memory / h samples, or every sample up to the stop time for memory = 0) in a
+   mirrored ring, newest first, so that the window of the sum is always one contiguous run
+   (gl_sum.h), and precomputed weights for each of the orders; both are allocated in
    model_initialize, so a step allocates nothing. */
 
 #include <math.h>
@@ -15,15 +16,17 @@
 #include <string.h>
 
 #include "model.h"
+#include "gl_sum.h"
 
 #define N_ORDERS 3
-#define MAX_HISTORY 10000000u /* samples: 4 arrays of 80 MB at most */
+#define MAX_HISTORY 10000000u /* samples: 3 weight arrays of 80 MB and a history of 160 MB at most */
 #define MAX_SAMPLES_PER_STEP 1e8 /* a step longer than this many samples is refused, not a hang */
 #define SIGMOID_SLOPE 27.6    /* end sets: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1 */
 
 /* Sizes that follow from the parameters and the experiment. */
 typedef struct {
     size_t n_mem;    /* the sum runs over j = 0..n_mem */
+    size_t n_sum;    /* n_mem + 1 rounded up to whole blocks of GL_LANES: the weights beyond are 0 */
     size_t ring_len; /* error samples kept: enough for the sum and for e(t - tau) */
     size_t n_tau;    /* tau in samples */
 } Plan;
@@ -42,15 +45,21 @@ struct ModelState {
     int prepared;
     double t0;                 /* start time: sample n falls at t0 + n h */
     Plan plan;
-    double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem */
+    double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum */
+    double k_seen, k_norm;     /* sqrt(1 + k^2) of the k last seen (k is tunable) */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
     double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
-    double *ring;              /* e(t_n) at ring[n % ring_len] */
+    double *hist;              /* 2 ring_len values: e(t_n) at slot(n) and slot(n) + ring_len */
+    GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
     uint64_t n;                /* samples taken */
     Bookkeeping bk;
 };
 
 /* ---------------------------------------------------------------- pieces of docs/models.md 2 */
+
+/* fmax and fmin without the libm call, for the finite values they get here. */
+static double larger(double a, double b) { return a > b ? a : b; }
+static double smaller(double a, double b) { return a < b ? a : b; }
 
 /* 2.3: seven input sets, singleton outputs, weighted-average defuzzification. */
 static double fuzzy_output(double xi) {
@@ -59,7 +68,7 @@ static double fuzzy_output(double xi) {
     mu[6] = 1.0 / (1.0 + exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* LPL */
     for (int i = 1; i <= 5; i++) {                                 /* LNM .. LPM */
         double centre = (i - 3) / 3.0;
-        mu[i] = fmax(0.0, 1.0 - 3.0 * fabs(xi - centre));
+        mu[i] = larger(0.0, 1.0 - 3.0 * fabs(xi - centre));
     }
     double num = 0.0, den = 0.0;
     for (int i = 0; i < 7; i++) {
@@ -78,32 +87,24 @@ static double scale_factor(const ModelVariables *v, double x) {
     return v->b;
 }
 
-/* sum_{j=0..n-1} w[j] e[-j]. Four partial sums let the additions pipeline (the compiler may
-   not reassociate them itself); their order is fixed, so every run is bit-identical. */
-static double dot_backwards(const double *w, const double *e, size_t n) {
-    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
-    size_t j = 0;
-    for (; j + 4 <= n; j += 4) {
-        s0 += w[j] * e[-(ptrdiff_t)j];
-        s1 += w[j + 1] * e[-(ptrdiff_t)(j + 1)];
-        s2 += w[j + 2] * e[-(ptrdiff_t)(j + 2)];
-        s3 += w[j + 3] * e[-(ptrdiff_t)(j + 3)];
-    }
-    for (; j < n; j++) s0 += w[j] * e[-(ptrdiff_t)j];
-    return (s0 + s1) + (s2 + s3);
+/* The history, newest first: sample n sits at slot(n) and again ring_len further on, so that
+   e_n, e_{n-1}, ..., e_{n-ring_len+1} are hist[slot(n)], hist[slot(n) + 1], ... in one run. */
+static size_t slot(const ModelState *m, uint64_t n) {
+    return m->plan.ring_len - 1 - (size_t)(n % m->plan.ring_len);
 }
 
-/* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, over the ring buffer in two runs:
-   ring[p] back to ring[0], then ring[L-1] backwards. */
+static void remember(ModelState *m, uint64_t n, double e) {
+    size_t s = slot(m, n);
+    m->hist[s] = m->hist[s + m->plan.ring_len] = e;
+}
+
+/* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, summed over whole blocks: the weights
+   past N are zero, and so is every history value before the first sample (never written), so
+   the extra products are zeros, which leave every partial sum as it is. */
 static double gl_derivative(const ModelState *m, int idx) {
-    const double *w = m->weights[idx];
-    const size_t L = m->plan.ring_len;
     const size_t terms = (m->n < m->plan.n_mem ? (size_t)m->n : m->plan.n_mem) + 1;
-    const size_t p = (size_t)(m->n % L);
-    const size_t first = terms < p + 1 ? terms : p + 1;
-    double sum = dot_backwards(w, m->ring + p, first);
-    if (terms > first) sum += dot_backwards(w + first, m->ring + L - 1, terms - first);
-    return m->h_pow[idx] * sum;
+    const size_t blocks = (terms + GL_LANES - 1) / GL_LANES * GL_LANES; /* at most n_sum */
+    return m->h_pow[idx] * m->gl_sum(m->weights[idx], m->hist + slot(m, m->n), blocks);
 }
 
 /* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
@@ -128,7 +129,7 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         b.n_c = n;
     }
     const double e = b.ref_now - v->z;
-    m->ring[n % p->ring_len] = e;
+    remember(m, n, e);
     const double dz = fabs(b.ref_now - b.ref_before);
 
     double alpha, pwm = 0.0, frac, scale;
@@ -138,7 +139,7 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         scale = v->K_s;
     } else {
         /* 2.4: a rising edge of r > r_min more than tau after t_c is a large disturbance */
-        double e_tau = n >= p->n_tau ? m->ring[(n - p->n_tau) % p->ring_len] : 0.0;
+        double e_tau = n >= p->n_tau ? m->hist[slot(m, n - p->n_tau)] : 0.0;
         double r = dz > 0.0 ? fabs(fabs(e) - fabs(e_tau)) / dz : 0.0;
         uint64_t above = r > v->r_min;
         if (above && !b.r_above && (!b.have_event || n - b.n_c > p->n_tau)) {
@@ -165,7 +166,11 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         scale = rc;
     }
     frac = gl_derivative(m, idx);
-    double d_fd = (frac + v->k * e) / sqrt(1.0 + v->k * v->k);
+    if (v->k != m->k_seen) {
+        m->k_seen = v->k;
+        m->k_norm = sqrt(1.0 + v->k * v->k);
+    }
+    double d_fd = (frac + v->k * e) / m->k_norm;
     double y = fuzzy_output(d_fd / v->d_range);
 
     v->e = e;
@@ -214,6 +219,7 @@ static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const 
                "shorten memory or tau, or enlarge h", fmax(n_mem, (double)p->n_tau), MAX_HISTORY);
     p->n_mem = (size_t)n_mem;
     p->ring_len = (p->n_mem > p->n_tau ? p->n_mem : p->n_tau) + 1;
+    p->n_sum = (p->n_mem + GL_LANES) / GL_LANES * GL_LANES;
     return MODEL_OK;
 }
 
@@ -222,8 +228,8 @@ static void release_buffers(ModelState *m) {
         m->host.dealloc(m->host.ctx, m->weights[i]);
         m->weights[i] = NULL;
     }
-    m->host.dealloc(m->host.ctx, m->ring);
-    m->ring = NULL;
+    m->host.dealloc(m->host.ctx, m->hist);
+    m->hist = NULL;
     m->prepared = 0;
 }
 
@@ -236,19 +242,22 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         n_orders = 1;
     }
     double *w[N_ORDERS] = { NULL, NULL, NULL };
-    double *ring = (double *)m->host.alloc(m->host.ctx, p->ring_len, sizeof(double));
-    int ok = ring != NULL;
+    /* the window of a sum may reach GL_LANES - 1 values past the mirror: zeros, never written */
+    double *hist = (double *)m->host.alloc(m->host.ctx, 2 * p->ring_len + GL_LANES, sizeof(double));
+    int ok = hist != NULL;
     for (int i = 0; ok && i < n_orders; i++) {
-        w[i] = (double *)m->host.alloc(m->host.ctx, p->n_mem + 1, sizeof(double));
+        w[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum, sizeof(double));
         ok = w[i] != NULL;
     }
     if (!ok) {
         for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, w[i]);
-        m->host.dealloc(m->host.ctx, ring);
+        m->host.dealloc(m->host.ctx, hist);
         MODEL_FAIL(&m->host, "out of memory for a history of %zu samples", p->ring_len);
     }
     release_buffers(m);
+    memset(hist, 0, (2 * p->ring_len + GL_LANES) * sizeof(double));
     for (int i = 0; i < n_orders; i++) {
+        memset(w[i], 0, p->n_sum * sizeof(double));
         w[i][0] = 1.0;
         for (size_t j = 1; j <= p->n_mem; j++) w[i][j] = w[i][j - 1] * (1.0 - (order[i] + 1.0) / (double)j);
         m->h_pow[i] = pow(v->h, -order[i]);
@@ -258,7 +267,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         m->order[i] = order[i];
     }
     if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
-    m->ring = ring;
+    m->hist = hist;
     m->plan = *p;
     m->prepared = 1;
     return MODEL_OK;
@@ -276,7 +285,11 @@ static Bookkeeping initial_bookkeeping(const ModelVariables *v) {
 
 ModelState *model_new(const Host *host) {
     ModelState *m = (ModelState *)host->alloc(host->ctx, 1, sizeof(ModelState));
-    if (m) m->host = *host;
+    if (m) {
+        m->host = *host;
+        m->gl_sum = gl_sum_choose();
+        m->k_seen = NAN; /* no k seen yet: the first sample computes sqrt(1 + k^2) */
+    }
     return m;
 }
 
@@ -314,8 +327,8 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
    thousandth of a sample) keeps such a sample for the step that starts there, so that no
    instant is taken twice or lost. */
 static double samples_due(const ModelState *m, const ModelVariables *v, double end) {
-    double tol = fmin(1e-3, 1e-9 * fmax(1.0, fabs(end)) / v->h);
-    return fmax(0.0, ceil((end - m->t0) / v->h - tol));
+    double tol = smaller(1e-3, 1e-9 * larger(1.0, fabs(end)) / v->h);
+    return larger(0.0, ceil((end - m->t0) / v->h - tol));
 }
 
 ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) {
@@ -336,7 +349,9 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) 
 }
 
 /* Blob share: u64 prepared; if prepared: u64 n_mem, ring_len, n_tau, n; Bookkeeping fields;
-   f64 ring[ring_len]. The weights are recomputed from the parameters on restore. */
+   f64 ring[ring_len], e_k at ring[k % ring_len] (the layout of the earlier ring buffer, kept
+   so that a saved state stays readable). The weights are recomputed from the parameters on
+   restore. */
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->prepared);
@@ -351,7 +366,8 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, m->bk.n_c);
     blob_put_u64(w, m->bk.r_above);
     blob_put_f64(w, m->bk.rc_lag);
-    blob_put(w, m->ring, m->plan.ring_len * sizeof(double));
+    const size_t L = m->plan.ring_len;
+    for (size_t i = 0; i < L; i++) blob_put_f64(w, m->hist[L - 1 - i]); /* slot(k) = L - 1 - k % L */
 }
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r, int apply) {
@@ -379,6 +395,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (plan_run(m, v, x, &expected) != MODEL_OK) BAD("its parameters are inconsistent");
     if (p.n_mem != expected.n_mem || p.ring_len != expected.ring_len || p.n_tau != expected.n_tau)
         BAD("its history length does not follow from its parameters");
+    p.n_sum = expected.n_sum;
     if (!isfinite(b.ref_now) || !isfinite(b.ref_before) || !isfinite(b.rc_lag) || b.have_event > 1 ||
         b.r_above > 1 || b.n_c > n || (v->memory == 0.0 && n > p.n_mem + 1))
         BAD("its bookkeeping is out of range");
@@ -392,7 +409,11 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
 #undef BAD
     if (!apply) return MODEL_OK;
     if (allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
-    memcpy(m->ring, hist, p.ring_len * sizeof(double));
+    for (size_t i = 0; i < p.ring_len; i++) {
+        double e;
+        memcpy(&e, hist + i * sizeof(double), sizeof e);
+        m->hist[p.ring_len - 1 - i] = m->hist[2 * p.ring_len - 1 - i] = e;
+    }
     m->t0 = x->start_time;
     m->n = n;
     m->bk = b;

@@ -47,6 +47,13 @@ typedef struct {
     uint64_t last_use;
     double phi[NX][NX];
     double gamma[NX][NV];
+    /* Each row of [Phi | Gamma's first NV - 1 columns] without its exact zeros, in column
+       order: a zero times a finite value adds a zero, which leaves a sum as it is, so the
+       step below gives the dense product's bits with a third of its work (the vehicle's,
+       the two wave filters' blocks and the disturbance's column are all that is not zero). */
+    int nonzero[NX];
+    unsigned char column[NX][NX + NV - 1];
+    double value[NX][NX + NV - 1];
 } Transition;
 
 struct ModelState {
@@ -184,6 +191,14 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
     for (int i = 0; i < NX; i++) {
         for (int j = 0; j < NX; j++) slot->phi[i][j] = e[i][j];
         for (int j = 0; j < NV; j++) slot->gamma[i][j] = e[i][NX + j];
+        slot->nonzero[i] = 0;
+        for (int j = 0; j < NX + NV - 1; j++) {
+            double a = j < NX ? slot->phi[i][j] : slot->gamma[i][j - NX];
+            if (a != 0.0) {
+                slot->column[i][slot->nonzero[i]] = (unsigned char)j;
+                slot->value[i][slot->nonzero[i]++] = a;
+            }
+        }
     }
     slot->used = 1;
     slot->gate = gate;
@@ -209,12 +224,13 @@ static void draw_cell(ModelState *m, const ModelVariables *v) {
 /* dt of the current cell, its samples and u held. */
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double held[NV - 1] = { m->u_applied, m->noise[0], m->noise[1] }, next[NX];
+    double in[NX + NV - 1], next[NX]; /* the state, then the held inputs u and the two noise samples */
+    memcpy(in, m->x, sizeof m->x);
+    in[NX] = m->u_applied, in[NX + 1] = m->noise[0], in[NX + 2] = m->noise[1];
     const int current = v->current != 0.0; /* its input is 1: Gamma's last column, added as it is */
     for (int i = 0; i < NX; i++) {
         double sum = 0.0;
-        for (int j = 0; j < NX; j++) sum += tr->phi[i][j] * m->x[j];
-        for (int j = 0; j < NV - 1; j++) sum += tr->gamma[i][j] * held[j];
+        for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->value[i][k] * in[tr->column[i][k]];
         next[i] = current ? sum + tr->gamma[i][NV - 1] : sum;
     }
     memcpy(m->x, next, sizeof next);

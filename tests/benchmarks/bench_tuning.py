@@ -1,7 +1,10 @@
 """Benchmark: candidate evaluations per second, serially and with a pool of one process per
 core, with cosim's compiled kernel (the default) and with its Python loop (what the tuning ran
-on before the kernel), in one run; optionally (--full) the wall time of a paper-sized NSGA-II
-run (population 100, 100 generations: 10,000 evaluations of the 120 s tuning scenario).
+on before the kernel), in one run; then, native, the nominal and the robust configuration
+(models/tuning/robust.toml: 8 seas a candidate) serially, on the pool and on a Dask
+LocalCluster of one worker per core, with Dask's throughput as a share of the pool's;
+optionally (--full) the wall time of a paper-sized NSGA-II run (population 100, 100
+generations: 10,000 evaluations of the 120 s tuning scenario).
 Usage: python tests/benchmarks/bench_tuning.py [--n 200] [--full] [--profile]"""
 
 from __future__ import annotations
@@ -50,10 +53,32 @@ def python_loop_pool_rate(config, cands, workers) -> float:
 
 
 def rate(backend, cands) -> float:
-    backend.evaluate(cands[:4])  # warm-up: workers build their evaluators
+    backend.evaluate(cands[:16])  # warm-up: every worker builds its evaluator (4 chunks a worker)
     start = time.perf_counter()
     backend.evaluate(cands)
     return len(cands) / (time.perf_counter() - start)
+
+
+def backend_rates(n: int) -> None:
+    """Nominal and robust candidates per second on each backend (native)."""
+    print(f"native, by backend ({n} nominal candidates, {n // 8} robust ones of 8 seas each):")
+    print(f"  {'':10s} {'serial':>14s} {f'pool of {os.cpu_count()}':>14s} {f'Dask, {os.cpu_count()} workers':>18s}"
+          f" {'Dask / pool':>12s}")
+    for name, count in (("paper", n), ("robust", n // 8)):
+        config = load_config(name)
+        cands = candidates(config, count)
+        rates = []
+        for make in (lambda: backends.serial(config), lambda: backends.pool(config, os.cpu_count()),
+                     lambda: backends.make_backend(config, None, "local", backends.DEFAULT_OUT)):
+            backend = make()
+            try:
+                rates.append(rate(backend, cands))
+            finally:
+                backend.close()
+        seas = 1 if config.seas is None else len(config.seas.seeds)
+        print(f"  {name:10s} {rates[0]:8.1f} cand/s {rates[1]:8.1f} cand/s {rates[2]:12.1f} cand/s "
+              f"{rates[2] / rates[1]:11.0%}   ({seas} run{'s' if seas > 1 else ''} a candidate: "
+              f"{rates[1] * seas:.0f} runs/s on the pool)")
 
 
 def main() -> None:
@@ -95,6 +120,7 @@ def main() -> None:
           f"{pool_rate / python_pool_rate:6.2f}")
     print(f"  native: {1000 / serial_rate:.1f} ms per evaluation; ratio pool / serial {pool_rate / serial_rate:.2f}")
     print(f"  a 10,000-evaluation run would take about {10000 / pool_rate / 60:.1f} min on the pool")
+    backend_rates(args.n)
     if args.full:
         out = tempfile.mkdtemp(prefix="vdsiflc-full-tune-")
         start = time.perf_counter()

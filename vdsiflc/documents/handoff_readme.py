@@ -140,8 +140,9 @@ def _running(doc: Document, scenario: Scenario) -> None:
                       "start time, which no argument changes: the controller's first step sees a depth reference of "
                       "0 and the plant's a command of 0. "
                       + ("On the paper mission (reference 20 m and command 4.58 rad at the start) its results then "
-                         "differ from the Jacobi masters' from the first step to 300.03 s, by up to 6.1 rad in u and "
-                         "0.039 m in z, and are theirs bit for bit after (measured with fmpy 0.3.32)."
+                         "differ from the Jacobi masters' from the first step until the first block's end (the last "
+                         "difference within 0.1 s of 300 s, where the order of rounding decides), by up to 6.1 rad in "
+                         "u and 0.04 m in z, and are theirs bit for bit after (measured with fmpy 0.3.32)."
                          if scenario.name == "paper_mission" else
                          "Its results then differ from the Jacobi masters' in a start-up transient.")),
             Code(f"python {FMPY_SCRIPT} {SSP_NAME} --output results_fmpy.csv"),

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from cosim.system import SystemDescriptionError, checked_value
-from vdsiflc.declarations import CONTROLLER
+from vdsiflc.declarations import CONTROLLER, PLANT
 from vdsiflc.objectives import METRIC_KEYS, PENALTIES
 from vdsiflc.paths import MODELS
 from cosim.toml_input import check_keys, check_tables, read_toml
@@ -16,6 +16,63 @@ from cosim.toml_input import check_keys, check_tables, read_toml
 TUNING = MODELS / "tuning"
 # NSGA-II's defaults (the paper's 100 x 100), for `vdsiflc tune` and `vdsiflc reproduce`
 DEFAULT_CONFIG, DEFAULT_POP, DEFAULT_GENS, DEFAULT_SEED = "paper", 100, 100, 1
+
+
+COMBINE = ("mean", "worst", "quantile")  # how a robust run folds each objective over its seas
+
+
+@dataclass(frozen=True)
+class Seas:
+    """Robust tuning: every candidate runs over these seas (the plant's seed and, optionally, its
+    conventional wave strength sigma_w per sea), the same seas for every candidate (common
+    random numbers); each objective is the mean, the worst (largest) or a quantile over them."""
+
+    seeds: tuple[int, ...]
+    sigma_w: tuple[float, ...] | None = None  # None: the scenario's
+    combine: str = "mean"
+    quantile: float = 0.9  # with combine = "quantile"
+
+    def problems(self) -> list[str]:
+        out = []
+        seed = PLANT.variable("seed")
+        if not self.seeds:
+            out.append("seas.seeds: at least one sea")
+        for s in self.seeds:
+            if not (isinstance(s, int) and not isinstance(s, bool) and seed.in_range(s)):
+                out.append(f"seas.seeds: {s!r} is not a seed (an integer in {seed.domain_text()})")
+        if len(set(self.seeds)) != len(self.seeds) and self.sigma_w is None:
+            out.append("seas.seeds: a sea is listed twice")
+        if self.sigma_w is not None:
+            if len(self.sigma_w) != len(self.seeds):
+                out.append(f"seas.sigma_w: {len(self.sigma_w)} strengths for {len(self.seeds)} seeds")
+            out += [f"seas.sigma_w: {x!r} is not a strength >= 0" for x in self.sigma_w
+                    if not (math.isfinite(x) and x >= 0)]
+        if self.combine not in COMBINE:
+            out.append(f"seas.combine = {self.combine!r}: one of {', '.join(COMBINE)}")
+        if not (0.0 <= self.quantile <= 1.0):
+            out.append(f"seas.quantile = {self.quantile!r}: a number in [0, 1]")
+        return out
+
+    @property
+    def tag(self) -> str:
+        """The combined value's suffix in pareto.csv: mean, worst, q90."""
+        return f"q{self.quantile * 100:g}" if self.combine == "quantile" else self.combine
+
+    def plant_values(self) -> list[dict]:
+        """Each sea's plant start values."""
+        return [{"seed": s, **({"sigma_w": self.sigma_w[i]} if self.sigma_w else {})} for i, s in enumerate(self.seeds)]
+
+    def to_data(self) -> dict:
+        return {"seeds": list(self.seeds), "sigma_w": None if self.sigma_w is None else list(self.sigma_w),
+                "combine": self.combine, "quantile": self.quantile}
+
+    @classmethod
+    def from_data(cls, data) -> "Seas | None":
+        if data is None:
+            return None
+        return cls(tuple(int(s) for s in data["seeds"]),
+                   None if data.get("sigma_w") is None else tuple(float(x) for x in data["sigma_w"]),
+                   str(data.get("combine", "mean")), float(data.get("quantile", 0.9)))
 
 
 @dataclass(frozen=True)
@@ -29,6 +86,7 @@ class TuningConfig:
     penalty: dict[str, float] = field(default_factory=dict)
     hv_reference: tuple[float, float, float] = (120.0, 2.0e4, 3.0)
     max_depth_error: float = 100.0  # a bound: |z_ref - z| beyond it counts as diverged
+    seas: Seas | None = None  # robust tuning; None: the scenario's one sea
 
     def __post_init__(self) -> None:
         problems = []
@@ -59,6 +117,8 @@ class TuningConfig:
         for name in self.penalty:
             if name not in PENALTIES:
                 problems.append(f"penalty {name}: not one of {', '.join(PENALTIES)}")
+        if self.seas is not None:
+            problems += self.seas.problems()
         if not (math.isfinite(self.max_depth_error) and self.max_depth_error > 0):
             problems.append(f"divergence.max_depth_error = {self.max_depth_error}: must be a positive number")
         if problems:
@@ -80,12 +140,14 @@ class TuningConfig:
         return {"name": self.name, "scenario": self.scenario, "step": self.step,
                 "variables": [[k, lo, hi] for k, (lo, hi) in self.variables.items()], "fixed": dict(self.fixed),
                 "constraints": [[k, v] for k, v in self.constraints.items()], "penalty": dict(self.penalty),
-                "hv_reference": list(self.hv_reference), "max_depth_error": self.max_depth_error}
+                "hv_reference": list(self.hv_reference), "max_depth_error": self.max_depth_error,
+                "seas": None if self.seas is None else self.seas.to_data()}
 
     @classmethod
     def from_data(cls, data: dict, where: str) -> "TuningConfig":
         """to_data's inverse, checked as a configuration file is (ValueError naming `where`)."""
         try:
+            data = {"seas": None, **data}  # a checkpoint written before robust tuning has no seas
             if set(data) != set(cls.__dataclass_fields__):
                 raise ValueError(f"keys {sorted(data)}")
             pair = lambda x: x if isinstance(x, list) and len(x) in (2, 3) and isinstance(x[0], str) else None
@@ -98,7 +160,7 @@ class TuningConfig:
                 raise ValueError("hv_reference is not three numbers")
             return cls(str(data["name"]), str(data["scenario"]), float(data["step"]), variables,
                        dict(data["fixed"]), constraints, {str(k): float(v) for k, v in dict(data["penalty"]).items()},
-                       ref, float(data["max_depth_error"]))
+                       ref, float(data["max_depth_error"]), Seas.from_data(data["seas"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise ValueError(f"{where}: not a tuning configuration ({exc})") from None
 
@@ -110,7 +172,8 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
     if not path.is_file():
         raise FileNotFoundError(f"no tuning configuration {name_or_path!r}")
     data = read_toml(path)
-    tables = {"hypervolume": {"reference"}, "divergence": {"max_depth_error"}}
+    tables = {"hypervolume": {"reference"}, "divergence": {"max_depth_error"},
+              "seas": {"seeds", "sigma_w", "combine", "quantile"}}
     check_keys(data, {"name", "scenario", "step", "variables", "fixed", "constraints", "penalty", *tables}, str(path))
     check_tables(data, tables, str(path))
     if "variables" not in data:
@@ -123,4 +186,17 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         variables={k: (float(v[0]), float(v[1])) for k, v in data["variables"].items()},
         fixed=dict(data.get("fixed", {})), constraints={k: float(v) for k, v in data.get("constraints", {}).items()},
         penalty={k: float(v) for k, v in data.get("penalty", {}).items()}, hv_reference=ref,
-        max_depth_error=float(data.get("divergence", {}).get("max_depth_error", 100.0)))
+        max_depth_error=float(data.get("divergence", {}).get("max_depth_error", 100.0)),
+        seas=_seas(data.get("seas"), path))
+
+
+def _seas(table: dict | None, path: Path) -> Seas | None:
+    if table is None:
+        return None
+    if "seeds" not in table or not isinstance(table["seeds"], list):
+        raise ValueError(f"{path}: [seas] needs seeds = [a list of the plant's seeds]")
+    sigma = table.get("sigma_w")
+    if sigma is not None and not (isinstance(sigma, list) and all(isinstance(x, (int, float)) for x in sigma)):
+        raise ValueError(f"{path}: seas.sigma_w must be a list of numbers, one per seed")
+    return Seas(tuple(table["seeds"]), None if sigma is None else tuple(float(x) for x in sigma),
+                str(table.get("combine", "mean")), float(table.get("quantile", 0.9)))

@@ -1,6 +1,8 @@
 """One candidate = one co-simulation run of the tuning scenario with the candidate's start
-values for the controller FMU. An evaluator is made once per worker: it keeps its FMU
-instances (cosim resets them between runs) and never reloads an FMU per candidate.
+values for the controller FMU, or, for a robust configuration ([seas]), one run per sea, the
+same seas for every candidate, each metric then combined over them (and its worst sea kept).
+An evaluator is made once per worker: it keeps its FMU instances (cosim resets them between
+runs) and never reloads an FMU per candidate.
 
 A candidate whose run fails (an FMU error, a non-finite value) or diverges (|z_ref - z|
 beyond the configured bound) scores the configured penalty on every objective and a
@@ -18,7 +20,7 @@ from cosim.errors import CosimError
 from cosim.simulation import NATIVE
 from vdsiflc.fmus import DEFAULT_OUT
 from vdsiflc.depth_loop import DepthLoop, ParameterRuleError
-from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, candidate_metrics
+from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, candidate_metrics, combined, worst_key
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import TuningConfig
 
@@ -47,8 +49,24 @@ class CandidateEvaluator:
                           tuple(c.penalty_for("constraint") for _ in c.constraints), reason)
 
     def __call__(self, values: dict[str, float]) -> Evaluation:
+        seas = self.config.seas
+        if seas is None:
+            return self._one_sea(values)
+        per_sea = []
+        for plant in seas.plant_values():
+            e = self._one_sea(values, plant)
+            if e.reason:  # one sea that fails or diverges fails the candidate
+                sea = ", ".join(f"{k} {v:g}" for k, v in plant.items())
+                return self.penalised(f"sea ({sea}): {e.reason}")
+            per_sea.append(e.metrics)
+        m = {k: combined([p[k] for p in per_sea], seas.combine, seas.quantile) for k in METRIC_KEYS}
+        m.update({worst_key(k): max(p[k] for p in per_sea) for k in METRIC_KEYS})
+        g = tuple(m[k] - limit for k, limit in self.config.constraints.items())
+        return Evaluation(m, tuple(m[k] for k in OBJECTIVES), g)
+
+    def _one_sea(self, values: dict[str, float], plant: dict | None = None) -> Evaluation:
         try:
-            result = self.loop.run(self.scenario, {**self.base, **values})
+            result = self.loop.run(self.scenario, {**self.base, **values}, plant)
         except ParameterRuleError as exc:  # refused before the run, in the FMU's words
             return self.penalised(f"run refused: {'; '.join(str(exc).splitlines()[1:])}")
         except CosimError as exc:  # its first line says where, and why in the FMU's own words

@@ -1,0 +1,90 @@
+/* The Grunwald-Letnikov sum of the controller, sum_{j<n} w[j] e[j] over two contiguous arrays,
+   n a multiple of GL_LANES (the caller pads the weights with zeros): about a thousand
+   multiply-adds a sample, most of the controller's step.
+
+   The order of the additions is the definition, so that every platform gives the same bits:
+   16 interleaved partial sums, lane l adding the terms j = l (mod 16) in increasing j, then
+   the lanes added pairwise (lane l + 8 into l, then l + 4, l + 2, l + 1). Sixteen independent
+   chains hide the adder's latency (four chains, the earlier order, left the sum waiting on
+   it), and they map exactly onto 8 SSE2 vectors of 2 (what every x86-64 has) or 4 AVX vectors
+   of 4 (chosen at run time where the CPU has AVX), and onto the plain C loop elsewhere
+   (aarch64): the three give the same bits (tests/c/gl_sum_check.c). No multiply-add is fused
+   (-ffp-contract=off, and no FMA target). The difference to the exactly rounded sum is
+   bounded by n eps sum |w e| (docs/performance.md; tested over the mission).
+
+   Included by controller.c only: everything here is static. */
+#ifndef GL_SUM_H
+#define GL_SUM_H
+
+#include <stddef.h>
+
+#define GL_LANES 16
+
+typedef double (*GlSum)(const double *w, const double *e, size_t n);
+
+/* The pairwise reduction of the lanes: shared. */
+static double gl_finish(double s[GL_LANES]) {
+    for (size_t width = GL_LANES / 2; width > 0; width /= 2)
+        for (size_t l = 0; l < width; l++) s[l] += s[l + width];
+    return s[0];
+}
+
+/* Each implementation names its accumulators: kept in an array, GCC keeps them in memory at
+   -O2 and every addition then waits on a store. */
+static double gl_sum_c(const double *w, const double *e, size_t n) {
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0, s5 = 0, s6 = 0, s7 = 0;
+    double s8 = 0, s9 = 0, s10 = 0, s11 = 0, s12 = 0, s13 = 0, s14 = 0, s15 = 0;
+    for (size_t j = 0; j < n; j += GL_LANES) {
+        const double *a = w + j, *b = e + j;
+        s0 += a[0] * b[0], s1 += a[1] * b[1], s2 += a[2] * b[2], s3 += a[3] * b[3];
+        s4 += a[4] * b[4], s5 += a[5] * b[5], s6 += a[6] * b[6], s7 += a[7] * b[7];
+        s8 += a[8] * b[8], s9 += a[9] * b[9], s10 += a[10] * b[10], s11 += a[11] * b[11];
+        s12 += a[12] * b[12], s13 += a[13] * b[13], s14 += a[14] * b[14], s15 += a[15] * b[15];
+    }
+    double s[GL_LANES] = { s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15 };
+    return gl_finish(s);
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+
+#define GL_SSE2_TERM(k) a##k = _mm_add_pd(a##k, _mm_mul_pd(_mm_loadu_pd(w + j + 2 * k), _mm_loadu_pd(e + j + 2 * k)))
+
+static double gl_sum_sse2(const double *w, const double *e, size_t n) {
+    __m128d a0 = _mm_setzero_pd(), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0;
+    for (size_t j = 0; j < n; j += GL_LANES) {
+        GL_SSE2_TERM(0); GL_SSE2_TERM(1); GL_SSE2_TERM(2); GL_SSE2_TERM(3);
+        GL_SSE2_TERM(4); GL_SSE2_TERM(5); GL_SSE2_TERM(6); GL_SSE2_TERM(7);
+    }
+    double s[GL_LANES];
+    _mm_storeu_pd(s, a0), _mm_storeu_pd(s + 2, a1), _mm_storeu_pd(s + 4, a2), _mm_storeu_pd(s + 6, a3);
+    _mm_storeu_pd(s + 8, a4), _mm_storeu_pd(s + 10, a5), _mm_storeu_pd(s + 12, a6), _mm_storeu_pd(s + 14, a7);
+    return gl_finish(s);
+}
+
+#define GL_AVX_TERM(k) \
+    a##k = _mm256_add_pd(a##k, _mm256_mul_pd(_mm256_loadu_pd(w + j + 4 * k), _mm256_loadu_pd(e + j + 4 * k)))
+
+__attribute__((target("avx"))) static double gl_sum_avx(const double *w, const double *e, size_t n) {
+    __m256d a0 = _mm256_setzero_pd(), a1 = a0, a2 = a0, a3 = a0;
+    for (size_t j = 0; j < n; j += GL_LANES) {
+        GL_AVX_TERM(0); GL_AVX_TERM(1); GL_AVX_TERM(2); GL_AVX_TERM(3);
+    }
+    double s[GL_LANES];
+    _mm256_storeu_pd(s, a0), _mm256_storeu_pd(s + 4, a1), _mm256_storeu_pd(s + 8, a2), _mm256_storeu_pd(s + 12, a3);
+    _mm256_zeroupper(); /* the rest of the FMU is SSE code: leave no upper halves in use (GCC adds none here) */
+    return gl_finish(s);
+}
+
+/* AVX where the CPU (and the OS, which must save its registers: GCC's check includes that)
+   has it, else SSE2. */
+static GlSum gl_sum_choose(void) {
+    (void)gl_sum_c; /* the definition of the order, which the tests hold the vector sums to */
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx") ? gl_sum_avx : gl_sum_sse2;
+}
+#else
+static GlSum gl_sum_choose(void) { return gl_sum_c; }
+#endif
+
+#endif /* GL_SUM_H */

@@ -1,0 +1,127 @@
+"""Benchmark: the controller's and the plant's cost per communication step, against the same
+FMUs at an earlier revision and against the floor of the arithmetic, in one run.
+
+Each FMU binary is loaded with dlopen by tests/c/fmu_binary_timing.c (no project code compiled
+in: an importer's view) and stepped alone, 200,000 steps of 0.01 s, the first input ramped;
+the binaries of one run are timed in turn, round after round, and the medians compared:
+  - now:    the shipped binaries of the working tree (vdsiflc build);
+  - before: the same FMUs with the model sources of REV (default: the last commit before the
+            controller's speed work), compiled with today's wrapper and flags;
+  - floor:  the controller's Grunwald-Letnikov sum of the same length (1001 terms at the
+            defaults) alone, as the FMU computes it (gl_sum.h), and as a plain C dot product
+            with one accumulator (what the same flags make of the naive loop).
+Usage: python tests/benchmarks/bench_fmu_floor.py [--rev REV] [--rounds N]"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+from c_harness import C_DIR  # noqa: E402
+
+from vdsiflc.fmu.builder import CFLAGS, compile_binary, fmi_headers_dir  # noqa: E402
+from vdsiflc.fmus import build_all  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+BEFORE = "04a5ef8"  # the last commit before issue 26's controller work
+MODEL_SOURCES = {"vdsiflc_controller": "controller/controller.c", "vdsiflc_plant": "plant/plant.c"}
+FLOOR_C = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "gl_sum.h"
+static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
+static double plain(const double *w, const double *e, size_t n) {
+    double s = 0; for (size_t j = 0; j < n; j++) s += w[j] * e[j]; return s;
+}
+int main(int argc, char **argv) {
+    size_t n = (size_t)atol(argv[1]), padded = (n + GL_LANES - 1) / GL_LANES * GL_LANES;
+    double *w = calloc(padded, sizeof(double)), *e = calloc(2 * padded + 16, sizeof(double));
+    for (size_t j = 0; j < n; j++) w[j] = 1.0 / (double)(j + 1);
+    for (size_t j = 0; j < 2 * padded; j++) e[j] = (double)(j % 97) / 97.0;
+    GlSum sum = gl_sum_choose();
+    volatile double sink = 0; const int R = 200000;
+    (void)argc;
+    for (int round = 0; round < atoi(argv[2]); round++) {
+        double a = now(); for (int r = 0; r < R; r++) sink += sum(w, e + (r % 1000), padded);
+        double b = now(); for (int r = 0; r < R; r++) sink += plain(w, e + (r % 1000), n);
+        double c = now(); printf("%.1f %.1f\n", (b - a) / R, (c - b) / R);
+    }
+    return 0;
+}
+"""
+
+
+def _timing_exe(tmp: Path) -> Path:
+    exe = tmp / "fmu_binary_timing"
+    subprocess.run(["cc", "-std=c99", "-O2", f"-I{fmi_headers_dir()}", str(C_DIR / "fmu_binary_timing.c"), "-ldl",
+                    "-o", str(exe)], check=True)
+    return exe
+
+
+def _before(fmu: Path, rev: str, tmp: Path) -> Path:
+    """fmu's sources with its model source at rev, compiled as the builder compiles (linux64)."""
+    ident = fmu.stem
+    root = Path(extract(str(fmu), str(tmp / "before" / f"{ident}.fmu")))
+    source = MODEL_SOURCES[ident]
+    old = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:fmu_src/{source}"], check=True,
+                         capture_output=True).stdout
+    (root / "sources" / Path(source).name).write_bytes(old)
+    c_files = sorted(p.name for p in (root / "sources").glob("*.c"))
+    compile_binary(ident, "cc", CFLAGS, root / "sources", c_files, root / "binaries" / "linux64" / f"{ident}.so")
+    return root
+
+
+def _args(fmu_dir: Path, md) -> list[str]:
+    inputs = [str(v.valueReference) for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+    return [str(fmu_dir), md.guid, ",".join(inputs[:1]) or "-"]
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--rev", default=BEFORE)
+    p.add_argument("--rounds", type=int, default=7)
+    args = p.parse_args()
+    fmus = build_all()
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(t)
+        exe, runs, labels = _timing_exe(tmp), [], []
+        for ident in MODEL_SOURCES:
+            md = read_model_description(str(fmus[ident]))
+            now = Path(extract(str(fmus[ident]), str(tmp / "now" / f"{ident}.fmu")))
+            for label, folder in (("before", _before(fmus[ident], args.rev, tmp)), ("now", now)):
+                runs += [*_args(folder, md), "--"]
+                labels.append((ident, label))
+        out = subprocess.run([str(exe), "200000", "0.01", str(args.rounds), *runs[:-1]], check=True,
+                             capture_output=True, text=True).stdout.split()
+        times = {k: [] for k in labels}
+        for index, ns in zip(out[::2], out[1::2]):
+            times[labels[int(index)]].append(float(ns))
+        floor = tmp / "floor"
+        (tmp / "floor.c").write_text(FLOOR_C)
+        subprocess.run(["cc", *[f for f in CFLAGS if f not in ("-shared", "-fPIC", "-fvisibility=hidden")],
+                        f"-I{ROOT / 'fmu_src' / 'controller'}", str(tmp / "floor.c"), "-o", str(floor)], check=True)
+        sums = [line.split() for line in subprocess.run([str(floor), "1001", str(args.rounds)], check=True,
+                                                         capture_output=True, text=True).stdout.splitlines()]
+    median = {k: statistics.median(v) for k, v in times.items()}
+    print(f"ns per fmi2SetReal + fmi2DoStep, median of {args.rounds} rounds of 200,000 steps (before = {args.rev}):")
+    for ident in MODEL_SOURCES:
+        b, n = median[(ident, "before")], median[(ident, "now")]
+        print(f"  {ident:20s} before {b:7.1f}   now {n:7.1f}   before/now {b / n:5.2f}x")
+    gl, plain = statistics.median(float(s[0]) for s in sums), statistics.median(float(s[1]) for s in sums)
+    step = median[("vdsiflc_controller", "now")]
+    print(f"floor: the 1001-term GL sum alone {gl:.1f} ns as the FMU computes it (gl_sum.h, 16 lanes), "
+          f"{plain:.1f} ns as a plain one-accumulator loop; the controller's step is {step / gl:.2f}x its sum")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
