@@ -39,7 +39,13 @@ def available_memory() -> int:
         return 2**62  # unknown: no limit is claimed
 
 
+UNCHECKED = 64 * 2**20  # a need below this is not checked: numpy's MemoryError covers it, and a
+# tuning evaluation (half a megabyte) would otherwise read /proc/meminfo every run (2 % of its time)
+
+
 def require_memory(nbytes: int, what: str) -> None:
+    if nbytes <= UNCHECKED:
+        return
     available = int(available_memory() * HEADROOM)
     if nbytes > available:
         raise ResourceError(f"{what} needs {size_text(nbytes)} of memory; {size_text(available)} are available")

@@ -45,7 +45,8 @@ struct ModelState {
     int prepared;
     double t0;                 /* start time: sample n falls at t0 + n h */
     Plan plan;
-    double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum */
+    double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum; 64-byte aligned */
+    double *weight_blocks[N_ORDERS]; /* the allocations they lie in */
     double k_seen, k_norm;     /* sqrt(1 + k^2) of the k last seen (k is tunable) */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
     double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
@@ -225,8 +226,8 @@ static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const 
 
 static void release_buffers(ModelState *m) {
     for (int i = 0; i < N_ORDERS; i++) {
-        m->host.dealloc(m->host.ctx, m->weights[i]);
-        m->weights[i] = NULL;
+        m->host.dealloc(m->host.ctx, m->weight_blocks[i]);
+        m->weight_blocks[i] = m->weights[i] = NULL;
     }
     m->host.dealloc(m->host.ctx, m->hist);
     m->hist = NULL;
@@ -241,16 +242,20 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         order[0] = v->alpha_siflc;
         n_orders = 1;
     }
-    double *w[N_ORDERS] = { NULL, NULL, NULL };
+    double *w[N_ORDERS] = { NULL, NULL, NULL }, *block[N_ORDERS] = { NULL, NULL, NULL };
     /* the window of a sum may reach GL_LANES - 1 values past the mirror: zeros, never written */
     double *hist = (double *)m->host.alloc(m->host.ctx, 2 * p->ring_len + GL_LANES, sizeof(double));
     int ok = hist != NULL;
+    /* the weights on a cache line's start: an AVX load of them then never straddles two lines
+       (an importer's allocator gives 16 bytes; a straddling half of the loads made the sum 25 %
+       slower) */
     for (int i = 0; ok && i < n_orders; i++) {
-        w[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum, sizeof(double));
-        ok = w[i] != NULL;
+        block[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum + 8, sizeof(double));
+        ok = block[i] != NULL;
+        if (ok) w[i] = (double *)(((uintptr_t)block[i] + 63) & ~(uintptr_t)63);
     }
     if (!ok) {
-        for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, w[i]);
+        for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, block[i]);
         m->host.dealloc(m->host.ctx, hist);
         MODEL_FAIL(&m->host, "out of memory for a history of %zu samples", p->ring_len);
     }
@@ -264,6 +269,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     }
     for (int i = 0; i < N_ORDERS; i++) {
         m->weights[i] = w[i];
+        m->weight_blocks[i] = block[i];
         m->order[i] = order[i];
     }
     if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
