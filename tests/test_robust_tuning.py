@@ -132,3 +132,13 @@ def test_a_killed_robust_run_resumes_and_dask_agrees(robust_run, tmp_path):
                           timeout=900)
     assert done.returncode == 0, done.stderr[-2000:]
     assert (dask / "pareto.csv").read_text() == (robust_run / "pareto.csv").read_text()
+
+
+def test_a_candidate_that_fails_on_one_sea_is_penalised_naming_the_sea():
+    config = dataclasses.replace(load_config("robust"), seas=Seas(SEEDS), max_depth_error=0.5)
+    evaluator = CandidateEvaluator(config)
+    e = evaluator({k: v for k, v in pareto_solution(1).items() if k in config.variables})
+    evaluator.close()
+    assert e.reason.startswith("sea (seed 2022): diverged")  # the first sea already leaves the 0.5 m bound
+    assert e.objectives == tuple(config.penalty_for(k) for k in OBJECTIVES)
+    assert set(e.metrics) == {*METRIC_KEYS, *(f"{k}_worst" for k in METRIC_KEYS)}  # a robust row, all NaN

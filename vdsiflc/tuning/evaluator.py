@@ -44,7 +44,8 @@ class CandidateEvaluator:
 
     def penalised(self, reason: str, metrics: dict | None = None) -> Evaluation:
         c = self.config
-        return Evaluation(metrics or dict.fromkeys(METRIC_KEYS, math.nan),
+        keys = [*METRIC_KEYS, *map(worst_key, METRIC_KEYS)] if c.seas else METRIC_KEYS  # a robust row has both
+        return Evaluation(metrics or dict.fromkeys(keys, math.nan),
                           tuple(c.penalty_for(k) for k in OBJECTIVES),
                           tuple(c.penalty_for("constraint") for _ in c.constraints), reason)
 
