@@ -31,6 +31,18 @@ def test_number_verdicts():
     assert number_verdict(N, 0, 2, ABOUT) == "closer" and number_verdict(N, 1, 0, ABOUT) == "no"
 
 
+def test_a_logarithm_is_judged_on_its_quantity():
+    """ln ITAE 14.53 (Table 5): a 15 % band on the logarithm (+-2.2) would pass a factor of 9 in
+    ITAE; on ITAE itself it is |d ln| <= ln 1.15 = 0.1398."""
+    itae = Number("ln ITAE", 14.53, log=True)
+    assert number_verdict(itae, 14.0, 14.53 + 0.1397, ABOUT) == "match"   # ITAE 15 % above the paper's
+    assert number_verdict(itae, 14.0, 14.53 - 0.1397, ABOUT) == "match"   # 13 % below (1 / 1.15)
+    assert number_verdict(itae, 10.0, 14.53 - 1.2, ABOUT) == "closer"     # off by 1.2: no match, half the gap
+    assert number_verdict(itae, 14.0, 14.53 - 1.2, ABOUT) == "no"         # off by 1.2: no match
+    assert number_verdict(itae, 14.0, 13.35, ABOUT) == "no"               # (c)'s whole-mission reading
+    assert number_verdict(Number("ln ITAE as a plain number", 14.53), 14.0, 13.35, ABOUT) == "match"  # the old rule
+
+
 def test_hypothesis_verdicts():
     f = finding([-1.4, 51.0, 4], [-1.4, 51.0, 2], [-1.4, 30.0, 4], [-0.7, 52.0, 1], [-0.8, 20.0, 1])
     v = [hypothesis_verdict(f, h.values, ABOUT) for h in f.hypotheses]
@@ -88,3 +100,16 @@ def test_siflc_a_below_order_1_has_vd_siflcs_itae():
         a = mission_metrics(loop.run(mission, p))
     assert math.log(a["itae"]) == pytest.approx(vd["log_itae"], abs=1e-6) and runs < 30
     assert 5.0 < k_s < 6.0 and abs(a["blocks"][0]["q_extremum"]) > 2 * abs(vd["blocks"][0]["q_extremum"])
+
+
+def test_a_ratio_claim_judges_its_two_parts():
+    """'about 70 %: yes (68 %)' from VD-SIFLC's theta 30 % low and SIFLC-A's 49 % low is two misses
+    cancelling: the parts are judged against Table 6 too."""
+    from vdsiflc.analysis.claims import parts_verdict, ratio_verdict
+
+    vd, a = [-7.44], [-10.9]  # ours: 30 % and 49 % below the paper's -10.63 and -21.36
+    assert ratio_verdict([abs(vd[0] / a[0])], 0.70, ABOUT).startswith("smaller: yes; about 70%: yes")
+    assert parts_verdict({"VD-SIFLC": (vd, [-10.63]), "SIFLC-A": (a, [-21.36])}, ABOUT) == \
+        "parts within 15% of Table 6: no (VD-SIFLC -30%, SIFLC-A -49%)"
+    assert parts_verdict({"VD-SIFLC": ([-10.0, -11.5], [-10.63, -10.63]), "SIFLC-A": ([-21.0], [-21.36])}, ABOUT) \
+        == "parts within 15% of Table 6: yes (VD-SIFLC -6% to +8%, SIFLC-A -2%)"

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time
+from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time, within_log
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.objectives import OBJECTIVES, candidate_metrics
 from vdsiflc.paper import pareto_solution
@@ -27,7 +27,7 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
     t5, t6 = paper["table5"], paper["table6"]
     row1 = dict(zip(t5["columns"], t5["rows"][0]))
     numbers = [Number(f"Table 5 solutions that alpha3 = {bound:g} betters (of {len(t5['rows'])})", 0, count=True),
-               Number("t_s, solution 1 [s]", row1["t_s"]), Number("ln ITAE, solution 1", row1["log_ITAE"]),
+               Number("t_s, solution 1 [s]", row1["t_s"]), Number("ln ITAE, solution 1", row1["log_ITAE"], log=True),
                Number("|q|_max, solution 1 [rad/s]", row1["q_max"])]
 
     def values(scenario, extra: dict | None = None, plant: dict | None = None) -> list[float]:
@@ -59,7 +59,13 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
                    "asks for, so that the internal waves count in the objectives",
                    values(mission, plant={"sigma_w_strong": STRONG_X10})),
     ]
+    whole_mission = hypotheses[0].values[2]  # ln ITAE of solution 1 over the mission
     facts = {"q_peak_time": extremum_time(loop.run(tuning, pareto_solution(1)), 0.0, tuning.stop_time),
+             # the mission ITAE gap as a number of its own: ours over the paper's, and whether it is within
+             "mission_log_itae": whole_mission, "paper_log_itae": row1["log_ITAE"],
+             "mission_itae_ratio": math.exp(whole_mission - row1["log_ITAE"]),
+             "mission_itae_matches": within_log(whole_mission, row1["log_ITAE"], paper["claims"]["about"]),
+             "about": paper["claims"]["about"],
              "bound": bound, "fronts": {label: [r["alpha3"] for r in front] for label, front in fronts.items()}}
     return Finding("c", "alpha3 at its lower bound in NSGA-II", numbers, values(tuning), hypotheses, facts)
 

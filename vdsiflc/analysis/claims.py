@@ -19,6 +19,19 @@ def ratio_verdict(ratios: list[float], claimed: float, about: float) -> str:
             f"{'yes' if near else 'no'} ({_percent_span(ratios)})")
 
 
+def parts_verdict(parts: dict[str, tuple[list[float], list[float]]], about: float) -> str:
+    """A ratio's parts against the paper's (per step): 'parts within 15% of Table 6: no (VD-SIFLC
+    -30%, SIFLC-A -49%)'. A ratio that matches only because its two parts miss alike is two
+    misses cancelling, not a match."""
+    shown, ok = [], True
+    for name, (ours, paper) in parts.items():
+        dev = [abs(o) / abs(p) - 1 for o, p in zip(ours, paper)]
+        ok = ok and all(abs(d) <= about for d in dev)
+        lo, hi = (f"{x:+.0%}" if round(100 * x) else "0%" for x in (min(dev), max(dev)))
+        shown.append(f"{name} {lo}" if lo == hi else f"{name} {lo} to {hi}")
+    return f"parts within {about:.0%} of Table 6: {'yes' if ok else 'no'} ({', '.join(shown)})"
+
+
 def count_verdict(flags: list[bool], claimed: int) -> str:
     verdict = "yes" if sum(flags) >= claimed else "no"
     return f"{sum(flags)} of {len(flags)}: {verdict} (claimed {claimed} of {len(flags)})"
@@ -38,14 +51,20 @@ def claims(data: dict, paper: dict) -> list[list[str]]:
     paper_q = [abs(a) / abs(b) for a, b in zip(t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"])]
     paper_th = [abs(a) / abs(b) for a, b in zip(t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"])]
     q, th = ratios("vdsiflc", "siflc_a", "q_extremum"), ratios("vdsiflc", "siflc_a", "theta_extremum_deg")
+
+    def parts(key: str) -> str:  # the ratio's two parts, each against Table 6
+        return parts_verdict({name: ([b[key] for b in m[run]["blocks"]], t6[f"{key}_{run}"])
+                              for name, run in (("VD-SIFLC", "vdsiflc"), ("SIFLC-A", "siflc_a"))}, c["about"])
+
     n = c["ise_windows_lower"]
     factor = data["real_time_factor"]
     rows = [
         ["pitch-rate extremum, VD-SIFLC / SIFLC-A", f"about {c['q_extremum_ratio']:.0%} (text); "
-         f"{_percent_span(paper_q)} (Table 6)", _percent_span(q), ratio_verdict(q, c["q_extremum_ratio"], c["about"])],
+         f"{_percent_span(paper_q)} (Table 6)", _percent_span(q),
+         f"{ratio_verdict(q, c['q_extremum_ratio'], c['about'])}; {parts('q_extremum')}"],
         ["pitch-angle extremum, VD-SIFLC / SIFLC-A", f"about {c['theta_extremum_ratio']:.0%} (text); "
          f"{_percent_span(paper_th)} (Table 6)", _percent_span(th),
-         ratio_verdict(th, c["theta_extremum_ratio"], c["about"])],
+         f"{ratio_verdict(th, c['theta_extremum_ratio'], c['about'])}; {parts('theta_extremum_deg')}"],
     ]
     for label, ours, base in (
             ("ISE of q below SIFLC-B's in every window: literal selector, sigma_w_strong = 5", "vdsiflc", "siflc_b"),

@@ -18,6 +18,18 @@ class Number:
     label: str
     paper: float
     count: bool = False  # a count matches only when equal
+    log: bool = False  # the value is the natural logarithm of the quantity (ln ITAE): matched on the quantity
+
+
+def within(value: float, paper: float, about: float) -> bool:
+    """A quantity within `about` (relative) of the paper's."""
+    return abs(value - paper) <= about * abs(paper)
+
+
+def within_log(ln_value: float, ln_paper: float, about: float) -> bool:
+    """A quantity given by its logarithm within `about` of the paper's: |ln ratio| <= ln(1 + about).
+    The band on the logarithm itself (15 % of 14.5, a factor of 9 in ITAE) could barely fail."""
+    return abs(ln_value - ln_paper) <= math.log1p(about)
 
 
 @dataclass
@@ -50,10 +62,11 @@ class Finding:
 
 
 def matches(number: Number, value: float, about: float) -> bool:
-    """Within `about` (relative) of the paper's value; a count only when equal."""
+    """Within `about` (relative) of the paper's value, for a logarithm the quantity's; a count only
+    when equal."""
     if number.count:
         return value == number.paper
-    return abs(value - number.paper) <= about * abs(number.paper)
+    return within_log(value, number.paper, about) if number.log else within(value, number.paper, about)
 
 
 def number_verdict(number: Number, before: float, after: float, about: float) -> str:

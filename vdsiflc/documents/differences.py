@@ -67,6 +67,10 @@ def _notes_c(f: Finding) -> list[str]:
             *(f"{label} has alpha3 in [{min(front):.4f}, {max(front):.4f}], {sum(a <= 2 * bound for a in front)} of "
               f"its {len(front)} solutions at the bound (alpha3 <= {2 * bound:g})."
               for label, front in f.facts["fronts"].items()),
+            f"With the objectives over the whole mission, solution 1's ITAE is e^{f.facts['mission_log_itae']:.4f} "
+            f"against Table 5's e^{f.facts['paper_log_itae']:g}: {f.facts['mission_itae_ratio']:.2f} times the "
+            f"paper's, {'within' if f.facts['mission_itae_matches'] else 'not within'} {f.facts['about']:.0%} (ITAE "
+            "itself is compared, not its logarithm, whose band of the same width would be a factor of 9).",
             f"In a full reproduce the Table 5 run is {DEFAULT_POP} x {DEFAULT_GENS} at L = {full_l:g} m, and a second "
             f"one at L = {short_l:g} m follows; a --quick one has a {QUICK_TUNING[0]} x {QUICK_TUNING[1]} run only, "
             "too short to find the bound."]
@@ -87,11 +91,11 @@ def notes(f: Finding) -> list[str]:
 def finding_data(f: Finding, about: float) -> dict:
     """A Finding as tables.json keeps it: every number and verdict of its table."""
     return {"key": f.key, "title": f.title,
-            "numbers": [{"label": n.label, "paper": n.paper, "count": n.count} for n in f.numbers],
+            "numbers": [{"label": n.label, "paper": n.paper, "count": n.count, "log": n.log} for n in f.numbers],
             "literal": f.literal,
             "hypotheses": [{"label": h.label, "why": h.why, "values": h.values, "fitted": h.fitted,
                             "verdict": hypothesis_verdict(f, h.values, about)} for h in f.hypotheses],
-            "unexplained": unexplained(f, about), "notes": notes(f)}
+            "unexplained": unexplained(f, about), "notes": notes(f), "facts": f.facts}
 
 
 def shipped(found: list[Finding], about: float) -> str:
@@ -118,7 +122,8 @@ def section(doc: Document, found: list[Finding], orders: list[list[str]], about:
     doc.add(Heading("The four differences from the paper, tested"), Paragraph(
         "Each table holds the numbers a difference concerns: ours under the literal reading (the default), ours "
         "under each hypothesis, and the paper's, all recomputed from runs of the FMUs on every reproduce. A number "
-        f"'matches' within {about:.0%} of the paper's (a count: when equal) and is 'closer' when its gap to the "
+        f"'matches' within {about:.0%} of the paper's (a count: when equal; a logarithm such as ln ITAE when the "
+        f"quantity itself does, |d ln| <= ln {1 + about:g}) and is 'closer' when its gap to the "
         "paper is at most half the literal reading's. A hypothesis 'explains' a difference when every number the "
         "literal reading misses then matches and none it matched is lost; 'partly' when some move to or toward the "
         "paper. A reading marked fitted had one of its values chosen to meet a number of the paper's; it shows "
