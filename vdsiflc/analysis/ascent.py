@@ -14,12 +14,12 @@ from vdsiflc.baselines import siflc_a_candidate
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics, settling_time
 
-SEA_SEEDS = range(1, 9)  # the other seas
 CURRENTS = (0.01, 0.015)  # m/s: the bias, below and just past where every step stays off the band
 WAVE_OFFSETS = range(10, 105, 5)  # s after step 3: where the internal wave is tried
 DIVES = (0, 1, 3)
-LABELS = ("t_s of step 3 - the dives' mean [s]", "|q| of step 3 / the dives' mean - 1", "the same, SIFLC-A",
-          "t_s of steps 2 and 4 - step 1 [s]", "t_s, step 1 [s]")
+LABELS = ("t_s of step 3 - the dives' mean [s]", "|q| of step 3 / the dives' mean - 1",
+          "SIFLC-A's |q| of step 3 / its dives' - 1", "|theta| of step 3 / the dives' mean - 1",
+          "SIFLC-A's |theta| of step 3 / its dives' - 1", "t_s of steps 2 and 4 - step 1 [s]", "t_s, step 1 [s]")
 
 
 def excess(x: list[float]) -> float:
@@ -32,9 +32,12 @@ def later(ts: list[float]) -> float:
     return ts[2] - float(np.mean([ts[i] for i in DIVES]))
 
 
-def asymmetry(ts: list[float], q_vd: list[float], q_a: list[float]) -> list[float]:
-    """Step 3 against the dives (steps 1, 2, 4), the later dives against the first, step 1."""
-    return [later(ts), excess(q_vd), excess(q_a), (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
+def asymmetry(ts: list[float], q_vd: list[float], q_a: list[float], th_vd: list[float], th_a: list[float]
+              ) -> list[float]:
+    """Step 3 against the dives (steps 1, 2, 4) in t_s, |q| and |theta| (VD-SIFLC's, SIFLC-A's), the
+    later dives against the first, step 1. The thetas are the numbers a reading must also meet:
+    Table 6's ascent has VD-SIFLC's theta 30.5 % above the dives' but SIFLC-A's only 13.5 %."""
+    return [later(ts), excess(q_vd), excess(q_a), excess(th_vd), excess(th_a), (ts[1] + ts[3]) / 2 - ts[0], ts[0]]
 
 
 class _Readings:
@@ -52,8 +55,9 @@ class _Readings:
     @staticmethod
     def values(pair: tuple, band_of: str = "step", ts: list[float] | None = None) -> list[float]:
         mv, ma = (mission_metrics(r, band_of=band_of) for r in pair)
-        return asymmetry(ts or [b["settling_time"] for b in mv["blocks"]],
-                         [b["q_extremum"] for b in mv["blocks"]], [b["q_extremum"] for b in ma["blocks"]])
+        per_step = lambda m, key: [b[key] for b in m["blocks"]]
+        return asymmetry(ts or per_step(mv, "settling_time"), per_step(mv, "q_extremum"), per_step(ma, "q_extremum"),
+                         per_step(mv, "theta_extremum_deg"), per_step(ma, "theta_extremum_deg"))
 
     def wave_at(self, scenario, offset: float):
         """Block 3's internal wave moved to `offset` s after the ascent's step: (scenario, VD-SIFLC's
@@ -90,11 +94,10 @@ class _Readings:
 def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
     t6 = paper["table6"]
     numbers = [Number(label, x) for label, x in zip(LABELS, asymmetry(
-        t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"]))]
+        t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"],
+        t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"]))]
     rd = _Readings(loop, mission, params, known.k_a, numbers[0].paper)
     literal = (known.results["vdsiflc"], known.results["siflc_a"])
-    seas = [rd.values(rd.runs(plant={"seed": s, "noise_psd": 0.1})) for s in SEA_SEEDS]
-    nearest_sea = [min((v[i] for v in seas), key=lambda x: abs(x - n.paper)) for i, n in enumerate(numbers)]
     d3 = rd.ascent_for_q(numbers[1].paper)
     longer = rd.profile(d3)
     offset, moved_runs, ts_moved = rd.wave_in_ascent(mission)
@@ -104,9 +107,6 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
         Hypothesis("full fractional memory (memory = 0)", "section 2.1.1: the Riemann-Liouville derivative runs "
                    "from its lower terminal, the start of the mission, so the ascent remembers both dives",
                    rd.values(rd.runs(extra={"memory": 0.0}))),
-        Hypothesis(f"another sea: of {len(SEA_SEEDS)} seeds at noise_psd = 0.1, the nearest the paper, number by "
-                   "number", "Table 6's dives differ by up to 5 s, and both controllers are slowest on step 3: one "
-                   "sea could be behind it", nearest_sea),
         Hypothesis("settling band 2 % of the final depth", "the textbook 'within 2 % of the final value': the "
                    "dives to 40 m get a 0.8 m band, the steps to 20 m keep 0.4 m", rd.values(literal, "final")),
         *(Hypothesis(f"a steady vertical current of {c:g} m/s (plant current)", "section 2.3.1: the disturbance acts "
@@ -123,5 +123,6 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
                    "does not give, fitted on two numbers", rd.values(both_runs, ts=ts_both), fitted=True),
     ]
     facts = {"siflc_a_excess_longer": longer_values[2], "k_a": known.k_a,
+             "theta_excess_longer": longer_values[3], "siflc_a_theta_excess_longer": longer_values[4],
              "settling_times": [blk["settling_time"] for blk in known.metrics["vdsiflc"]["blocks"]]}
     return Finding("b", "the asymmetric third step (the ascent)", numbers, rd.values(literal), hypotheses, facts)

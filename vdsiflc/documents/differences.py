@@ -50,7 +50,13 @@ def _notes_b(f: Finding) -> list[str]:
             f"Table 6's step 3 has a pitch rate {n[1].paper:.1%} above its dives' for VD-SIFLC and "
             f"{n[2].paper:.1%} for SIFLC-A: nearly one excess for two controllers whose q differ by a factor "
             "of two. A larger step does that (fitted on VD-SIFLC, the longer ascent gives SIFLC-A "
-            f"{f.facts['siflc_a_excess_longer']:.1%}); a sea, a current or the memory do not.",
+            f"{f.facts['siflc_a_excess_longer']:.1%}); a current or the memory do not.",
+            f"But the same step 3 has a pitch angle {n[3].paper:.1%} above the dives' for VD-SIFLC and only "
+            f"{n[4].paper:.1%} for SIFLC-A, which a larger step cannot give: the fitted ascent has "
+            f"{f.facts['theta_excess_longer']:.1%} and {f.facts['siflc_a_theta_excess_longer']:.1%}. So it explains "
+            "the pitch rates, not the pitch angles. (A row that took each number from whichever of several seas "
+            "came nearest the paper is gone: it compared a different run per number, a rule biased toward "
+            "passing.)",
             f"SIFLC-A is Table 6's in every row (order 1, K_s = {f.facts['k_a']:.4f}). The literal reading's steps "
             "settle in " + ", ".join(f"{ts:.2f}" for ts in f.facts["settling_times"]) + " s."]
 
