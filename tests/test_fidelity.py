@@ -113,3 +113,19 @@ def test_a_ratio_claim_judges_its_two_parts():
         "parts within 15% of Table 6: no (VD-SIFLC -30%, SIFLC-A -49%)"
     assert parts_verdict({"VD-SIFLC": ([-10.0, -11.5], [-10.63, -10.63]), "SIFLC-A": ([-21.0], [-21.36])}, ABOUT) \
         == "parts within 15% of Table 6: yes (VD-SIFLC -6% to +8%, SIFLC-A -2%)"
+
+
+def test_the_papers_statements_on_the_order_are_judged_on_the_numbers():
+    from vdsiflc.analysis.alpha3 import order_statements
+
+    trade_off = {0.5: dict(itae=900.0, settling_time=40.0, q_extremum=-1.4), 1.1: dict(itae=1000.0, settling_time=35.0,
+                 q_extremum=-1.2), 1.6: dict(itae=1200.0, settling_time=30.0, q_extremum=-1.3)}
+    assert [v.split(" ")[0] for _, v in order_statements(trade_off)] == ["yes", "yes", "yes"]
+    ours = {0.5: dict(itae=964.3, settling_time=27.75, q_extremum=-2.69), 1.0: dict(itae=900.0, settling_time=29.72,
+            q_extremum=-1.21), 1.1: dict(itae=1000.0, settling_time=29.69, q_extremum=-1.30)}
+    verdicts = dict(order_statements(ours))
+    assert verdicts["smaller orders will perform better on ITAE"].startswith("no")
+    assert verdicts["with the increase of alpha, the adjustment time of the depth gradually decreases"].startswith(
+        "no (t_s 27.75-29.72 s, not falling")
+    assert verdicts["alpha = 1.1 gives the smallest pitch rate (Figure 6)"] == \
+        "no (the smallest |q| at alpha = 1: 1.2100 rad/s)"

@@ -6,14 +6,62 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time, within_log
+from vdsiflc.analysis.experiments import calm_dive, fixed_orders, step_summary
 from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.metrics import mission_metrics
 from vdsiflc.objectives import OBJECTIVES, candidate_metrics
 from vdsiflc.paper import pareto_solution
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import load_config
 
 SLACK = 0.01  # a change of alpha3 'betters' a solution when no objective gets worse by more than 1 %
+
+
+def order_statements(orders: dict[float, dict]) -> list[tuple[str, str]]:
+    """The paper's statements on the order (section 2.1.2 and its Figures 5-6) judged on the fixed
+    orders' calm dives ({alpha: step_summary}): (statement, verdict with the numbers). The same
+    bullet says both that smaller orders do better on ITAE and that t_s falls as alpha grows: the
+    trade-off that would keep alpha3 off its lower bound."""
+    alphas = sorted(orders)
+    itae, ts = [orders[a]["itae"] for a in alphas], [orders[a]["settling_time"] for a in alphas]
+    q = {a: abs(orders[a]["q_extremum"]) for a in alphas}
+    rising = all(x < y for x, y in zip(itae, itae[1:]))
+    falling = all(x > y for x, y in zip(ts, ts[1:]))
+    smallest = min(q, key=q.get)
+    span = lambda xs: f"{min(xs):.4g}-{max(xs):.4g}"
+    return [("smaller orders will perform better on ITAE",
+             f"{'yes' if rising else 'no'} (ITAE {span(itae)} over alpha = {alphas[0]:g}-{alphas[-1]:g}, "
+             f"{'rising' if rising else 'not rising'} with alpha)"),
+            ("with the increase of alpha, the adjustment time of the depth gradually decreases",
+             f"{'yes' if falling else 'no'} (t_s {span(ts)} s, {'falling' if falling else 'not falling'} with alpha: "
+             "our model lacks the trade-off)"),
+            ("alpha = 1.1 gives the smallest pitch rate (Figure 6)",
+             f"{'yes' if smallest == 1.1 else 'no'} (the smallest |q| at alpha = {smallest:g}: "
+             f"{q[smallest]:.4f} rad/s)")]
+
+
+def theta_peak_time(r) -> float:
+    """When the pitch angle's extremum of a run comes."""
+    return float(r["time"][int(np.argmax(np.abs(r["plant.theta"])))])
+
+
+def _calm_facts(loop: DepthLoop, bound: float) -> dict:
+    """On the calm 20 m dive: the paper's statements on the order judged (order_statements), and
+    what alpha3 at its bound does to VD-SIFLC's pitch angle, against solution 1's own alpha3."""
+    calm, p1 = calm_dive(), pareto_solution(1)
+
+    def dive(params: dict) -> dict:
+        r = loop.run(calm, params)
+        m = mission_metrics(r)["blocks"][0]
+        return {"q": m["q_extremum"], "theta_deg": m["theta_extremum_deg"], "t_s": m["settling_time"],
+                "theta_peak_time": theta_peak_time(r)}
+
+    orders = {float(k.split("= ")[1]): step_summary(r) for k, r in fixed_orders(loop, p1).items()}
+    return {"order_statements": order_statements(orders), "calm_low": dive({**p1, "alpha3": bound}),
+            "calm_own": dive(p1)}
 
 
 def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list[dict]]) -> Finding:
@@ -61,6 +109,7 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
     ]
     whole_mission = hypotheses[0].values[2]  # ln ITAE of solution 1 over the mission
     facts = {"q_peak_time": extremum_time(loop.run(tuning, pareto_solution(1)), 0.0, tuning.stop_time),
+             **_calm_facts(loop, bound),
              # the mission ITAE gap as a number of its own: ours over the paper's, and whether it is within
              "mission_log_itae": whole_mission, "paper_log_itae": row1["log_ITAE"],
              "mission_itae_ratio": math.exp(whole_mission - row1["log_ITAE"]),

@@ -41,9 +41,10 @@ def fixed_scales(loop, params: dict) -> dict:
 def step_summary(r) -> dict:
     """A dive's settling time, pitch-rate extremum, whether the command reverses early (after
     the first command, for 2 s) and the error left at the end."""
-    m = mission_metrics(r)["blocks"][0]
+    metrics = mission_metrics(r)
+    m = metrics["blocks"][0]
     early = (r["time"] > 0.015) & (r["time"] < 2.0)
-    return {"settling_time": m["settling_time"], "q_extremum": m["q_extremum"],
+    return {"settling_time": m["settling_time"], "q_extremum": m["q_extremum"], "itae": metrics["itae"],
             "reverses": bool(np.min(r["controller.u"][early]) < 0),
             "final_error": float(r["mission.z_ref"][-1] - r["plant.z"][-1])}
 

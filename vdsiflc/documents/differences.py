@@ -61,6 +61,14 @@ def _notes_b(f: Finding) -> list[str]:
             "settle in " + ", ".join(f"{ts:.2f}" for ts in f.facts["settling_times"]) + " s."]
 
 
+def _calm_alpha3(f: Finding, bound: float) -> str:
+    low, own = f.facts["calm_low"], f.facts["calm_own"]
+    return (f"On the calm 20 m dive, alpha3 = {bound:g} gives VD-SIFLC q {low['q']:.3f} rad/s and theta "
+            f"{low['theta_deg']:.2f} deg (Pareto solution 1's own alpha3: {own['q']:.3f}, {own['theta_deg']:.2f} deg; "
+            f"the paper's VD-SIFLC: -0.645, -10.63 deg), with t_s {low['t_s']:.1f} s instead of {own['t_s']:.1f}: "
+            f"its pitch-angle peak comes at {low['theta_peak_time']:.2f} s.")
+
+
 def _notes_c(f: Finding) -> list[str]:
     bound = f.facts["bound"]
     full_l, short_l = CONTROLLER.variable("d_range").start, load_config("paper_L20").fixed["d_range"]
@@ -73,6 +81,12 @@ def _notes_c(f: Finding) -> list[str]:
             *(f"{label} has alpha3 in [{min(front):.4f}, {max(front):.4f}], {sum(a <= 2 * bound for a in front)} of "
               f"its {len(front)} solutions at the bound (alpha3 <= {2 * bound:g})."
               for label, front in f.facts["fronts"].items()),
+            "The section of the paper that says 'smaller orders will perform better on ITAE' also says that the "
+            "settling time falls as the order grows, the trade-off that would keep alpha3 off its bound. On the "
+            "fixed orders' calm dives (Figures 5-6): " + "; ".join(f"'{claim}': {verdict}"
+                                                                   for claim, verdict in f.facts["order_statements"])
+            + ".",
+            _calm_alpha3(f, bound),
             f"With the objectives over the whole mission, solution 1's ITAE is e^{f.facts['mission_log_itae']:.4f} "
             f"against Table 5's e^{f.facts['paper_log_itae']:g}: {f.facts['mission_itae_ratio']:.2f} times the "
             f"paper's, {'within' if f.facts['mission_itae_matches'] else 'not within'} {f.facts['about']:.0%} (ITAE "
