@@ -7,7 +7,9 @@ set the mission's breakpoints or the start depth (a scenario, --set, a parameter
 - settling time (2 %): from the step to the time after which |e| stays within
   band * |z_ref - ref_before| until the step response ends: at the end of the block, or where
   the block's first internal-wave window opens (that disturbance is measured by the ISE of q,
-  Table 7, not by the step response); inf if it never stays in the band. `band_of="final"`
+  Table 7, not by the step response); inf if it never stays in the band. The paper does not
+  say where it stops reading; `settling_time_to_block_end` reads to the block's end, through
+  its internal wave; `band_of="final"`
   takes the band from the final depth |z_ref| instead (the textbook "2 % of the final value",
   one of the readings the reproduce report tests);
 - ITAE: integral of (t - t0) |e| dt (trapezoidal); t0 = 0 for the mission;
@@ -107,10 +109,12 @@ def mission_metrics(result, *, band_of: str = "step") -> dict:
     blocks = []
     for b in reference_blocks(result):
         response_end = min([b.t_end] + [a for a, _ in windows if b.t_start < a < b.t_end])
+        height = b.z_ref - (b.ref_before if band_of == "step" else 0.0)
         blocks.append({
             "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
-            "settling_time": (ts := settling_time(t, e, b.t_start, response_end,
-                                                  b.z_ref - (b.ref_before if band_of == "step" else 0.0))),
+            "settling_time": (ts := settling_time(t, e, b.t_start, response_end, height)),
+            # the same read to the block's end, through its internal wave: the other reading
+            "settling_time_to_block_end": settling_time(t, e, b.t_start, b.t_end, height),
             "settled": bool(math.isfinite(ts)),
             "q_extremum": extremum(t, result["plant.q"], b.t_start, b.t_end),
             "theta_extremum_deg": extremum(t, theta_deg, b.t_start, b.t_end),

@@ -79,12 +79,20 @@ def _table6(doc: Document, data: dict, figures: dict, t6: dict) -> None:
             t6["theta_extremum_deg_siflc_a"][i]))])
     rows.append(["ITAE (e^x)", f4(m_vd["log_itae"]), f4(m_a["log_itae"]), f4(t6["log_itae_vdsiflc"]),
                  f4(t6["log_itae_siflc_a"]), "", "", "", "", "", "", "", ""])
+    to_end = [[str(i + 1), f4(v["settling_time"]), f4(v["settling_time_to_block_end"]), f4(a["settling_time"]),
+               f4(a["settling_time_to_block_end"]), f4(t6["settling_time_vdsiflc"][i])]
+              for i, (v, a) in enumerate(zip(m_vd["blocks"], m_a["blocks"]))]
     doc.add(Heading("Figure 12 and Table 6: VD-SIFLC against SIFLC-A"), Figure(figures["fig12"], "the mission, "
             "VD-SIFLC and SIFLC-A (the layout of the paper's Figure 12, with order and scale factor below)"),
             Table(["step", "t_s VD", "t_s A", "paper VD", "paper A", "q VD", "q A", "paper VD", "paper A",
                    "theta VD [deg]", "theta A", "paper VD", "paper A"], rows,
                   "Table 6: settling time (2 %) [s], extrema of q [rad/s] and theta [deg] per depth step; "
-                  "mission ITAE as e^x."))
+                  "mission ITAE as e^x."),
+            Table(["step", "t_s VD, to the wave", "to the block's end", "t_s A, to the wave", "to the block's end",
+                   "paper VD"], to_end,
+                  "The settling time read where each step's response ends (the start of its block's internal wave, "
+                  "docs/models.md 3: the default) and read to the end of the block, through the wave; the paper "
+                  "does not say which it reads."))
 
 
 def _table7(doc: Document, data: dict, mission, t7: dict) -> None:
