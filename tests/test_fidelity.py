@@ -129,3 +129,15 @@ def test_the_papers_statements_on_the_order_are_judged_on_the_numbers():
         "no (t_s 27.75-29.72 s, not falling")
     assert verdicts["alpha = 1.1 gives the smallest pitch rate (Figure 6)"] == \
         "no (the smallest |q| at alpha = 1: 1.2100 rad/s)"
+
+
+def test_difference_a_carries_vdsiflcs_theta_per_q():
+    """(a)'s last column: |theta| / |q| of VD-SIFLC's step 1, the paper's 10.6345 / 0.6452 = 16.48."""
+    from vdsiflc.analysis.siflc_a import _numbers, _values
+    from vdsiflc.paper import paper_tables
+
+    numbers = _numbers(paper_tables()["table6"])
+    assert numbers[-1].label.startswith("VD-SIFLC |theta| / |q|") and numbers[-1].paper == pytest.approx(16.4825, 1e-4)
+    block = lambda q, theta, ts: {"blocks": [{"q_extremum": q, "theta_extremum_deg": theta, "settling_time": ts}]}
+    values = _values(block(-1.4, -21.0, 52.0), block(-0.641, -7.41, 37.8))
+    assert values[-1] == pytest.approx(7.41 / 0.641) and len(values) == len(numbers)

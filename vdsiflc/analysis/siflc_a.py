@@ -20,14 +20,19 @@ def _numbers(t6: dict) -> list[Number]:
             Number("q of VD-SIFLC / SIFLC-A, step 1",
                    abs(t6["q_extremum_vdsiflc"][0]) / abs(t6["q_extremum_siflc_a"][0])),
             Number("VD-SIFLC q, step 1 [rad/s]", t6["q_extremum_vdsiflc"][0]),
-            Number("VD-SIFLC theta, step 1 [deg]", t6["theta_extremum_deg_vdsiflc"][0])]
+            Number("VD-SIFLC theta, step 1 [deg]", t6["theta_extremum_deg_vdsiflc"][0]),
+            # the diagnostic of VD-SIFLC's theta: how much pitch angle a pitch-rate peak brings
+            # (a clean step of the command 15.5 deg per rad/s, ramped over 0.2 s 16.5, the paper's)
+            Number("VD-SIFLC |theta| / |q|, step 1 [deg per rad/s]",
+                   abs(t6["theta_extremum_deg_vdsiflc"][0]) / abs(t6["q_extremum_vdsiflc"][0]))]
 
 
 def _values(a: dict, v: dict) -> list[float]:
     """The numbers of (a) from SIFLC-A's mission metrics `a` and VD-SIFLC's `v`."""
     va, vv = a["blocks"][0], v["blocks"][0]
     return [va["q_extremum"], va["theta_extremum_deg"], va["settling_time"],
-            abs(vv["q_extremum"]) / abs(va["q_extremum"]), vv["q_extremum"], vv["theta_extremum_deg"]]
+            abs(vv["q_extremum"]) / abs(va["q_extremum"]), vv["q_extremum"], vv["theta_extremum_deg"],
+            abs(vv["theta_extremum_deg"]) / abs(vv["q_extremum"])]
 
 
 def _other_loops(loop: DepthLoop, mission, params: dict) -> dict:
