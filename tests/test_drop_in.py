@@ -136,6 +136,17 @@ def wine_prefix(tmp_path_factory):
     return env
 
 
+def _under_wine(exe, args: list[str], env: dict) -> subprocess.CompletedProcess:
+    """The program under Wine. A run that fails and writes nothing at all is Wine failing to start
+    it (seen once in CI: status 1, no output; the harness itself always says why it stops, with
+    status 2), so it is run once more; a second failure stands."""
+    run = lambda: subprocess.run(["wine", str(exe), *args], capture_output=True, text=True, env=env, timeout=600)
+    done = run()
+    if done.returncode != 0 and not done.stdout and not done.stderr:
+        done = run()
+    return done
+
+
 @needs_wine
 @pytest.mark.slow  # Wine: ~8 s each
 @pytest.mark.parametrize("fmi_version", [2, 3])
@@ -159,8 +170,7 @@ def test_win64_closed_loop_under_wine_matches_linux64(tmp_path, wine_prefix, cap
         np.testing.assert_array_equal(ref, decode(fmi2.stdout))
     report, win_args = [], loop_arguments(fmus, tmp_path, win_dir, ".dll", stop)
     for precision in ("53", "64"):
-        win = subprocess.run(["wine", str(win_exe), *win_args, precision],
-                             capture_output=True, text=True, env=wine_prefix, timeout=600)
+        win = _under_wine(win_exe, [*win_args, precision], wine_prefix)
         assert win.returncode == 0, win.stderr[-2000:]
         got = decode(win.stdout)
         assert got.shape == ref.shape
