@@ -132,21 +132,13 @@ class PoolRunner:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
-_DIGESTS: dict[tuple, str] = {}  # on a Dask worker: the digest of the files it was sent, by their identity
-
-
 def _on_dask_worker(task: Task, files: dict[str, bytes], tmp_root: str | None, chunk: list) -> list:
     """On a Dask worker: the files arrive as bytes and are written once per content; a worker of a
     LocalCluster (tmp_root is a folder on its host) keeps its temporaries there."""
     if tmp_root and Path(tmp_root).is_dir():
         tempfile.tempdir = tmp_root
-    # the worker holds the broadcast files as the same objects from chunk to chunk: their digest
-    # (megabytes hashed) is taken once, not once per chunk
-    key = tuple((name, id(files[name]), len(files[name])) for name in sorted(files))
-    if key not in _DIGESTS:
-        _DIGESTS[key] = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))
-                                       ).hexdigest()[:16]
-    folder = Path(tempfile.gettempdir()) / f"cosim-files-{_DIGESTS[key]}"
+    digest = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))).hexdigest()[:16]
+    folder = Path(tempfile.gettempdir()) / f"cosim-files-{digest}"
     if not folder.is_dir():
         tmp = Path(tempfile.mkdtemp(prefix="cosim-files-"))
         for name, data in files.items():

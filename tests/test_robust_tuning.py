@@ -6,7 +6,6 @@ and a Dask LocalCluster agree."""
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import re
 import signal
@@ -16,6 +15,7 @@ import sys
 import numpy as np
 import pytest
 
+from test_tuning import rows as pareto_rows  # pareto.csv's rows, as the nominal tuning tests read them
 from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES
 from vdsiflc.paper import pareto_solution
 from vdsiflc.tuning.config import Seas, TuningConfig, load_config
@@ -85,11 +85,6 @@ def test_a_bad_seas_table_is_refused_with_its_cause(tmp_path, table, words):
         load_config(path)
 
 
-def _rows(run_dir):
-    with open(run_dir / "pareto.csv") as f:
-        return list(csv.DictReader(f))
-
-
 @pytest.fixture(scope="module")
 def robust_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust")
@@ -100,7 +95,7 @@ def robust_run(tmp_path_factory):
 
 
 def test_pareto_csv_has_the_combined_and_the_worst_sea_and_pick_reads_it(robust_run, tmp_path):
-    rows = _rows(robust_run)
+    rows = pareto_rows(robust_run)
     assert rows and list(rows[0])[8:12] == ["t_s_mean", "t_s_worst", "ITAE_mean", "ITAE_worst"]
     for r in rows:
         for c in ("t_s", "ITAE", "q_max", "theta_max_deg"):

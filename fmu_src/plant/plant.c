@@ -45,8 +45,6 @@ typedef struct {
     int used;
     double gate, dt;
     uint64_t last_use;
-    double phi[NX][NX];
-    double gamma[NX][NV];
     /* Each row of [Phi | Gamma's first NV - 1 columns] without its exact zeros, in column
        order: a zero times a finite value adds a zero, which leaves a sum as it is, so the
        step below gives the dense product's bits with a third of its work (the vehicle's,
@@ -54,6 +52,7 @@ typedef struct {
     int nonzero[NX];
     unsigned char column[NX][NX + NV - 1];
     double value[NX][NX + NV - 1];
+    double current[NX]; /* Gamma's last column: the current's input is 1 */
 } Transition;
 
 struct ModelState {
@@ -189,11 +188,10 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
         for (int j = 0; j < NA; j++) mat[i][j] *= dt;
     expm(mat, e);
     for (int i = 0; i < NX; i++) {
-        for (int j = 0; j < NX; j++) slot->phi[i][j] = e[i][j];
-        for (int j = 0; j < NV; j++) slot->gamma[i][j] = e[i][NX + j];
+        slot->current[i] = e[i][NX + NV - 1];
         slot->nonzero[i] = 0;
-        for (int j = 0; j < NX + NV - 1; j++) {
-            double a = j < NX ? slot->phi[i][j] : slot->gamma[i][j - NX];
+        for (int j = 0; j < NX + NV - 1; j++) { /* e's columns: Phi's, then Gamma's */
+            double a = e[i][j];
             if (a != 0.0) {
                 slot->column[i][slot->nonzero[i]] = (unsigned char)j;
                 slot->value[i][slot->nonzero[i]++] = a;
@@ -231,7 +229,7 @@ static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     for (int i = 0; i < NX; i++) {
         double sum = 0.0;
         for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->value[i][k] * in[tr->column[i][k]];
-        next[i] = current ? sum + tr->gamma[i][NV - 1] : sum;
+        next[i] = current ? sum + tr->current[i] : sum;
     }
     memcpy(m->x, next, sizeof next);
 }
