@@ -28,8 +28,8 @@ def reseal(blob: bytearray) -> bytes:
 Z = 20 * (1 - np.exp(-0.08 * np.arange(600) * 0.01)) + 0.3 * np.sin(np.arange(600) * 0.05)
 
 
-def start(s, memory=2.0):
-    s.set(memory=memory)
+def start(s, memory=2.0, fd_input=0):
+    s.set(memory=memory, fd_input=fd_input)
     s.fmu.setupExperiment(startTime=0.0, stopTime=6.0)
     s.fmu.enterInitializationMode()
     s.fmu.exitInitializationMode()
@@ -65,13 +65,15 @@ def test_get_and_set_state_round_trip_exactly(pair, memory):
     a.fmu.freeFMUstate(state)
 
 
-def test_serialised_state_continues_bit_identically_in_another_instance(pair):
+@pytest.mark.parametrize("fd_input", [0, 1])
+def test_serialised_state_continues_bit_identically_in_another_instance(pair, fd_input):
+    """With fd_input = 1 the blob also carries the history of -z."""
     a, b = pair
-    start(a)
+    start(a, fd_input=fd_input)
     steps(a, 0, 300)
     blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
     reference = steps(a, 300, 600)
-    start(b)  # another instance, its own history
+    start(b, fd_input=fd_input)  # another instance, its own history
     steps(b, 0, 17)
     state = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(state)

@@ -106,3 +106,20 @@ def test_variable_order_mode_uses_the_same_derivative(controller_dir, controller
                     extra={"alpha1": 0.7, "alpha2": 0.7, "alpha3": 0.7})
     _, si, _ = frac(controller_dir, controller_md, 0.7, 20.0, z, 0.01, memory=3.0, mode=1)
     np.testing.assert_array_equal(vd, si)
+
+
+@pytest.mark.parametrize("alpha", [0.6, 1.0, 1.3])
+def test_derivative_of_the_measured_depth(controller_dir, controller_md, alpha):
+    """fd_input = 1: the derivative takes -z, not e, so a reference step gives no kick. Held to
+    the Grunwald-Letnikov sum of -z with scipy's binomials, samples before the first zero."""
+    h, n = 0.01, 400
+    t = h * np.arange(n)
+    z = 3.0 * (1 - np.exp(-0.4 * t)) + 0.2 * np.sin(1.3 * t)
+    z_ref = np.where(t < 1.0, 0.0, 5.0)
+    _, d, _ = frac(controller_dir, controller_md, alpha, z_ref, z, h, extra={"fd_input": 1})
+    w = (-1.0) ** np.arange(n) * binom(alpha, np.arange(n))
+    exact = np.array([h ** -alpha * np.dot(w[:i + 1], -z[i::-1]) for i in range(n)])
+    np.testing.assert_allclose(d, exact, rtol=1e-12, atol=1e-12 * np.abs(exact).max())
+    _, d_e, _ = frac(controller_dir, controller_md, alpha, z_ref, z, h)  # the error's: -z's plus the kick
+    kick = np.array([h ** -alpha * np.dot(w[:i + 1], z_ref[i::-1]) for i in range(n)])
+    np.testing.assert_allclose(d_e - d, kick, rtol=0, atol=1e-10 * np.abs(kick).max())

@@ -101,6 +101,30 @@ def test_actuator_limit(plant_dir, plant_md):
     assert run_plant(plant_dir, plant_md, u, 0.01, params=CALM)["u_applied"].max() == 5.0  # no limit by default
 
 
+@pytest.mark.parametrize("h", [0.01, 0.0137])
+def test_stern_plane_servo_matches_scipy(plant_dir, plant_md, h):
+    """servo_tau > 0: delta' = (u - delta) / tau drives the vehicle (B delta), from delta = 0; held
+    to scipy's ZOH solution of the five-state system, limit included. servo_tau = 0 leaves the
+    vehicle on the command (delta mirrors it)."""
+    tau, n = 0.2, int(20.0 / h)
+    t = h * np.arange(n)
+    u = np.select([t < 3, t < 8], [0.6, -0.9], 0.2)
+    r = run_plant(plant_dir, plant_md, u, h, params={**CALM, "servo_tau": tau, "u_max": 0.5},
+                  outputs=("w", "q", "theta", "z", "delta", "u_applied"))
+    a5 = np.zeros((5, 5))
+    a5[:4, :4], a5[:4, 4], a5[4, 4] = A, B, -1 / tau
+    b5 = np.r_[np.zeros(4), 1 / tau][:, None]
+    held = np.clip(u, -0.5, 0.5)
+    _, _, x = signal.lsim(signal.StateSpace(a5, b5, np.eye(5), np.zeros((5, 1))), np.append(held, held[-1]),
+                          h * np.arange(n + 1), X0=np.zeros(5), interp=False)
+    for k, name in enumerate(("w", "q", "theta", "z", "delta")):
+        assert np.max(np.abs(r[name] - x[:, k])) <= 1e-9 * np.max(np.abs(x[:, k])), name
+    np.testing.assert_array_equal(r["u_applied"][1:], held)
+    lag_free = run_plant(plant_dir, plant_md, u, h, params=CALM, outputs=("z", "delta", "u_applied"))
+    np.testing.assert_array_equal(lag_free["delta"], lag_free["u_applied"])
+    assert np.max(np.abs(lag_free["z"] - lsim_zoh(u, h)[:, 3])) <= 1e-9 * 20
+
+
 def wave_spectrum(f, S=0.01, sigma=0.5, zeta=0.1, w0=1.2):
     """One-sided PSD per Hz of white noise of intensity S through K s / (s^2 + 2 zeta w0 s + w0^2)."""
     s = 2j * np.pi * f

@@ -10,6 +10,8 @@ import pytest
 
 from fmpy.util import read_csv
 
+from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.paper import pareto_solution
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.scenario import load_scenario
 
@@ -146,3 +148,31 @@ def test_differences_section_is_recomputed_from_the_runs(report):
             for cell, n, v in zip(row[1:], d["numbers"], h["values"]):
                 assert cell == (f"{v:.0f}" if n["count"] else f"{v:.4f}")
     assert "What ships by default: the literal reading" in md
+
+
+def test_difference_a_tries_every_reading_of_the_first_second(report):
+    """(a) carries issue 27's readings of VD-SIFLC's pitch angle, each row's theta/q its own
+    |theta| / |q|; the servo-lag row is an FMU run with that lag, recomputed here."""
+    from vdsiflc.analysis.theta_readings import OUSTALOUP, SAMPLE_PERIODS, SERVO_LAGS
+
+    _, md, data = report
+    a = next(d for d in data["differences"] if d["key"] == "a")
+    rows = {h["label"]: h["values"] for h in a["hypotheses"]}
+    wanted = [f"stern-plane servo lag {tau:g} s" for tau in SERVO_LAGS] + [
+        f"sample period h = {h * 1e3:g} ms" for h in SAMPLE_PERIODS] + [
+        "the fractional derivative of -z, not of e (fd_input = 1)"]
+    assert all(w in rows for w in wanted), sorted(rows)
+    assert sum(label.startswith("Oustaloup's derivative") for label in rows) == len(OUSTALOUP)
+    assert any(label.startswith("stern-plane travel limited to 30 deg") for label in rows)
+    for values in [a["literal"], *rows.values()]:
+        assert values[6] == pytest.approx(abs(values[5]) / abs(values[4]), rel=1e-12)
+    with DepthLoop() as loop:
+        lag = mission_metrics(loop.run(load_scenario("paper_mission"),
+                                       {**pareto_solution(1), "plant.servo_tau": 0.2}))["blocks"][0]
+    assert rows["stern-plane servo lag 0.2 s"][4:6] == [lag["q_extremum"], lag["theta_extremum_deg"]]
+    facts = a["facts"]
+    assert facts["reverses_literal"] is True and isinstance(facts["reverses_minus_z"], bool)
+    summary = [r for rs in facts["theta_readings"].values() for r in rs]
+    assert len(summary) == len(wanted) + len(OUSTALOUP) + 1
+    assert all(rows[r["reading"]][6] == r["theta_per_q"] for r in summary)
+    assert "What stays open: the shapes of the membership functions" in md

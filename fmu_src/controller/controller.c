@@ -9,7 +9,9 @@
    (the last N = memory / h samples, or every sample up to the stop time for memory = 0) in a
    mirrored ring, newest first, so that the window of the sum is always one contiguous run
    (gl_sum.h), and precomputed weights for each of the orders; both are allocated in
-   model_initialize, so a step allocates nothing. */
+   model_initialize, so a step allocates nothing. With fd_input = 1 the derivative takes -z
+   instead of e (no set-point kick): a second ring of the same layout holds -z, and e's ring
+   still serves the disturbance detector's e(t - tau). */
 
 #include <math.h>
 #include <stddef.h>
@@ -49,8 +51,11 @@ struct ModelState {
     double *weight_blocks[N_ORDERS]; /* the allocations they lie in */
     double k_seen, k_norm;     /* sqrt(1 + k^2) of the k last seen (k is tunable) */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
+    size_t n_live[N_ORDERS];   /* the last j <= n_mem with w_j(alpha_i) != 0: an integer order's weights
+                                  vanish past alpha, and the zeros' products add nothing to the sum */
     double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
     double *hist;              /* 2 ring_len values: e(t_n) at slot(n) and slot(n) + ring_len */
+    double *hist_fd;           /* the derivative's input: hist itself, or -z(t_n) in the same layout */
     GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
     uint64_t n;                /* samples taken */
     Bookkeeping bk;
@@ -94,18 +99,20 @@ static size_t slot(const ModelState *m, uint64_t n) {
     return m->plan.ring_len - 1 - (size_t)(n % m->plan.ring_len);
 }
 
-static void remember(ModelState *m, uint64_t n, double e) {
+static void remember(double *ring, const ModelState *m, uint64_t n, double value) {
     size_t s = slot(m, n);
-    m->hist[s] = m->hist[s + m->plan.ring_len] = e;
+    ring[s] = ring[s + m->plan.ring_len] = value;
 }
 
 /* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, summed over whole blocks: the weights
    past N are zero, and so is every history value before the first sample (never written), so
-   the extra products are zeros, which leave every partial sum as it is. */
+   the extra products are zeros, which leave every partial sum as it is. For the same reason the
+   sum stops at n_live, past which an integer order's weights are all zero (order 1 sums two
+   terms, not N). */
 static double gl_derivative(const ModelState *m, int idx) {
-    const size_t terms = (m->n < m->plan.n_mem ? (size_t)m->n : m->plan.n_mem) + 1;
+    const size_t terms = (m->n < m->n_live[idx] ? (size_t)m->n : m->n_live[idx]) + 1;
     const size_t blocks = (terms + GL_LANES - 1) / GL_LANES * GL_LANES; /* at most n_sum */
-    return m->h_pow[idx] * m->gl_sum(m->weights[idx], m->hist + slot(m, m->n), blocks);
+    return m->h_pow[idx] * m->gl_sum(m->weights[idx], m->hist_fd + slot(m, m->n), blocks);
 }
 
 /* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
@@ -130,7 +137,8 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         b.n_c = n;
     }
     const double e = b.ref_now - v->z;
-    remember(m, n, e);
+    remember(m->hist, m, n, e);
+    if (m->hist_fd != m->hist) remember(m->hist_fd, m, n, -v->z);
     const double dz = fabs(b.ref_now - b.ref_before);
 
     double alpha, pwm = 0.0, frac, scale;
@@ -229,8 +237,9 @@ static void release_buffers(ModelState *m) {
         m->host.dealloc(m->host.ctx, m->weight_blocks[i]);
         m->weight_blocks[i] = m->weights[i] = NULL;
     }
+    if (m->hist_fd != m->hist) m->host.dealloc(m->host.ctx, m->hist_fd);
     m->host.dealloc(m->host.ctx, m->hist);
-    m->hist = NULL;
+    m->hist = m->hist_fd = NULL;
     m->prepared = 0;
 }
 
@@ -244,8 +253,10 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     }
     double *w[N_ORDERS] = { NULL, NULL, NULL }, *block[N_ORDERS] = { NULL, NULL, NULL };
     /* the window of a sum may reach GL_LANES - 1 values past the mirror: zeros, never written */
-    double *hist = (double *)m->host.alloc(m->host.ctx, 2 * p->ring_len + GL_LANES, sizeof(double));
-    int ok = hist != NULL;
+    const size_t hist_len = 2 * p->ring_len + GL_LANES;
+    double *hist = (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double));
+    double *hist_fd = v->fd_input == 1 ? (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double)) : hist;
+    int ok = hist != NULL && hist_fd != NULL;
     /* the weights on a cache line's start: an AVX load of them then never straddles two lines
        (an importer's allocator gives 16 bytes; a straddling half of the loads made the sum 25 %
        slower) */
@@ -256,16 +267,21 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     }
     if (!ok) {
         for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, block[i]);
+        if (hist_fd != hist) m->host.dealloc(m->host.ctx, hist_fd);
         m->host.dealloc(m->host.ctx, hist);
         MODEL_FAIL(&m->host, "out of memory for a history of %zu samples", p->ring_len);
     }
     release_buffers(m);
-    memset(hist, 0, (2 * p->ring_len + GL_LANES) * sizeof(double));
+    memset(hist, 0, hist_len * sizeof(double));
+    if (hist_fd != hist) memset(hist_fd, 0, hist_len * sizeof(double));
     for (int i = 0; i < n_orders; i++) {
         memset(w[i], 0, p->n_sum * sizeof(double));
         w[i][0] = 1.0;
         for (size_t j = 1; j <= p->n_mem; j++) w[i][j] = w[i][j - 1] * (1.0 - (order[i] + 1.0) / (double)j);
         m->h_pow[i] = pow(v->h, -order[i]);
+        size_t live = p->n_mem;
+        while (live > 0 && w[i][live] == 0.0) live--;
+        m->n_live[i] = live;
     }
     for (int i = 0; i < N_ORDERS; i++) {
         m->weights[i] = w[i];
@@ -274,6 +290,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     }
     if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
     m->hist = hist;
+    m->hist_fd = hist_fd;
     m->plan = *p;
     m->prepared = 1;
     return MODEL_OK;
@@ -356,8 +373,31 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) 
 
 /* Blob share: u64 prepared; if prepared: u64 n_mem, ring_len, n_tau, n; Bookkeeping fields;
    f64 ring[ring_len], e_k at ring[k % ring_len] (the layout of the earlier ring buffer, kept
-   so that a saved state stays readable). The weights are recomputed from the parameters on
-   restore. */
+   so that a saved state stays readable); with fd_input = 1, then -z's ring in the same layout.
+   The weights are recomputed from the parameters on restore. */
+
+static void put_ring(BlobWriter *w, const double *ring, size_t len) {
+    for (size_t i = 0; i < len; i++) blob_put_f64(w, ring[len - 1 - i]); /* slot(k) = L - 1 - k % L */
+}
+
+/* A ring of `len` values from the blob, each finite, or NULL. */
+static const unsigned char *take_ring(BlobReader *r, size_t len) {
+    const unsigned char *ring = blob_take(r, len * sizeof(double));
+    for (size_t i = 0; ring && i < len; i++) {
+        double e;
+        memcpy(&e, ring + i * sizeof(double), sizeof e);
+        if (!isfinite(e)) return NULL;
+    }
+    return ring;
+}
+
+static void restore_ring(double *ring, const unsigned char *blob, size_t len) {
+    for (size_t i = 0; i < len; i++) {
+        double e;
+        memcpy(&e, blob + i * sizeof(double), sizeof e);
+        ring[len - 1 - i] = ring[2 * len - 1 - i] = e;
+    }
+}
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->prepared);
@@ -372,8 +412,8 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, m->bk.n_c);
     blob_put_u64(w, m->bk.r_above);
     blob_put_f64(w, m->bk.rc_lag);
-    const size_t L = m->plan.ring_len;
-    for (size_t i = 0; i < L; i++) blob_put_f64(w, m->hist[L - 1 - i]); /* slot(k) = L - 1 - k % L */
+    put_ring(w, m->hist, m->plan.ring_len);
+    if (m->hist_fd != m->hist) put_ring(w, m->hist_fd, m->plan.ring_len);
 }
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r, int apply) {
@@ -405,21 +445,15 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (!isfinite(b.ref_now) || !isfinite(b.ref_before) || !isfinite(b.rc_lag) || b.have_event > 1 ||
         b.r_above > 1 || b.n_c > n || (v->memory == 0.0 && n > p.n_mem + 1))
         BAD("its bookkeeping is out of range");
-    const unsigned char *hist = blob_take(r, p.ring_len * sizeof(double));
-    if (!hist) BAD("its error history is truncated");
-    for (size_t i = 0; i < p.ring_len; i++) {
-        double e;
-        memcpy(&e, hist + i * sizeof(double), sizeof e);
-        if (!isfinite(e)) BAD("its error history holds a non-finite value");
-    }
+    const unsigned char *hist = take_ring(r, p.ring_len);
+    if (!hist) BAD("its error history is truncated or holds a non-finite value");
+    const unsigned char *hist_fd = v->fd_input == 1 ? take_ring(r, p.ring_len) : hist;
+    if (!hist_fd) BAD("its history of -z is truncated or holds a non-finite value");
 #undef BAD
     if (!apply) return MODEL_OK;
     if (allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
-    for (size_t i = 0; i < p.ring_len; i++) {
-        double e;
-        memcpy(&e, hist + i * sizeof(double), sizeof e);
-        m->hist[p.ring_len - 1 - i] = m->hist[2 * p.ring_len - 1 - i] = e;
-    }
+    restore_ring(m->hist, hist, p.ring_len);
+    if (m->hist_fd != m->hist) restore_ring(m->hist_fd, hist_fd, p.ring_len);
     m->t0 = x->start_time;
     m->n = n;
     m->bk = b;

@@ -1,10 +1,14 @@
 /* DSRV depth plane with conventional and internal waves (docs/models.md section 1).
 
-   State X = [w, q, theta, z, wave x1, wave x2, strong x1, strong x2]. Each wave filter is
+   State X = [w, q, theta, z, wave x1, wave x2, strong x1, strong x2, delta]. Each wave filter is
    h(s) = K s / (s^2 + 2 zeta w0 s + w0^2) in the realisation x1' = x2,
    x2' = -w0^2 x1 - 2 zeta w0 x2 + n, output K x2, with K = 2 zeta w0 sigma. The disturbance
    d = K_w x2_wave + strong K_s x2_strong + current enters dz/dt (E = [0, 0, 0, 1]); `current`
-   is a constant vertical current (default 0).
+   is a constant vertical current (default 0). delta is the stern-plane angle: with
+   servo_tau > 0 a first-order servo, delta' = (u - delta) / servo_tau, drives the vehicle
+   (B delta); with servo_tau = 0, the default, the vehicle takes u itself (B u) and delta's row
+   and column are zeros, so the transition's nonzeros, and every result, are those of the
+   8-state model (delta then only mirrors u).
 
    Integration is exact: over an internal step of length dt the held inputs V = [u, n_wave,
    n_strong, 1] (the last carries the constant current) and the state advance as
@@ -34,7 +38,8 @@
 
 #include "model.h"
 
-#define NX 8
+#define NX 9
+#define DELTA 8 /* the stern-plane angle's index in X */
 #define NV 4
 #define NA (NX + NV)
 #define N_CACHE 4
@@ -156,9 +161,14 @@ static double wave_gain(const ModelVariables *v, double sigma) {
 /* [[F, G], [0, 0]] for the gate value `gate`. */
 static void augmented_matrix(const ModelVariables *v, double gate, double m[NA][NA]) {
     memset(m, 0, sizeof(double) * NA * NA);
+    const int servo = v->servo_tau > 0.0;
     for (int i = 0; i < 4; i++) {
         for (int j = 0; j < 4; j++) m[i][j] = v->A[i][j];
-        m[i][NX + 0] = v->B[i];
+        m[i][servo ? DELTA : NX + 0] = v->B[i];
+    }
+    if (servo) {
+        m[DELTA][DELTA] = -1.0 / v->servo_tau;
+        m[DELTA][NX + 0] = 1.0 / v->servo_tau;
     }
     m[3][5] = wave_gain(v, v->sigma_w);
     m[3][7] = gate * wave_gain(v, v->sigma_w_strong);
@@ -231,6 +241,7 @@ static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
         for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->value[i][k] * in[tr->column[i][k]];
         next[i] = current ? sum + tr->current[i] : sum;
     }
+    if (v->servo_tau == 0.0) next[DELTA] = m->u_applied; /* no servo: the plane is where commanded */
     memcpy(m->x, next, sizeof next);
 }
 
@@ -248,6 +259,7 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[7];
     v->d = v->d_wave + m->gate * v->d_strong + v->current;
     v->u_applied = m->u_applied;
+    v->delta = m->x[DELTA];
 }
 
 /* ---------------------------------------------------------------- model API */
@@ -257,10 +269,12 @@ MODEL_SINGLE_BLOCK_LIFECYCLE
 ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
     (void)x;
     model_reset(m); /* parameters may have changed: no cached transition survives */
+    memset(m->x, 0, sizeof m->x);
     for (int i = 0; i < 4; i++) m->x[i] = v->x0[i];
     seed_rng(m->rng, (uint64_t)v->seed);
     m->gate = v->strong;
     m->u_applied = limited(v);
+    if (v->servo_tau == 0.0) m->x[DELTA] = m->u_applied; /* a servo starts at neutral (0) */
     m->cell_pos = 0.0;
     m->have_noise = 0;
     m->initialised = 1;

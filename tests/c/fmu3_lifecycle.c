@@ -84,10 +84,26 @@ static fmi3Boolean ev, term, early;
 static fmi3Float64 last;
 #define STEP(c, t, h) fmi3DoStep(c, t, h, fmi3True, &ev, &term, &early, &last)
 
-static fmi3Instance ready(double stop) {
+/* The models' optional paths, on every other lifecycle: the controller's derivative of -z (a
+   second history) and the plant's stern-plane servo (a ninth state). */
+static void set_options(fmi3Instance c) {
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        fmi3ValueReference vr = (fmi3ValueReference)i;
+        if (strcmp(model_variables[i].name, "fd_input") == 0) {
+            fmi3Int32 value = 1;
+            CHECK(fmi3SetInt32(c, &vr, 1, &value, 1) == fmi3OK);
+        } else if (strcmp(model_variables[i].name, "servo_tau") == 0) {
+            fmi3Float64 value = 0.2;
+            CHECK(fmi3SetFloat64(c, &vr, 1, &value, 1) == fmi3OK);
+        }
+    }
+}
+
+static fmi3Instance ready(double stop, int options) {
     fmi3Instance c = instantiate("lifecycle");
     CHECK(c != NULL);
     if (!c) return NULL;
+    if (options) set_options(c);
     CHECK(fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3True, stop) == fmi3OK);
     fmi3ValueReference in = first_of(CAUS_INPUT, VT_REAL);
     fmi3Float64 one = 1.0;
@@ -96,8 +112,8 @@ static fmi3Instance ready(double stop) {
     return c;
 }
 
-static void lifecycle(double h) {
-    fmi3Instance c = ready(1.0);
+static void lifecycle(double h, int options) {
+    fmi3Instance c = ready(1.0, options);
     if (!c) return;
     for (int i = 0; i < 20; i++) {
         CHECK(STEP(c, i * h, h) == fmi3OK);
@@ -178,7 +194,7 @@ static void abuse(double h) {
     fmi3FreeInstance(c);
 
     /* a good blob, then every single-byte corruption of its header and some of its payload */
-    c = ready(1.0);
+    c = ready(1.0, 0);
     if (!c) return;
     for (int k = 0; k < 5; k++) CHECK(STEP(c, k * h, h) == fmi3OK);
     CHECK(fmi3GetFloat64(c, &time_vr, 1, &x, 1) == fmi3OK && fabs(x - 5 * h) < 1e-12);
@@ -191,7 +207,7 @@ static void abuse(double h) {
     REFUSED(STEP(c, 5 * h, h));
     CHECK(fmi3FreeFMUState(c, &state) == fmi3OK && state == NULL);
     fmi3FreeInstance(c);
-    c = ready(1.0);
+    c = ready(1.0, 0);
     if (!c) return;
     for (int k = 0; k < 5; k++) CHECK(STEP(c, k * h, h) == fmi3OK);
     CHECK(fmi3GetFMUState(c, &state) == fmi3OK);
@@ -235,7 +251,7 @@ int main(int argc, char **argv) {
     int cycles = argc > 1 ? atoi(argv[1]) : 1000;
     double h = step_size();
     abuse(h);
-    for (int k = 0; k < cycles; k++) lifecycle(h);
+    for (int k = 0; k < cycles; k++) lifecycle(h, k % 2);
     abuse(h);
     CHECK(live_blocks == 0);
     printf("%s (FMI 3.0): %d lifecycles, %ld allocations, %ld blocks still live; %ld checks, %ld failed\n",

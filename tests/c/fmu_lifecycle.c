@@ -57,10 +57,26 @@ static fmi2ValueReference first_of(Causality c, VarType t) {
     return (fmi2ValueReference)MODEL_N_VARIABLES;
 }
 
-static fmi2Component ready(double stop) {
+/* The models' optional paths, on every other lifecycle: the controller's derivative of -z (a
+   second history) and the plant's stern-plane servo (a ninth state). */
+static void set_options(fmi2Component c) {
+    for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
+        fmi2ValueReference vr = (fmi2ValueReference)i;
+        if (strcmp(model_variables[i].name, "fd_input") == 0) {
+            fmi2Integer value = 1;
+            CHECK(fmi2SetInteger(c, &vr, 1, &value) == fmi2OK);
+        } else if (strcmp(model_variables[i].name, "servo_tau") == 0) {
+            fmi2Real value = 0.2;
+            CHECK(fmi2SetReal(c, &vr, 1, &value) == fmi2OK);
+        }
+    }
+}
+
+static fmi2Component ready(double stop, int options) {
     fmi2Component c = fmi2Instantiate("lifecycle", fmi2CoSimulation, MODEL_GUID, "", &callbacks, fmi2False, fmi2False);
     CHECK(c != NULL);
     if (!c) return NULL;
+    if (options) set_options(c);
     CHECK(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, stop) == fmi2OK);
     CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
     fmi2ValueReference in = first_of(CAUS_INPUT, VT_REAL);
@@ -70,8 +86,8 @@ static fmi2Component ready(double stop) {
     return c;
 }
 
-static void lifecycle(double h) {
-    fmi2Component c = ready(1.0);
+static void lifecycle(double h, int options) {
+    fmi2Component c = ready(1.0, options);
     if (!c) return;
     for (int i = 0; i < 20; i++) CHECK(fmi2DoStep(c, i * h, h, fmi2True) == fmi2OK);
     fmi2FMUstate state = NULL, copy = NULL;
@@ -146,7 +162,7 @@ static void abuse(double h) {
     fmi2FreeInstance(c);
 
     /* a good blob, then every single-byte corruption of its header and some of its payload */
-    c = ready(1.0);
+    c = ready(1.0, 0);
     if (!c) return;
     for (int k = 0; k < 5; k++) CHECK(fmi2DoStep(c, k * h, h, fmi2True) == fmi2OK);
     fmi2FMUstate state = NULL, restored = NULL;
@@ -189,7 +205,7 @@ int main(int argc, char **argv) {
     int cycles = argc > 1 ? atoi(argv[1]) : 1000;
     double h = step_size();
     abuse(h);
-    for (int k = 0; k < cycles; k++) lifecycle(h);
+    for (int k = 0; k < cycles; k++) lifecycle(h, k % 2);
     abuse(h);
     CHECK(live_blocks == 0);
     printf("%s: %d lifecycles, %ld allocations, %ld blocks still live; %ld checks, %ld failed\n",

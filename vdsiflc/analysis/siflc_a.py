@@ -5,6 +5,7 @@ mission ITAE (vdsiflc.baselines)."""
 from __future__ import annotations
 
 from vdsiflc.analysis.findings import Finding, Hypothesis, MissionRuns, Number, extremum_time
+from vdsiflc.analysis.theta_readings import theta_readings
 from vdsiflc.baselines import matched_gain, siflc_a, siflc_a_candidate
 from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.depth_loop import DepthLoop
@@ -35,18 +36,14 @@ def _values(a: dict, v: dict) -> list[float]:
             abs(vv["theta_extremum_deg"]) / abs(vv["q_extremum"])]
 
 
-def _other_loops(loop: DepthLoop, mission, params: dict) -> dict:
-    """The two readings that change VD-SIFLC too, each with its own SIFLC-A: the PWM's low phase
-    first (alpha2 for (1 - D) T, then alpha1 for D T), and the whole loop at h = 0.005 s."""
+def _low_first(loop: DepthLoop, mission, params: dict) -> tuple[dict, dict]:
+    """The reading that changes VD-SIFLC's PWM, with its own SIFLC-A: the low phase first (alpha2
+    for (1 - D) T, then alpha1 for D T)."""
     alpha1, alpha2 = (params.get(a, CONTROLLER.variable(a).start) for a in ("alpha1", "alpha2"))
     low_first = {**params, "alpha1": alpha2, "alpha2": alpha1, "D_PWM": 100.0 - params["D_PWM"]}
     vd_low = mission_metrics(loop.run(mission, low_first))
     _, a_low = siflc_a(loop, mission, params, vd_low["itae"])
-    with DepthLoop(step=0.005) as fine:  # the whole loop at half the step, the controller with it
-        p_fine = {**params, "h": 0.005}
-        vd_fine = mission_metrics(fine.run(mission, p_fine))
-        _, a_fine = siflc_a(fine, mission, p_fine, vd_fine["itae"])
-    return {"low": (a_low, vd_low), "fine": (a_fine, vd_fine)}
+    return a_low, vd_low
 
 
 def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
@@ -68,7 +65,7 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
     k_q, _ = matched_gain(loop, mission, order_1, lambda r: abs(mission_metrics(r)["blocks"][0]["q_extremum"]),
                           abs(t6["q_extremum_siflc_a"][0]), lo=params["b"] / 2, hi=params["b"])
     m_q = mission_metrics(loop.run(mission, order_1(k_q)))
-    other = _other_loops(loop, mission, params)
+    readings, reading_facts = theta_readings(loop, mission, params, values, known.results["vdsiflc"])
     hypotheses = [
         Hypothesis(f"order 1.1 (K_s = {sweep[1.1][0]:.4f})", "section 2.1.3 runs its fixed-scale-factor "
                    "experiment (Figures 8-9) with a SIFLC of order 1.1", values(sweep[1.1][1])),
@@ -84,13 +81,12 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
                    "its order)", values(sweep[best][1]), fitted=True),
         Hypothesis(f"order 1, K_s = {k_q:.4f} for the paper's q", "a larger gain instead of another order: "
                    "K_s root-found to Table 6's q of step 1, ITAE left free", values(m_q), fitted=True),
-        Hypothesis("the loop at h = 0.005 s", "VD-SIFLC's theta is short by a third at a matching q; the "
-                   "sampling of the first second could do that", values(*other["fine"])),
         Hypothesis("VD-SIFLC's PWM low phase first (alpha2 before alpha1)", "section 2.1.2 puts alpha1 first; the "
                    "reverse order is the other reading of y_PWM, tried because it acts on the first second",
-                   values(*other["low"])),
+                   values(*_low_first(loop, mission, params))),
+        *readings,
     ]
-    facts = {"log_itae_vdsiflc": vd["log_itae"],
+    facts = {"log_itae_vdsiflc": vd["log_itae"], **reading_facts, "about": paper["claims"]["about"],
              "q_peak_time": extremum_time(known.results["vdsiflc"], 0.0, mission.times[1])}
     return Finding("a", "SIFLC-A's pitch rate and pitch angle", numbers, values(sweep[1.0][1]), hypotheses,
                    facts), sweep_rows

@@ -60,6 +60,8 @@ VARIABLES = (
     _gain("d_range", 50.0, "range L of the fractional distance: xi = d_fd / L", unit="m", lo=1e-3),
     _param("memory", 10.0, "Grunwald-Letnikov memory window; 0 = full memory up to the stop time",
            unit="s"),
+    _param("fd_input", 0, "what the fractional derivative takes: 0 = the error e (the paper's d_FD), "
+           "1 = -z, the measured depth negated (no set-point kick)", type="Integer", lo=0, hi=1),
     # order selector
     _order("alpha1", 1.0, "order in the variable-order window while y_PWM = 1"),
     _order("alpha2", 1.3, "order in the variable-order window while y_PWM = 0"),
@@ -140,7 +142,7 @@ CONTROLLER = ModelDeclaration(
         "of each step: the loop is closed every H, with a weaker derivative action.",
         "Tunable between steps (from the next sample on): k, d_range, r_min, T_PWM, D_PWM, b, a1, a2, k1, m1, "
         "k2, m2, x_p, x_e, K_s; the rules x_e < x_p, a1 <= b, a2 <= b are checked before every step. Fixed: "
-        "mode, h, memory, tau, the orders and scale_tau (they size the history or fix precomputed weights) "
+        "mode, h, memory, fd_input, tau, the orders and scale_tau (they size the history or fix precomputed weights) "
         "and z_initial. Every value inside a declared [min, max] is accepted.",
         "Memory: the Grunwald-Letnikov sum runs over the last memory / h samples (0: every sample up to "
         "the stop time, which then must be set in fmi2SetupExperiment). Its truncation error is at most "

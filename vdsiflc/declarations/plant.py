@@ -50,11 +50,15 @@ VARIABLES = (
     _output("d_wave", "conventional-wave disturbance", "m/s"),
     _output("d_strong", "internal-wave disturbance before the gate", "m/s"),
     _output("u_applied", "command applied over the last step, after the limit u_max", "rad"),
+    _output("delta", "stern-plane angle: the servo's output, or u_applied without a servo (servo_tau = 0)",
+            "rad"),
     *_MATRIX,
     *_INPUT,
     *_INITIAL,
     _param("u_max", NO_LIMIT, "actuator limit: |u| is clipped to u_max (1e60, the default, = no limit)",
            unit="rad", lo=0.0, hi=NO_LIMIT),
+    _param("servo_tau", 0.0, "time constant of a first-order stern-plane servo, delta' = (u - delta) / servo_tau, "
+           "starting at delta = 0; 0 = none (the vehicle takes the command itself)", unit="s", lo=0.0, hi=100.0),
     _param("h_int", 0.005, "internal step; a communication step that is not a multiple is split", unit="s",
            lo=1e-6, hi=10.0),
     _param("waves", True, "disturbance on (conventional and internal waves)", type="Boolean"),
@@ -97,6 +101,8 @@ PLANT = ModelDeclaration(
         "whatever the gate, so the same seed gives the same sea for any mission and any communication step; "
         "the generator, the place in the cell and its samples are part of the FMU state.",
         "Outputs after fmi2DoStep(t, h) are the state at t + h; u_applied is the command held over that step.",
+        "Servo: servo_tau > 0 adds the stern-plane angle delta as a ninth state of the exact discretisation; "
+        "with servo_tau = 0 (the default) the vehicle takes u_applied and every result is the 8-state model's.",
         "FMI 3.0: A[i,j], B[i] and x0[i] are scalar variables, as in FMI 2.0, so that importers without "
         "FMI 3.0 array support (OMSimulator) read them.",
         "No limit on the command is u_max = 1e60 (Modelica.Constants.inf), the default: every variable is "

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from vdsiflc.analysis.findings import Finding, fmt, hypothesis_verdict, unexplained
+from vdsiflc.analysis.findings import Finding, fmt, hypothesis_verdict, matches, unexplained
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV
 from cosim.document import Bullets, Document, Heading, Paragraph, Table
@@ -38,7 +38,34 @@ def _notes_a(f: Finding) -> list[str]:
             f"VD-SIFLC: SIFLC-A {_ratio(lit[1], lit[0])} (order 1) against the paper's "
             f"{_ratio(n[1].paper, n[0].paper)}; VD-SIFLC {_ratio(lit[5], lit[4])} against "
             f"{_ratio(n[5].paper, n[4].paper)}. The plant's pitch dynamics are therefore not what differs; the shape "
-            "of VD-SIFLC's first second (its order switching) is."]
+            "of VD-SIFLC's first second (its order switching) is.", _theta_readings(f)]
+
+
+def _span(xs: list[float], digits: int) -> str:
+    lo, hi = min(xs), max(xs)
+    return f"{lo:.{digits}f}" if round(lo, digits) == round(hi, digits) else f"{lo:.{digits}f} to {hi:.{digits}f}"
+
+
+def _theta_readings(f: Finding) -> str:
+    """What the readings of VD-SIFLC's first second give, group by group, from their numbers."""
+    paper = f.numbers[6].paper
+    groups = "; ".join(f"{g}: {_span([r['theta_per_q'] for r in rs], 1)} at q {_span([r['q'] for r in rs], 3)}"
+                       for g, rs in f.facts["theta_readings"].items())
+    readings = [r for rs in f.facts["theta_readings"].values() for r in rs]
+    ratio = [matches(f.numbers[6], r["theta_per_q"], f.facts["about"]) for r in readings]
+    q = [matches(f.numbers[4], r["q"], f.facts["about"]) for r in readings]
+    reach = [r["reading"] for r, a, b in zip(readings, ratio, q) if a and not b]
+    both = [r["reading"] for r, a, b in zip(readings, ratio, q) if a and b]
+    rev = {True: "reverses", False: "does not reverse"}
+    return (f"VD-SIFLC's theta/q [deg per rad/s] under the readings of its first second, against the paper's "
+            f"{paper:.1f} at q {f.numbers[4].paper:.3f}: {groups}. "
+            + (f"Those that reach the paper's ratio lose its q ({', '.join(reach)}). " if reach else "")
+            + (f"Both together: {', '.join(both)}. " if both else "None gives the ratio and q together. ")
+            + f"With the derivative of -z the command {rev[f.facts['reverses_minus_z']]} in its first 2 s (the "
+            f"literal reading's {rev[f.facts['reverses_literal']]}), while the paper says orders above 1 reverse "
+            "the propeller. What stays open: the shapes of the membership functions and singletons, which the "
+            "paper shows only as Figures 3-4 (ours: docs/models.md 2.3); the first second's command runs through "
+            "them.")
 
 
 def _notes_b(f: Finding) -> list[str]:
@@ -136,6 +163,14 @@ def shipped(found: list[Finding], about: float) -> str:
         "mission_metrics(..., band_of='final')). docs/paper.md says the same.")
 
 
+def _whys(f: Finding) -> list[str]:
+    """Each hypothesis's reason, once for the readings of a sweep that share it."""
+    labels: dict[str, list[str]] = {}
+    for h in f.hypotheses:
+        labels.setdefault(h.why, []).append(h.label)
+    return [f"{'; '.join(names)}: {why}." for why, names in labels.items()]
+
+
 def section(doc: Document, found: list[Finding], orders: list[list[str]], about: float) -> None:
     """One table per difference: the literal reading (ours before), each hypothesis (ours after),
     the paper; with the verdict computed from them, and what stays unexplained said plainly."""
@@ -154,7 +189,7 @@ def section(doc: Document, found: list[Finding], orders: list[list[str]], about:
                  for h in f.hypotheses]
         rows.append(["the paper", *(fmt(n, n.paper) for n in f.numbers), ""])
         doc.add(Heading(f"({f.key}) {f.title}", 3), Table(["reading", *(n.label for n in f.numbers), "verdict"], rows),
-                Bullets([f"{h.label}: {h.why}." for h in f.hypotheses]), Paragraph(" ".join(notes(f))))
+                Bullets(_whys(f)), Paragraph(" ".join(notes(f))))
         if f.key == "a":
             doc.add(Table(["SIFLC order", "K_s (ITAE = VD-SIFLC's)", "q, step 1 [rad/s]", "theta, step 1 [deg]",
                            "t_s, step 1 [s]"], orders, "SIFLC-A over its fixed order, each with K_s root-found to "
