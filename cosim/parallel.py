@@ -132,12 +132,18 @@ class PoolRunner:
         self.pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _on_dask_worker(task: Task, files: dict[str, bytes], tmp_root: str | None, chunk: list) -> list:
-    """On a Dask worker: the files arrive as bytes and are written once per content; a worker of a
-    LocalCluster (tmp_root is a folder on its host) keeps its temporaries there."""
+def files_digest(files: dict[str, bytes]) -> str:
+    """What names a set of files' folder on a worker: their names and contents."""
+    return hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))).hexdigest()[:16]
+
+
+def _on_dask_worker(task: Task, files: dict[str, bytes], digest: str, tmp_root: str | None, chunk: list) -> list:
+    """On a Dask worker: the files arrive as bytes and are written once per content (`digest`,
+    files_digest of them, computed once by the client instead of for every chunk: 0.8 ms for the
+    1.2 MB of FMUs); a worker of a LocalCluster (tmp_root is a folder on its host) keeps its
+    temporaries there."""
     if tmp_root and Path(tmp_root).is_dir():
         tempfile.tempdir = tmp_root
-    digest = hashlib.sha256(b"".join(name.encode() + b"\0" + files[name] for name in sorted(files))).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"cosim-files-{digest}"
     if not folder.is_dir():
         tmp = Path(tempfile.mkdtemp(prefix="cosim-files-"))
@@ -182,13 +188,15 @@ class DaskRunner:
         self.workers = max(1, len(info))
         # a LocalCluster's worker processes, for terminate() to stop at once
         self._local_pids = [w["pid"] for w in info.values() if "pid" in w] if self.cluster is not None else []
-        self.files = self.client.scatter({name: (Path(folder) / name).read_bytes() for name in files}, broadcast=True)
+        data = {name: (Path(folder) / name).read_bytes() for name in files}
+        self.digest = files_digest(data)
+        self.files = self.client.scatter(data, broadcast=True)
 
     def map(self, task: Task, items: list, done: Done = None) -> list:
         from distributed import as_completed
 
         # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
-        futures = [self.client.submit(_on_dask_worker, task, self.files, self.tmp_root, chunk,
+        futures = [self.client.submit(_on_dask_worker, task, self.files, self.digest, self.tmp_root, chunk,
                                       retries=MAX_RESUBMISSIONS, pure=False)
                    for _, chunk in chunks(list(items), 4 * self.workers)]
         if done is None:

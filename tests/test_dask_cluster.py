@@ -49,12 +49,13 @@ def test_a_run_through_a_real_cluster_survives_a_killed_worker(tmp_path):
             client.wait_for_workers(2, timeout=120)
         run = subprocess.Popen([*VDSIFLC, *TUNE, "--dask", address, "--out", str(tmp_path / "dask")],
                                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
-        killed = False
+        killed, said = False, []
         for line in run.stderr:
+            said.append(line)
             if line.startswith("gen   2/") and not killed:
                 os.kill(procs[1].pid, signal.SIGKILL)  # one worker dies mid-run, without a word
                 killed = True
-        assert run.wait(timeout=600) == 0 and killed
+        assert run.wait(timeout=600) == 0 and killed, "".join(said[-30:])
         pool = subprocess.run([*VDSIFLC, *TUNE, "--workers", "2", "--out", str(tmp_path / "pool")],
                               capture_output=True, text=True, timeout=600)
         assert pool.returncode == 0, pool.stderr[-2000:]

@@ -216,17 +216,20 @@ def test_run_with_fmpy_gives_the_jacobi_masters_results_bit_for_bit(tuning_expor
 def test_the_readmes_fmpy_ssp_call_differs_as_it_says(mission_export, tmp_path, monkeypatch):
     """The README's simulate_ssp call, run as printed: its results differ from the Jacobi masters'
     from the first step to about the end of the first block (300 s), by what the README says, and
-    are theirs bit for bit after."""
+    after it z is theirs bit for bit, u and q within 1e-15 of their range."""
     monkeypatch.chdir(mission_export)
     scope = {}
     exec(fmpy_ssp_call(1440.0), scope)
     r, ours = scope["result"], _jacobi(mission_export / SSP_NAME, tmp_path / "jacobi.csv")
     assert len(r) == len(ours)  # it steps while t < stop, t += h: one step past the stop time
-    last, biggest = 0.0, {}
+    last, biggest, t = 0.0, {}, ours["time"][1:]
     for name in ("plant.z", "plant.q", "controller.u"):
         diff = np.abs(r[name][:-1] - ours[name][1:])  # fmpy's row k is cosim's row k + 1
-        differ = np.flatnonzero(diff)
-        assert ours["time"][1:][differ[0]] == 0.01  # from the first step on
-        last, biggest[name] = max(last, ours["time"][1:][differ[-1]]), diff.max()
-    assert 290.0 < last < 300.1 and round(biggest["controller.u"], 1) == 6.1
+        scale = np.abs(ours[name]).max()
+        assert t[np.flatnonzero(diff)[0]] == 0.01  # from the first step on
+        last = max(last, t[np.flatnonzero(diff > 1e-9 * scale)[-1]])
+        biggest[name] = diff.max()
+        late = diff[t > 300.1]
+        assert np.all(late == 0) if name == "plant.z" else late.max() <= 1e-15 * scale, (name, late.max())
+    assert 100.0 < last < 300.1 and round(biggest["controller.u"], 1) == 6.1
     assert round(biggest["plant.z"], 2) == 0.04

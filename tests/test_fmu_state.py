@@ -65,15 +65,16 @@ def test_get_and_set_state_round_trip_exactly(pair, memory):
     a.fmu.freeFMUstate(state)
 
 
-@pytest.mark.parametrize("fd_input", [0, 1])
-def test_serialised_state_continues_bit_identically_in_another_instance(pair, fd_input):
-    """With fd_input = 1 the blob also carries the history of -z."""
+@pytest.mark.parametrize("fd_input,memory", [(0, 2.0), (1, 2.0), (0, 10.0), (1, 10.0)])
+def test_serialised_state_continues_bit_identically_in_another_instance(pair, fd_input, memory):
+    """With fd_input = 1 the blob also carries the history of -z; with a 10 s window (1000
+    samples) the states of the sum's exponential tail (gl_tail.h)."""
     a, b = pair
-    start(a, fd_input=fd_input)
+    start(a, memory, fd_input)
     steps(a, 0, 300)
     blob = a.fmu.serializeFMUstate(a.fmu.getFMUstate())
     reference = steps(a, 300, 600)
-    start(b, fd_input=fd_input)  # another instance, its own history
+    start(b, memory, fd_input)  # another instance, its own history
     steps(b, 0, 17)
     state = b.fmu.deSerializeFMUstate(blob)
     b.fmu.setFMUstate(state)
@@ -157,8 +158,9 @@ def test_forged_blobs_with_a_valid_checksum_are_refused(pair, edit, words):
     at = locate_plan(bytes(blob), 201)
     if edit == "ring_len":
         blob[at + 8:at + 16] = struct.pack("<Q", 10**12)
-    elif edit == "nan_history":
-        blob[-8:] = struct.pack("<d", float("nan"))
+    elif edit == "nan_history":  # the history's last value: the blob ends with the tail's state count,
+        assert blob[-8:] == struct.pack("<Q", 0)  # 0 here (a window of 200 samples is summed directly)
+        blob[-16:-8] = struct.pack("<d", float("nan"))
     elif edit == "bad_parameter":
         # alpha1 = 1.0 and alpha2 = 1.3 stand side by side in ModelVariables: found by value
         alpha1 = struct.pack("<d", 1.0) + struct.pack("<d", 1.3)
@@ -173,6 +175,30 @@ def test_forged_blobs_with_a_valid_checksum_are_refused(pair, edit, words):
     assert any(words in m for _, _, m in a.messages[n:]), a.messages[n:]
     a.fmu.setFMUstate(good)
     steps(a, 50, 60)
+
+
+@pytest.mark.parametrize("edit,words", [("count", "tail state count does not follow"),
+                                        ("nan_tail", "tail states are truncated or hold a non-finite value")])
+def test_forged_tail_states_are_refused(pair, edit, words):
+    """A 10 s window keeps 48 exponential states, last in the blob: a forged count or a NaN among
+    them is refused, and the instance goes on as it was."""
+    a, _ = pair
+    start(a, memory=10.0)
+    steps(a, 0, 50)
+    good = a.fmu.getFMUstate()
+    blob = bytearray(a.fmu.serializeFMUstate(good))
+    at = len(blob) - 48 * 8 - 8
+    assert blob[at:at + 8] == struct.pack("<Q", 48)
+    if edit == "count":
+        blob[at:at + 8] = struct.pack("<Q", 32)
+    else:
+        blob[-8:] = struct.pack("<d", float("nan"))
+    n = len(a.messages)
+    with pytest.raises(FMICallException):
+        a.fmu.deSerializeFMUstate(reseal(blob))
+    assert any(words in m for _, _, m in a.messages[n:]), a.messages[n:]
+    a.fmu.setFMUstate(good)
+    np.testing.assert_array_equal(steps(a, 50, 60), (a.fmu.setFMUstate(good), steps(a, 50, 60))[1])
 
 
 def test_a_state_handle_is_checked_before_use(pair):

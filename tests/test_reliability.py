@@ -212,6 +212,25 @@ def test_2_resuming_from_the_data_checkpoint_continues_exactly(tmp_path):
     np.testing.assert_array_equal(original.algorithm.opt.get("F"), resumed.algorithm.opt.get("F"))
 
 
+def test_2_the_incremental_evaluations_text_writes_the_same_content(tmp_path):
+    """RowsText (the evaluations' JSON made once per row, issue 26) gives what a whole json.dumps
+    of them gives, over appends, with a non-finite value, and for a list that is not its own."""
+    from vdsiflc.tuning import checkpoint
+
+    rows, text = [{"generation": 1, "t_s": 12.5, "itae": 3.0}], checkpoint.RowsText()
+    content = {"config": {"name": "x"}, "n": 3}
+    whole, spliced = tmp_path / "whole", tmp_path / "spliced"
+    whole.mkdir(), spliced.mkdir()
+    for extra in ([], [{"generation": 2, "t_s": float("inf"), "itae": 1e300}], [{"generation": 3, "t_s": -0.0}]):
+        rows += extra
+        checkpoint.save({**content, "evaluated": rows}, whole)
+        checkpoint.save(content, spliced, texts={"evaluated": text.text(rows)})
+        assert checkpoint.load(whole) == checkpoint.load(spliced)
+        assert checkpoint.load(spliced)["evaluated"][1:2] == [{"generation": 2, "t_s": float("inf"), "itae": 1e300}][
+            :len(rows) - 1]
+    assert text.text(rows[:1]) == json.dumps([checkpoint._plain(rows[0])], separators=checkpoint.SEPARATORS)
+
+
 def test_2_a_checkpoint_of_other_library_versions_is_refused(tuning_run, tmp_path, monkeypatch):
     from vdsiflc.tuning import checkpoint
     from vdsiflc.tuning.nsga2 import load_checkpoint
@@ -388,13 +407,13 @@ def test_6_workers_are_capped_at_the_cores(tmp_path):
 
 @pytest.mark.slow  # waits for a progress line 10 s into a long run
 def test_6_a_slow_run_says_so_and_shows_progress_without_a_terminal(tmp_path):
-    """The issue's command: h = 1e-4 s (10^5 multiply-adds a sample once its 10 s of memory are
-    full) on the paper mission, several minutes. It says so within seconds, then reports its
-    progress every 10 s though stderr is a pipe; Ctrl-C stops it and leaves no folder, not even
-    a temporary one."""
+    """A run of several minutes: the plant integrating by 1e-5 s (the issue's h = 1e-4 s for the
+    controller now runs in 1.6 s, its sum's tail by exponentials), 1.44e8 internal steps a run
+    of the paper mission. It says so within seconds, then reports its progress every 10 s though
+    stderr is a pipe; Ctrl-C stops it and leaves no folder, not even a temporary one."""
     out, tmp = tmp_path / "D", tmp_path / "tmp"
     tmp.mkdir()
-    p = subprocess.Popen([*VDSIFLC, "simulate", "--set", "h=0.0001", "--step", "1", "--out", str(out)],
+    p = subprocess.Popen([*VDSIFLC, "simulate", "--set", "plant.h_int=0.00001", "--step", "1", "--out", str(out)],
                          stderr=subprocess.PIPE, text=True, env={**os.environ, "TMPDIR": str(tmp)},
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     started, lines = time.monotonic(), []
@@ -412,12 +431,12 @@ def test_6_a_slow_run_says_so_and_shows_progress_without_a_terminal(tmp_path):
 
 
 def test_6_sigterm_is_handled_as_ctrl_c_is(tmp_path, ssp):
-    """`cosim` on a slow run (the controller sampling at 1e-4 s), killed with SIGTERM: exit 143,
+    """`cosim` on a slow run (the plant integrating by 1e-5 s), killed with SIGTERM: exit 143,
     no result file, no temporary folder (the unpacked archive and FMUs are removed)."""
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     out = tmp_path / "out.csv"
-    p = subprocess.Popen([sys.executable, "-m", "cosim", str(ssp), "--start", "controller.h=0.0001", "--step", "1",
+    p = subprocess.Popen([sys.executable, "-m", "cosim", str(ssp), "--start", "plant.h_int=0.00001", "--step", "1",
                           "--stop-time", "600", "--output-file", str(out)], stderr=subprocess.PIPE, text=True,
                          env={**os.environ, "TMPDIR": str(tmp)})
     for line in p.stderr:

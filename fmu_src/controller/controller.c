@@ -9,9 +9,11 @@
    (the last N = memory / h samples, or every sample up to the stop time for memory = 0) in a
    mirrored ring, newest first, so that the window of the sum is always one contiguous run
    (gl_sum.h), and precomputed weights for each of the orders; both are allocated in
-   model_initialize, so a step allocates nothing. With fd_input = 1 the derivative takes -z
-   instead of e (no set-point kick): a second ring of the same layout holds -z, and e's ring
-   still serves the disturbance detector's e(t - tau). */
+   model_initialize, so a step allocates nothing. The sum takes its first GL_HEAD terms from the
+   history and the rest from a few dozen exponential states that advance every sample
+   (gl_tail.h): each weight past GL_HEAD within 1e-16 of the exact one. With fd_input = 1 the
+   derivative takes -z instead of e (no set-point kick): a second ring of the same layout holds
+   -z, and e's ring still serves the disturbance detector's e(t - tau). */
 
 #include <math.h>
 #include <stddef.h>
@@ -19,6 +21,7 @@
 
 #include "model.h"
 #include "gl_sum.h"
+#include "gl_tail.h"
 
 #define N_ORDERS 3
 #define MAX_HISTORY 10000000u /* samples: 3 weight arrays of 80 MB and a history of 160 MB at most */
@@ -32,6 +35,13 @@ typedef struct {
     size_t ring_len; /* error samples kept: enough for the sum and for e(t - tau) */
     size_t n_tau;    /* tau in samples */
 } Plan;
+
+/* What a tail's set-up depends on: the orders, which of them have a tail, and the window. */
+typedef struct {
+    int valid, n_orders, tailed[N_ORDERS];
+    double order[N_ORDERS];
+    size_t n_mem;
+} TailKey;
 
 /* What changes from sample to sample besides the error history. */
 typedef struct {
@@ -57,6 +67,9 @@ struct ModelState {
     double *hist;              /* 2 ring_len values: e(t_n) at slot(n) and slot(n) + ring_len */
     double *hist_fd;           /* the derivative's input: hist itself, or -z(t_n) in the same layout */
     GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
+    GlTail tail;               /* the sum past GL_HEAD by exponentials (gl_tail.h), if tail.n > 0 */
+    TailKey made_for;          /* what `made` was set up for (an initialisation costs ~80 us: a */
+    GlTail made;               /* robust tuning initialises the same candidate for each sea) */
     uint64_t n;                /* samples taken */
     Bookkeeping bk;
 };
@@ -109,10 +122,13 @@ static void remember(double *ring, const ModelState *m, uint64_t n, double value
    the extra products are zeros, which leave every partial sum as it is. For the same reason the
    sum stops at n_live, past which an integer order's weights are all zero (order 1 sums two
    terms, not N). */
-static double gl_derivative(const ModelState *m, int idx) {
+static double gl_derivative(const ModelState *m, int idx, double tail_sum) {
+    const double *x = m->hist_fd + slot(m, m->n);
+    if (m->tail.n > 0 && m->tail.used[idx]) /* the first GL_HEAD terms, and the rest by exponentials */
+        return m->h_pow[idx] * (m->gl_sum(m->weights[idx], x, GL_HEAD) + tail_sum);
     const size_t terms = (m->n < m->n_live[idx] ? (size_t)m->n : m->n_live[idx]) + 1;
     const size_t blocks = (terms + GL_LANES - 1) / GL_LANES * GL_LANES; /* at most n_sum */
-    return m->h_pow[idx] * m->gl_sum(m->weights[idx], m->hist_fd + slot(m, m->n), blocks);
+    return m->h_pow[idx] * m->gl_sum(m->weights[idx], x, blocks);
 }
 
 /* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
@@ -137,6 +153,11 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         b.n_c = n;
     }
     const double e = b.ref_now - v->z;
+    double x_head = 0.0, x_out = 0.0;
+    if (m->tail.n > 0) { /* x_{n-J} and x_{n-N-1}: read before sample n takes x_{n-N-1}'s slot */
+        if (n >= GL_HEAD) x_head = m->hist_fd[slot(m, n - GL_HEAD)];
+        if (n > p->n_mem) x_out = m->hist_fd[slot(m, n - p->n_mem - 1)];
+    }
     remember(m->hist, m, n, e);
     if (m->hist_fd != m->hist) remember(m->hist_fd, m, n, -v->z);
     const double dz = fabs(b.ref_now - b.ref_before);
@@ -174,7 +195,10 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         }
         scale = rc;
     }
-    frac = gl_derivative(m, idx);
+    /* the states advance every sample, whichever order is in force (the untailed ones' c are 0) */
+    GlTail *tl = &m->tail; /* into the spare buffer: taken over on commit, not copied */
+    double tail_sum = tl->n > 0 ? tl->step(tl, tl->s[tl->cur], x_head, x_out, tl->c[idx], tl->s[1 - tl->cur]) : 0.0;
+    frac = gl_derivative(m, idx, tail_sum);
     if (v->k != m->k_seen) {
         m->k_seen = v->k;
         m->k_norm = sqrt(1.0 + v->k * v->k);
@@ -193,6 +217,7 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
     if (commit) {
         m->bk = b;
         m->n = n + 1;
+        m->tail.cur = 1 - m->tail.cur;
     }
 }
 
@@ -240,7 +265,21 @@ static void release_buffers(ModelState *m) {
     if (m->hist_fd != m->hist) m->host.dealloc(m->host.ctx, m->hist_fd);
     m->host.dealloc(m->host.ctx, m->hist);
     m->hist = m->hist_fd = NULL;
+    m->tail.n = 0;
     m->prepared = 0;
+}
+
+/* Whether some order's weights reach past GL_HEAD: the recurrence's w_j is exactly zero from
+   j = alpha + 1 on for an integer order (0, 1, 2), never otherwise. */
+static int order_has_tail(double alpha) {
+    double w = 1.0;
+    for (int j = 1; j <= GL_HEAD; j++) w *= 1.0 - (alpha + 1.0) / (double)j;
+    return w != 0.0;
+}
+
+static int tail_wanted(const ModelVariables *v) {
+    if (v->mode == 1) return order_has_tail(v->alpha_siflc);
+    return order_has_tail(v->alpha1) || order_has_tail(v->alpha2) || order_has_tail(v->alpha3);
 }
 
 /* Allocate the buffers of plan p and fill the weights; on failure m is unchanged. */
@@ -289,6 +328,20 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         m->order[i] = order[i];
     }
     if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
+    TailKey key; /* orders whose weights do not vanish before GL_HEAD; tail_wanted says the same from
+                    the orders alone, for a saved state's check */
+    memset(&key, 0, sizeof key);
+    key.valid = 1, key.n_orders = n_orders, key.n_mem = p->n_mem;
+    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = m->n_live[i] >= GL_HEAD;
+    if (memcmp(&key, &m->made_for, sizeof key) == 0) { /* the same set-up again: the same bits, taken over */
+        m->tail = m->made;
+    } else {
+        gl_tail_setup(&m->tail, order, key.tailed, n_orders, p->n_mem, (const double *const *)w);
+        m->made = m->tail;
+        m->made_for = key;
+    }
+    m->tail.cur = 0;
+    memset(m->tail.s, 0, sizeof m->tail.s);
     m->hist = hist;
     m->hist_fd = hist_fd;
     m->plan = *p;
@@ -373,8 +426,9 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) 
 
 /* Blob share: u64 prepared; if prepared: u64 n_mem, ring_len, n_tau, n; Bookkeeping fields;
    f64 ring[ring_len], e_k at ring[k % ring_len] (the layout of the earlier ring buffer, kept
-   so that a saved state stays readable); with fd_input = 1, then -z's ring in the same layout.
-   The weights are recomputed from the parameters on restore. */
+   so that a saved state stays readable); with fd_input = 1, then -z's ring in the same layout;
+   then u64 the tail's state count and f64 its states (gl_tail.h). The weights and the tail's
+   coefficients are recomputed from the parameters on restore. */
 
 static void put_ring(BlobWriter *w, const double *ring, size_t len) {
     for (size_t i = 0; i < len; i++) blob_put_f64(w, ring[len - 1 - i]); /* slot(k) = L - 1 - k % L */
@@ -414,6 +468,8 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_f64(w, m->bk.rc_lag);
     put_ring(w, m->hist, m->plan.ring_len);
     if (m->hist_fd != m->hist) put_ring(w, m->hist_fd, m->plan.ring_len);
+    blob_put_u64(w, m->tail.n);
+    for (size_t k = 0; k < m->tail.n; k++) blob_put_f64(w, m->tail.s[m->tail.cur][k]);
 }
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r, int apply) {
@@ -449,9 +505,17 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (!hist) BAD("its error history is truncated or holds a non-finite value");
     const unsigned char *hist_fd = v->fd_input == 1 ? take_ring(r, p.ring_len) : hist;
     if (!hist_fd) BAD("its history of -z is truncated or holds a non-finite value");
+    const uint64_t n_tail = blob_get_u64(r);
+    if (r->failed || n_tail != (tail_wanted(v) ? gl_tail_size(p.n_mem) : 0))
+        BAD("its tail state count does not follow from its parameters");
+    const unsigned char *tail = take_ring(r, (size_t)n_tail);
+    if (!tail) BAD("its tail states are truncated or hold a non-finite value");
 #undef BAD
     if (!apply) return MODEL_OK;
     if (allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
+    if (m->tail.n != n_tail) /* only if the exponentials passed their check in one and not the other */
+        MODEL_FAIL(H, "controller state rejected: it sums the tail by exponentials, and this instance does not");
+    memcpy(m->tail.s[m->tail.cur], tail, (size_t)n_tail * sizeof(double));
     restore_ring(m->hist, hist, p.ring_len);
     if (m->hist_fd != m->hist) restore_ring(m->hist_fd, hist_fd, p.ring_len);
     m->t0 = x->start_time;

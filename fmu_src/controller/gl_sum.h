@@ -1,6 +1,7 @@
 /* The Grunwald-Letnikov sum of the controller, sum_{j<n} w[j] e[j] over two contiguous arrays,
-   n a multiple of GL_LANES (the caller pads the weights with zeros): about a thousand
-   multiply-adds a sample, most of the controller's step.
+   n a multiple of GL_LANES (the caller pads the weights with zeros): the first GL_HEAD terms of
+   the sum, the sum over the tail's exponential states (gl_tail.h), or the whole window where
+   the tail is not used.
 
    The order of the additions is the definition, so that every platform gives the same bits:
    16 interleaved partial sums, lane l adding the terms j = l (mod 16) in increasing j, then
@@ -48,6 +49,17 @@ static double gl_sum_c(const double *w, const double *e, size_t n) {
 #if defined(__x86_64__) && defined(__GNUC__)
 #include <immintrin.h>
 
+/* gl_finish in registers: the same additions of the same pairs, in the same order (lanes l and
+   l + 8 are vectors a_i and a_(i+4), and so on), without the round trip through memory that
+   made the 15 dependent additions wait on stores. */
+static double gl_finish_sse2(__m128d a0, __m128d a1, __m128d a2, __m128d a3, __m128d a4, __m128d a5, __m128d a6,
+                             __m128d a7) {
+    a0 = _mm_add_pd(a0, a4), a1 = _mm_add_pd(a1, a5), a2 = _mm_add_pd(a2, a6), a3 = _mm_add_pd(a3, a7);
+    a0 = _mm_add_pd(a0, a2), a1 = _mm_add_pd(a1, a3);
+    a0 = _mm_add_pd(a0, a1);
+    return _mm_cvtsd_f64(_mm_add_sd(a0, _mm_unpackhi_pd(a0, a0)));
+}
+
 #define GL_SSE2_TERM(k) a##k = _mm_add_pd(a##k, _mm_mul_pd(_mm_loadu_pd(w + j + 2 * k), _mm_loadu_pd(e + j + 2 * k)))
 
 static double gl_sum_sse2(const double *w, const double *e, size_t n) {
@@ -56,10 +68,15 @@ static double gl_sum_sse2(const double *w, const double *e, size_t n) {
         GL_SSE2_TERM(0); GL_SSE2_TERM(1); GL_SSE2_TERM(2); GL_SSE2_TERM(3);
         GL_SSE2_TERM(4); GL_SSE2_TERM(5); GL_SSE2_TERM(6); GL_SSE2_TERM(7);
     }
-    double s[GL_LANES];
-    _mm_storeu_pd(s, a0), _mm_storeu_pd(s + 2, a1), _mm_storeu_pd(s + 4, a2), _mm_storeu_pd(s + 6, a3);
-    _mm_storeu_pd(s + 8, a4), _mm_storeu_pd(s + 10, a5), _mm_storeu_pd(s + 12, a6), _mm_storeu_pd(s + 14, a7);
-    return gl_finish(s);
+    return gl_finish_sse2(a0, a1, a2, a3, a4, a5, a6, a7);
+}
+
+__attribute__((target("avx"))) static double gl_finish_avx(__m256d a0, __m256d a1, __m256d a2, __m256d a3) {
+    a0 = _mm256_add_pd(a0, a2), a1 = _mm256_add_pd(a1, a3);
+    a0 = _mm256_add_pd(a0, a1);
+    __m128d x = _mm_add_pd(_mm256_castpd256_pd128(a0), _mm256_extractf128_pd(a0, 1));
+    _mm256_zeroupper(); /* the rest of the FMU is SSE code: leave no upper halves in use */
+    return _mm_cvtsd_f64(_mm_add_sd(x, _mm_unpackhi_pd(x, x)));
 }
 
 #define GL_AVX_TERM(k) \
@@ -70,10 +87,7 @@ __attribute__((target("avx"))) static double gl_sum_avx(const double *w, const d
     for (size_t j = 0; j < n; j += GL_LANES) {
         GL_AVX_TERM(0); GL_AVX_TERM(1); GL_AVX_TERM(2); GL_AVX_TERM(3);
     }
-    double s[GL_LANES];
-    _mm256_storeu_pd(s, a0), _mm256_storeu_pd(s + 4, a1), _mm256_storeu_pd(s + 8, a2), _mm256_storeu_pd(s + 12, a3);
-    _mm256_zeroupper(); /* the rest of the FMU is SSE code: leave no upper halves in use (GCC adds none here) */
-    return gl_finish(s);
+    return gl_finish_avx(a0, a1, a2, a3);
 }
 
 /* AVX where the CPU (and the OS, which must save its registers: GCC's check includes that)

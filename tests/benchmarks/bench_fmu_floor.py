@@ -7,9 +7,10 @@ the binaries of one run are timed in turn, round after round, and the medians co
   - now:    the shipped binaries of the working tree (vdsiflc build);
   - before: the same FMUs with the model sources of REV (default: the last commit before the
             controller's speed work), compiled with today's wrapper and flags;
-  - floor:  the controller's Grunwald-Letnikov sum of the same length (1001 terms at the
-            defaults) alone, as the FMU computes it (gl_sum.h), and as a plain C dot product
-            with one accumulator (what the same flags make of the naive loop).
+  - floor:  the controller's Grunwald-Letnikov sum alone at the defaults (1001 terms), as the FMU
+            computes it now (gl_tail.h: 32 terms directly and the rest by 48 exponential states,
+            for alpha3 of solution 1), as the direct 16-lane sum it replaces (gl_sum.h), and as a
+            plain C dot product with one accumulator (what the same flags make of the naive loop).
 Usage: python tests/benchmarks/bench_fmu_floor.py [--rev REV] [--rounds N]"""
 
 from __future__ import annotations
@@ -38,6 +39,8 @@ FLOOR_C = r"""
 #include <stdlib.h>
 #include <time.h>
 #include "gl_sum.h"
+#include "gl_tail.h"
+static GlTail tail;
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
 static double plain(const double *w, const double *e, size_t n) {
     double s = 0; for (size_t j = 0; j < n; j++) s += w[j] * e[j]; return s;
@@ -49,11 +52,23 @@ int main(int argc, char **argv) {
     for (size_t j = 0; j < 2 * padded; j++) e[j] = (double)(j % 97) / 97.0;
     GlSum sum = gl_sum_choose();
     volatile double sink = 0; const int R = 200000;
-    (void)argc;
+    double alpha = 1.0973, *gl = calloc(n, sizeof(double));
+    gl[0] = 1.0;
+    for (size_t j = 1; j < n; j++) gl[j] = gl[j - 1] * (1.0 - (alpha + 1.0) / (double)j);
+    const double *ws[1] = { gl };
+    int tailed[1] = { 1 };
+    gl_tail_setup(&tail, &alpha, tailed, 1, n - 1, ws);
+    if (tail.n == 0) return 1;
+    (void)argc, (void)gl_tail_size;
     for (int round = 0; round < atoi(argv[2]); round++) {
         double a = now(); for (int r = 0; r < R; r++) sink += sum(w, e + (r % 1000), padded);
         double b = now(); for (int r = 0; r < R; r++) sink += plain(w, e + (r % 1000), n);
-        double c = now(); printf("%.1f %.1f\n", (b - a) / R, (c - b) / R);
+        double c = now();
+        for (int r = 0; r < R; r++) {
+            sink += sum(gl, e + (r % 1000), GL_HEAD) + tail.step(&tail, tail.s[r & 1], e[r % 1000], e[r % 997],
+                                                                 tail.c[0], tail.s[1 - (r & 1)]);
+        }
+        double d = now(); printf("%.1f %.1f %.1f\n", (b - a) / R, (c - b) / R, (d - c) / R);
     }
     return 0;
 }
@@ -108,7 +123,8 @@ def main() -> int:
         floor = tmp / "floor"
         (tmp / "floor.c").write_text(FLOOR_C)
         subprocess.run(["cc", *[f for f in CFLAGS if f not in ("-shared", "-fPIC", "-fvisibility=hidden")],
-                        f"-I{ROOT / 'fmu_src' / 'controller'}", str(tmp / "floor.c"), "-o", str(floor)], check=True)
+                        f"-I{ROOT / 'fmu_src' / 'controller'}", str(tmp / "floor.c"), "-o", str(floor), "-lm"],
+                       check=True)
         sums = [line.split() for line in subprocess.run([str(floor), "1001", str(args.rounds)], check=True,
                                                          capture_output=True, text=True).stdout.splitlines()]
     median = {k: statistics.median(v) for k, v in times.items()}
@@ -116,10 +132,12 @@ def main() -> int:
     for ident in MODEL_SOURCES:
         b, n = median[(ident, "before")], median[(ident, "now")]
         print(f"  {ident:20s} before {b:7.1f}   now {n:7.1f}   before/now {b / n:5.2f}x")
-    gl, plain = statistics.median(float(s[0]) for s in sums), statistics.median(float(s[1]) for s in sums)
+    gl, plain, tail = (statistics.median(float(s[i]) for s in sums) for i in range(3))
     step = median[("vdsiflc_controller", "now")]
-    print(f"floor: the 1001-term GL sum alone {gl:.1f} ns as the FMU computes it (gl_sum.h, 16 lanes), "
-          f"{plain:.1f} ns as a plain one-accumulator loop; the controller's step is {step / gl:.2f}x its sum")
+    print(f"floor: the 1001-term GL sum alone {tail:.1f} ns as the FMU computes it now (32 terms and 48 "
+          f"exponential states, gl_tail.h), {gl:.1f} ns as the direct 16-lane sum it replaces (gl_sum.h), "
+          f"{plain:.1f} ns as a plain one-accumulator loop; the controller's step is {step:.1f} ns, "
+          f"{step - tail:.1f} ns besides its sum")
     return 0
 
 

@@ -120,7 +120,7 @@ def main() -> None:
           f"{pool_rate / python_pool_rate:6.2f}")
     print(f"  native: {1000 / serial_rate:.1f} ms per evaluation; ratio pool / serial {pool_rate / serial_rate:.2f}")
     print(f"  a 10,000-evaluation run would take about {10000 / pool_rate / 60:.1f} min on the pool")
-    backend_rates(args.n)
+    backend_rates(4 * args.n)  # about 3 s a measurement: a map of 200 is too short for Dask's fixed cost per map
     if args.full:
         out = tempfile.mkdtemp(prefix="vdsiflc-full-tune-")
         start = time.perf_counter()

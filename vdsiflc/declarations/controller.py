@@ -123,7 +123,7 @@ CONTROLLER = ModelDeclaration(
     version="0.1.0",
     variables=VARIABLES,
     sources=("controller/controller.c",),
-    headers=("controller/gl_sum.h",),
+    headers=("controller/gl_sum.h", "controller/gl_tail.h"),
     log_categories=log_categories("reference changes and detected large disturbances (new t_c)"),
     can_handle_variable_step=True,
     default_step=0.01,
@@ -146,7 +146,9 @@ CONTROLLER = ModelDeclaration(
         "and z_initial. Every value inside a declared [min, max] is accepted.",
         "Memory: the Grunwald-Letnikov sum runs over the last memory / h samples (0: every sample up to "
         "the stop time, which then must be set in fmi2SetupExperiment). Its truncation error is at most "
-        "M L^-alpha / |Gamma(1 - alpha)| for |e| <= M and a window of L seconds.",
+        "M L^-alpha / |Gamma(1 - alpha)| for |e| <= M and a window of L seconds. For a window of 256 samples or "
+        "more and a non-integer order, the terms past the 32nd come from a sum of exponentials whose weights "
+        "are each within 1e-16 of the exact ones (checked at initialisation), a few dozen states a sample.",
         "Defaults: Pareto solution 1 of Zhu et al. (2022), Table 5, with the fixed parameters of its "
         "section 3.1.1; mode = 1 turns the order and scale-factor selectors off (SIFLC, gain K_s).",
     ),

@@ -141,8 +141,10 @@ def _running(doc: Document, scenario: Scenario) -> None:
                       "0 and the plant's a command of 0. "
                       + ("On the paper mission (reference 20 m and command 4.58 rad at the start) its results then "
                          "differ from the Jacobi masters' from the first step until the first block's end (the last "
-                         "difference within 0.1 s of 300 s, where the order of rounding decides), by up to 6.1 rad in "
-                         "u and 0.04 m in z, and are theirs bit for bit after (measured with fmpy 0.3.32)."
+                         "difference above 1e-9 of a variable's range before 300 s), by up to 6.1 rad in u and 0.04 m "
+                         "in z. After it z is theirs bit for bit and u and q differ by at most a few units in the last "
+                         "place (under 1e-15 of their range: the rounding of the start-up that the controller's "
+                         "exponential memory states keep, docs/performance.md; measured with fmpy 0.3.32)."
                          if scenario.name == "paper_mission" else
                          "Its results then differ from the Jacobi masters' in a start-up transient.")),
             Code(f"python {FMPY_SCRIPT} {SSP_NAME} --output results_fmpy.csv"),

@@ -20,6 +20,7 @@ import json
 import math
 import os
 import time
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,11 @@ def library_versions() -> dict[str, str]:
 def _plain(value):
     """JSON for value: numpy arrays and scalars as lists and numbers, a non-finite float as
     {"float": "inf"} (JSON has none), sets as sorted lists."""
+    kind = type(value)  # the common cases first: a run's evaluations are 10,000 dicts of floats
+    if kind is float:
+        return value if math.isfinite(value) else {"float": repr(value)}
+    if kind is int or kind is str:
+        return value
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -163,11 +169,36 @@ def _count(value, where: str) -> int:
 _CONTENT = '"content": '  # the last key of the file: the content's text follows it to the final brace
 
 
-def save(content: dict, folder: Path) -> Path:
+class RowsText:
+    """The JSON text of an append-only list of rows, each row's made once: a run's checkpoint
+    holds every evaluation (10,000 at the paper's size), and writing them all again after every
+    generation took 0.1-0.4 s of a robust run's 3 s generations while the workers waited. The
+    text is exactly json.dumps(rows) with the checkpoint's separators."""
+
+    def __init__(self) -> None:
+        self.parts: list[str] = []
+
+    def text(self, rows: list) -> str:
+        if len(rows) < len(self.parts):  # not the list it was made from: start again
+            self.parts = []
+        self.parts += [json.dumps(_plain(r), separators=SEPARATORS, allow_nan=False) for r in rows[len(self.parts):]]
+        return "[" + ",".join(self.parts) + "]"
+
+
+SEPARATORS = (",", ":")  # compact: an indented text of 10,000 evaluations took twice as long to write
+
+
+def save(content: dict, folder: Path, texts: dict[str, str] | None = None) -> Path:
     """content (plain data, see _plain) and the SHA-256 of its text exactly as written, in one
     JSON object whose last member is the content; written whole (a kill leaves the old
-    checkpoint or the new one) and synced to disk."""
-    body = json.dumps(_plain({"libraries": library_versions(), **content}), indent=1, allow_nan=False)
+    checkpoint or the new one) and synced to disk. `texts`: members of content given as their
+    JSON text already (RowsText), set in place in the text."""
+    token = uuid.uuid4().hex  # a placeholder no content holds
+    texts = texts or {}
+    plain = _plain({"libraries": library_versions(), **content, **{k: token + k for k in texts}})
+    body = json.dumps(plain, separators=SEPARATORS, allow_nan=False)
+    for key, text in texts.items():
+        body = body.replace(json.dumps(token + key), text, 1)
     head = json.dumps({"format": FORMAT, "format_version": FORMAT_VERSION,
                        "sha256": hashlib.sha256(body.encode()).hexdigest()})
     path = folder / FILE

@@ -50,6 +50,7 @@ class RunState:
     history: list[dict] = field(default_factory=list)   # one row per finished generation
     failures: list[dict] = field(default_factory=list)  # penalised candidates and why
     evaluated: list[dict] = field(default_factory=list)  # every candidate: values and metrics
+    evaluated_text: checkpoint.RowsText = field(default_factory=checkpoint.RowsText, repr=False, compare=False)
     elapsed: float = 0.0
 
 
@@ -63,8 +64,8 @@ def save_checkpoint(state: RunState, out: Path) -> None:
     """The run's state as data (vdsiflc.tuning.checkpoint), after a whole generation."""
     checkpoint.save({"config": state.config.to_data(), "pop_size": state.pop_size, "generations": state.generations,
                      "seed": state.seed, "history": state.history, "failures": state.failures,
-                     "evaluated": state.evaluated, "elapsed": state.elapsed,
-                     "algorithm": checkpoint.algorithm_data(state.algorithm)}, out)
+                     "elapsed": state.elapsed, "algorithm": checkpoint.algorithm_data(state.algorithm)}, out,
+                    texts={"evaluated": state.evaluated_text.text(state.evaluated)})
 
 
 def load_checkpoint(out: Path) -> RunState:
