@@ -127,8 +127,7 @@ static double gl_derivative(const ModelState *m, int idx, double tail_sum) {
     if (m->tail.n > 0 && m->tail.used[idx]) /* the first GL_HEAD terms, and the rest by exponentials */
         return m->h_pow[idx] * (m->gl_sum(m->weights[idx], x, GL_HEAD) + tail_sum);
     const size_t terms = (m->n < m->n_live[idx] ? (size_t)m->n : m->n_live[idx]) + 1;
-    const size_t blocks = (terms + GL_LANES - 1) / GL_LANES * GL_LANES; /* at most n_sum */
-    return m->h_pow[idx] * m->gl_sum(m->weights[idx], x, blocks);
+    return m->h_pow[idx] * m->gl_sum(m->weights[idx], x, gl_blocks(terms)); /* at most n_sum */
 }
 
 /* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
@@ -253,7 +252,7 @@ static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const 
                "shorten memory or tau, or enlarge h", fmax(n_mem, (double)p->n_tau), MAX_HISTORY);
     p->n_mem = (size_t)n_mem;
     p->ring_len = (p->n_mem > p->n_tau ? p->n_mem : p->n_tau) + 1;
-    p->n_sum = (p->n_mem + GL_LANES) / GL_LANES * GL_LANES;
+    p->n_sum = gl_blocks(p->n_mem + 1);
     return MODEL_OK;
 }
 
@@ -269,8 +268,8 @@ static void release_buffers(ModelState *m) {
     m->prepared = 0;
 }
 
-/* Whether some order's weights reach past GL_HEAD: the recurrence's w_j is exactly zero from
-   j = alpha + 1 on for an integer order (0, 1, 2), never otherwise. */
+/* Whether an order's weights reach past GL_HEAD: the recurrence's w_j (the weights' own, the same
+   operations) is exactly zero from j = alpha + 1 on for an integer order (0, 1, 2), never otherwise. */
 static int order_has_tail(double alpha) {
     double w = 1.0;
     for (int j = 1; j <= GL_HEAD; j++) w *= 1.0 - (alpha + 1.0) / (double)j;
@@ -328,20 +327,17 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         m->order[i] = order[i];
     }
     if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
-    TailKey key; /* orders whose weights do not vanish before GL_HEAD; tail_wanted says the same from
-                    the orders alone, for a saved state's check */
+    TailKey key; /* the orders, and which of them have a tail (order_has_tail, as a saved state's check) */
     memset(&key, 0, sizeof key);
     key.valid = 1, key.n_orders = n_orders, key.n_mem = p->n_mem;
-    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = m->n_live[i] >= GL_HEAD;
+    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = order_has_tail(order[i]);
     if (memcmp(&key, &m->made_for, sizeof key) == 0) { /* the same set-up again: the same bits, taken over */
-        m->tail = m->made;
+        m->tail = m->made; /* copied as set up: its states are still 0 */
     } else {
         gl_tail_setup(&m->tail, order, key.tailed, n_orders, p->n_mem, (const double *const *)w);
         m->made = m->tail;
         m->made_for = key;
     }
-    m->tail.cur = 0;
-    memset(m->tail.s, 0, sizeof m->tail.s);
     m->hist = hist;
     m->hist_fd = hist_fd;
     m->plan = *p;

@@ -23,6 +23,9 @@
 
 typedef double (*GlSum)(const double *w, const double *e, size_t n);
 
+/* n rounded up to whole blocks of GL_LANES: what every sum here runs over. */
+static inline size_t gl_blocks(size_t n) { return (n + GL_LANES - 1) / GL_LANES * GL_LANES; }
+
 /* The pairwise reduction of the lanes: shared. */
 static double gl_finish(double s[GL_LANES]) {
     for (size_t width = GL_LANES / 2; width > 0; width /= 2)

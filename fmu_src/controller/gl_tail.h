@@ -16,8 +16,9 @@
    any weight by more than the tolerance (they do not, for any order in [0, 2] and any window:
    the check is the guarantee) the instance keeps the direct sum for every order.
 
-   Every platform gives the same bits: the states advance in plain C, element by element, and
-   the sum over them is gl_sum's order. Included by controller.c only: everything here is
+   Every platform gives the same bits: the states advance element by element (plain C, or SSE2
+   or AVX vectors, which do the same operations lane by lane), and the sum over them is gl_sum's
+   order. Included by controller.c only: everything here is
    static. */
 #ifndef GL_TAIL_H
 #define GL_TAIL_H
@@ -222,7 +223,7 @@ static size_t gl_tail_size(size_t n_mem) {
     double u[GL_TAIL_MAX];
     size_t n_states;
     gl_tail_nodes(n_mem, u, &n_states);
-    return (n_states + GL_LANES - 1) / GL_LANES * GL_LANES;
+    return gl_blocks(n_states);
 }
 
 /* The nodes and the coefficients of the orders marked `tailed` (w[i]: order i's exact weights,
@@ -249,7 +250,7 @@ static void gl_tail_setup(GlTail *t, const double *orders, const int *tailed, in
         }
         t->used[i] = 1;
     }
-    t->n = (n_states + GL_LANES - 1) / GL_LANES * GL_LANES;
+    t->n = gl_blocks(n_states);
     t->step = gl_tail_step_choose();
 }
 

@@ -186,9 +186,9 @@ class PlantFMU:
 
     def start(self, values: dict, t0: float) -> None:
         self.fmu.reset()
+        set_value = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}
         for name, value in values.items():
             var = self.vars[name]
-            set_value = {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean}
             set_value[var.type]([var.valueReference], [value])
         self.fmu.setupExperiment(startTime=t0)
 
