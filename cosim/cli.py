@@ -12,17 +12,20 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
 from cosim.algorithm import GAUSS_SEIDEL, JACOBI
 from cosim.errors import CosimError
 from cosim.simulation import Simulation, step_count
 from cosim.numbers import format_number, option_number
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory
-from cosim.results import csv_size, load_csv, save_csv
+from cosim.output_file import OutputFile, inputs_of
+from cosim.results import csv_size, load_csv, save_csv, written_as_results
 from cosim.signals import Timeline
+from cosim.scratch import temporary_root
+from cosim.streams import finish, guarded, say
 from cosim.ssp import read_system
-from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text
+from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text, with_article
 
 
 def _version() -> str:
@@ -83,8 +86,8 @@ def typed_value(system: System, key: str, text: str, option: str = "--start"):
         raise UsageError(f"{option} {key}={text}: {comp} has no variable {var!r}")
     variable, _ = found
     if variable.causality not in ("parameter", "input"):
-        raise UsageError(f"{option} {key}={text}: {key} is {'an' if variable.causality[0] in 'aeiou' else 'a'} "
-                         f"{variable.causality}, which takes no start value (parameters and inputs do)")
+        raise UsageError(f"{option} {key}={text}: {key} is {with_article(variable.causality)}, "
+                         f"which takes no start value (parameters and inputs do)")
     try:
         return value_from_text(kind(variable), variable.min, variable.max, text, f"{option} {key}")
     except SystemDescriptionError as exc:
@@ -163,9 +166,10 @@ def run(args: argparse.Namespace) -> Path:
         n_steps = step_count(start, stop, step)
     except ValueError as exc:
         raise UsageError(f"{options}: {exc}") from None
+    output = result_file(args, system)
+    out = output.check()  # before anything else: a refused file is named first
     start_values = _start_values(system, args.start)
     inputs = _inputs(system, args.input_file)
-    out = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
     with Simulation(system, step, method=args.method, record=args.record or None) as sim:
         try:
             require_memory(sim.memory_needed(n_steps), f"a run of {n_steps} steps")
@@ -177,7 +181,19 @@ def run(args: argparse.Namespace) -> Path:
         except ResourceError as exc:
             raise UsageError(f"{options}: {exc}: use a larger --step, a shorter run or fewer --record "
                              "variables") from None
-    return save_csv(result, out)  # a complete file or none
+    with output.write() as tmp:  # a complete file or none, never over one that is not ours
+        save_csv(result, tmp)
+    return Path(output.path)
+
+
+def result_file(args: argparse.Namespace, system: System) -> OutputFile:
+    """--output-file (default <stem>_out.csv here) under the file rule: never the system file, the
+    input file or an FMU of the run, never a file that is not a result CSV (cosim.output_file)."""
+    path = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
+    option = "--output-file" if args.output_file else "the result file (--output-file's default)"
+    fmus = [] if getattr(system, "resources", None) is not None else [c.fmu for c in system.components.values()]
+    return OutputFile(path, option, "a result CSV", written_as_results, inputs_of([args.file, args.input_file, *fmus]),
+                      "cosim")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -207,17 +223,19 @@ def main(argv: list[str] | None = None) -> int:
         from cosim.verify.cli import main as verify_main
 
         return verify_main(argv[1:])
-    args = parser().parse_args(argv)
-    show_messages(("cosim",), "cosim")
-    try:
-        with terminate_as_interrupt():
-            out = run(args)
-    except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError, RuntimeError) as exc:
-        print(f"cosim: {error_text(exc)}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt as exc:
-        sig = interrupt_signal(exc)
-        print(f"cosim: interrupted ({sig.name}); no result written", file=sys.stderr)
-        return 128 + sig
-    print(out)
+    with guarded():
+        args = parser().parse_args(argv)
+        show_messages(("cosim",), "cosim")
+        out = None
+        try:
+            with terminate_as_interrupt(), temporary_root("cosim"):
+                out = run(args)
+            print(out)
+            finish()
+        except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError, RuntimeError) as exc:
+            say(f"cosim: {error_text(exc)}")
+            return 2
+        except KeyboardInterrupt as exc:
+            say(f"cosim: {interrupt_text(exc)}; " + (f"the result {out} is complete" if out else "no result written"))
+            return 128 + interrupt_signal(exc)
     return 0

@@ -14,31 +14,22 @@ import contextlib
 import json
 import os
 import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 
 from cosim.archives import confined
-
-MARKER = ".written-by.json"
+from cosim.scratch import MARKER, partial_file, release, remove_folder, sweep, temporary_folder
 
 
 class FolderRefused(ValueError):
     """A folder that the program must not write into or replace; the message says why."""
 
 
-@contextlib.contextmanager
 def replaced(path: str | Path):
-    """Yield a temporary path beside `path` (same suffix, so writers that go by it still do);
-    when the body succeeds it replaces `path` in one rename, when it fails it is removed. A
-    reader never sees a half-written file under the final name."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".partial" + path.suffix)
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    """A temporary path beside `path` (same suffix, so writers that go by it still do); when the
+    body succeeds it replaces `path` in one rename, when it fails it is removed. A reader never
+    sees a half-written file under the final name (cosim.scratch.partial_file)."""
+    return partial_file(path)
 
 
 # ------------------------------------------------------------------ result folders
@@ -172,11 +163,17 @@ def written_whole(folder: str | Path, writer: str, option: str = "--out"):
     body succeeds, the stage gets its marker and takes folder's place in two renames; a previous
     result of writer there is then removed (only its files). When the body fails or is
     interrupted, the stage is removed and folder is as it was. A folder that is not empty and
-    not a previous result of writer alone is refused before the body runs."""
+    not a previous result of writer alone is refused before the body runs. The stages and
+    set-aside results that killed runs left beside folder are swept first (cosim.scratch): a
+    result set aside for a swap that never finished goes back into its place."""
     folder = Path(folder).resolve()  # a link to a folder: the folder it leads to
+    if folder.parent.is_dir():
+        sweep(folder.parent, (f".{folder.name}.partial-", f".{folder.name}.old-"),
+              restore=lambda stale: stale.name.startswith(f".{folder.name}.old-") and _restore(stale, folder))
     check_replaceable(folder, writer, option)
     made = _made_parents(folder)
-    stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.partial-", dir=folder.parent))
+    # the permissions mkdir would give (mkdtemp's are 0700): a handoff is read by others
+    stage = temporary_folder(f".{folder.name}.partial-", folder.parent, writer, mode=0o777)
     done = False
     try:
         yield stage
@@ -184,11 +181,30 @@ def written_whole(folder: str | Path, writer: str, option: str = "--out"):
         _put_in_place(stage, folder, writer, option)
         done = True
     finally:
-        shutil.rmtree(stage, ignore_errors=True)  # ours (made above); gone already on success
         if not done:
+            shutil.rmtree(stage, ignore_errors=True)  # ours (made above)
             for parent in made:
                 with contextlib.suppress(OSError):
                     parent.rmdir()
+        release(stage)
+
+
+def _restore(aside: Path, folder: Path) -> bool:
+    """A set-aside earlier result (aside/run) whose swap a killed run did not finish: back into
+    its place if that is empty, else removed (only its files). False: aside holds no such one."""
+    previous, by = aside / "run", (_marker(aside) or {}).get("written_by")
+    if not previous.is_dir() or by is None:
+        return False
+    try:
+        whole = check_replaceable(previous, by)
+    except FolderRefused:
+        return True  # something else is in it: left as it is
+    if whole and not folder.exists() and not folder.is_symlink():
+        os.rename(previous, folder)
+    elif whole:
+        remove_written(previous, by)
+    remove_folder(aside)
+    return True
 
 
 def _put_in_place(stage: Path, folder: Path, writer: str, option: str) -> None:
@@ -198,16 +214,16 @@ def _put_in_place(stage: Path, folder: Path, writer: str, option: str) -> None:
             folder.rmdir()
         os.rename(stage, folder)
         return
-    aside = Path(tempfile.mkdtemp(prefix=f".{folder.name}.old-", dir=folder.parent))
+    aside = temporary_folder(f".{folder.name}.old-", folder.parent, writer)
     os.rename(folder, aside / "run")
     try:
         os.rename(stage, folder)
     except BaseException:
         os.rename(aside / "run", folder)
-        aside.rmdir()
+        remove_folder(aside)
         raise
     remove_written(aside / "run", writer, option)
-    aside.rmdir()
+    remove_folder(aside)
 
 
 # ------------------------------------------------------------------ zip archives

@@ -10,15 +10,15 @@ finish. Jobs go out in a few chunks per worker: that balances the load and bound
 what a dying worker loses, which is submitted again (at most MAX_RESUBMISSIONS times). Workers
 keep what they build between chunks (their FMU instances) in the task's own module.
 
-Pool workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent stops them at
-once) and keep their temporary folders under `tmp_root`, which the caller removes however the
-workers end. Dask workers that share no file system with this machine get the files from the
-client, scattered once and kept per worker by content hash.
+Pool workers (cosim.pool) ignore SIGINT (Ctrl-C reaches the whole process group; the parent
+stops them at once), end with their parent however it ends, and keep their temporary folders
+under `tmp_root`, which the caller removes however the workers end. Dask workers that share no
+file system with this machine get the files from the client, scattered once (again when a dying
+worker took the last copy) and kept per worker by content hash.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
 import hashlib
 import logging
@@ -26,37 +26,18 @@ import os
 import signal
 import tempfile
 from collections.abc import Callable
+from concurrent.futures import CancelledError
 from pathlib import Path
 
+from cosim.pool import MAX_RESUBMISSIONS, PoolRunner, chunks, cores
+
 log = logging.getLogger("cosim.parallel")
-MAX_RESUBMISSIONS = 3
 Task = Callable[[str, list], list]
 Done = Callable[[list], None] | None
 
 
-def cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
-
-
-def chunks(items: list, n: int) -> list[tuple[int, list]]:
-    """items in at most n runs of consecutive ones: [(index of the first, run)]."""
-    size = max(1, -(-len(items) // n))
-    return [(i, items[i:i + size]) for i in range(0, len(items), size)]
-
-
 def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _start_worker(tmp_root: str | None) -> None:
-    """A pool worker: SIGINT ignored, temporary folders under tmp_root."""
-    _ignore_sigint()
-    if tmp_root:
-        tempfile.tempdir = tmp_root
 
 
 class SerialRunner:
@@ -81,55 +62,6 @@ class SerialRunner:
 
     def terminate(self) -> None:
         pass
-
-
-class PoolRunner:
-    """A local process pool of `workers` processes."""
-
-    def __init__(self, folder: Path, workers: int | None = None, tmp_root: str | None = None):
-        self.folder, self.tmp_root = str(folder), tmp_root
-        self.workers = workers or cores()
-        self.pool = self._new_pool()
-
-    def _new_pool(self) -> cf.ProcessPoolExecutor:
-        return cf.ProcessPoolExecutor(max_workers=self.workers, initializer=_start_worker, initargs=(self.tmp_root,))
-
-    def map(self, task: Task, items: list, done: Done = None) -> list:
-        results: dict[int, list] = {}
-        pending = dict(chunks(list(items), 4 * self.workers))
-        for attempt in range(MAX_RESUBMISSIONS + 1):
-            futures = {self.pool.submit(task, self.folder, chunk): start for start, chunk in pending.items()}
-            broken = False
-            for future in cf.as_completed(futures):
-                start = futures[future]
-                try:
-                    results[start] = future.result()
-                    del pending[start]
-                    if done:
-                        done(results[start])
-                except cf.process.BrokenProcessPool:
-                    broken = True
-            if not pending:
-                break
-            if broken:
-                log.warning("a worker process died; resubmitting %d jobs (attempt %d)",
-                            sum(len(c) for c in pending.values()), attempt + 1)
-                self.pool.shutdown(wait=False, cancel_futures=True)
-                self.pool = self._new_pool()
-        else:
-            raise RuntimeError(f"worker processes kept dying: {sum(len(c) for c in pending.values())} jobs could not "
-                               f"be run after {MAX_RESUBMISSIONS} resubmissions")
-        return [r for start in sorted(results) for r in results[start]]
-
-    def close(self) -> None:
-        self.pool.shutdown(wait=True, cancel_futures=True)
-
-    def terminate(self) -> None:
-        """Kill the worker processes now (an interrupt): ProcessPoolExecutor has no public call
-        for it before Python 3.14, so its process table is read."""
-        for process in list(getattr(self.pool, "_processes", {}).values()):
-            process.kill()
-        self.pool.shutdown(wait=False, cancel_futures=True)
 
 
 def files_digest(files: dict[str, bytes]) -> str:
@@ -188,23 +120,35 @@ class DaskRunner:
         self.workers = max(1, len(info))
         # a LocalCluster's worker processes, for terminate() to stop at once
         self._local_pids = [w["pid"] for w in info.values() if "pid" in w] if self.cluster is not None else []
-        data = {name: (Path(folder) / name).read_bytes() for name in files}
-        self.digest = files_digest(data)
-        self.files = self.client.scatter(data, broadcast=True)
+        self._data = {name: (Path(folder) / name).read_bytes() for name in files}
+        self.digest = files_digest(self._data)
+        self.files = self.client.scatter(self._data, broadcast=True)
 
     def map(self, task: Task, items: list, done: Done = None) -> list:
         from distributed import as_completed
 
-        # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
-        futures = [self.client.submit(_on_dask_worker, task, self.files, self.digest, self.tmp_root, chunk,
-                                      retries=MAX_RESUBMISSIONS, pure=False)
-                   for _, chunk in chunks(list(items), 4 * self.workers)]
-        if done is None:
-            return [r for batch in self.client.gather(futures) for r in batch]
-        results = {}
-        for future in as_completed(futures):
-            results[futures.index(future)] = future.result()
-            done(results[futures.index(future)])
+        jobs = dict(enumerate(chunk for _, chunk in chunks(list(items), 4 * self.workers)))
+        results: dict[int, list] = {}
+        for attempt in range(MAX_RESUBMISSIONS + 1):
+            # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
+            futures = {self.client.submit(_on_dask_worker, task, self.files, self.digest, self.tmp_root, chunk,
+                                          retries=MAX_RESUBMISSIONS, pure=False): i
+                       for i, chunk in jobs.items() if i not in results}
+            try:
+                for future in as_completed(futures):
+                    results[futures[future]] = future.result()
+                    if done:
+                        done(results[futures[future]])
+                break
+            except CancelledError as exc:
+                # the scheduler's memory manager keeps a scattered file on one worker only, in
+                # the end: a worker that dies may take the run's files with it. Scatter again.
+                if "lost dependencies" not in str(exc) or attempt == MAX_RESUBMISSIONS:
+                    raise
+                self.client.cancel(list(futures))
+                log.warning("a Dask worker died with the run's files; sending them again and resubmitting %d jobs "
+                            "(attempt %d)", sum(len(jobs[i]) for i in jobs if i not in results), attempt + 1)
+                self.files = self.client.scatter(self._data, broadcast=True)
         return [r for i in sorted(results) for r in results[i]]
 
     def close(self) -> None:

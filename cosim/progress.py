@@ -12,9 +12,12 @@ from __future__ import annotations
 import sys
 import time
 
+from cosim.streams import check_open
+
 QUIET = 3.0  # s: a run expected to end sooner is not reported while it runs
 EVERY = 10.0  # s between progress lines when stderr is not a terminal
 SETTLE = 0.5  # s of running before the first estimate is trusted
+CHECK = 0.5  # s between looks at whether stdout and stderr are still read (cosim.streams)
 
 
 def duration_text(seconds: float) -> str:
@@ -34,7 +37,8 @@ class Progress:
         self.quiet, self.every = quiet, every
         self.t0 = time.perf_counter()
         self.announced = False
-        self.last = self.t0
+        self.last = self.checked = self.t0
+        check_open()  # a pipe cut before the run starts ends it before it starts
         self._print(f"{label} ...", end="" if self.tty else "\n")
 
     def _print(self, text: str, end: str = "\n") -> None:
@@ -42,6 +46,9 @@ class Progress:
 
     def __call__(self, fraction: float) -> None:
         now = time.perf_counter()
+        if now - self.checked >= CHECK:
+            self.checked = now
+            check_open()  # a cut output pipe ends the run now, not at the next line it prints
         elapsed = now - self.t0
         if not 0 < fraction < 1 or elapsed < SETTLE:
             return

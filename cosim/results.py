@@ -12,6 +12,7 @@ import numpy as np
 from fmpy.util import read_csv, write_csv
 
 from cosim.files import replaced
+from cosim.output_file import head
 
 
 CHUNK_ROWS = 65_536  # rows formatted at a time: the text of a long run is never held whole
@@ -59,6 +60,25 @@ def save_csv(result: np.ndarray, path: str | Path) -> Path:
         else:
             write_csv(str(tmp), result)
     return path
+
+
+def written_as_results(path: str | Path) -> bool:
+    """Whether path reads as a result CSV of save_csv's (or fmpy's write_csv's) form: a header of
+    quoted names, "time" first, then rows of as many numbers: the file rule's test before
+    `cosim --output-file` replaces a file (cosim.output_file)."""
+    lines = head(Path(path), 1 << 16).split(b"\n")
+    names = lines[0].split(b",")
+    if names[0] != b'"time"' or not all(len(n) > 2 and n.startswith(b'"') and n.endswith(b'"') for n in names):
+        return False
+    for row in lines[1:-1][:3]:  # whole lines only: the last one read may be cut
+        fields = row.split(b",")
+        try:
+            [float(f) for f in fields]
+        except ValueError:
+            return False
+        if len(fields) != len(names):
+            return False
+    return True
 
 
 def load_csv(path: str | Path) -> np.ndarray:

@@ -31,6 +31,7 @@ Port = tuple[str, str]  # (component name, variable name)
 
 # FMI 3.0 names its types by width; cosim speaks of the kinds both versions share.
 _KINDS = {"Real": "Real", "Float64": "Real", "Integer": "Integer", "Int32": "Integer", "Boolean": "Boolean"}
+INT32 = (-2**31, 2**31 - 1)
 _ELEMENT = re.compile(r"^(.+)\[([0-9]+(?:,[0-9]+)*)\]$")
 
 
@@ -50,8 +51,9 @@ def checked_value(type_kind: str, lo, hi, value, where: str, shown: str | None =
     Real a finite number; each inside its declared range. `shown`: the value as the user gave
     it (the text of an option), for the message; default its repr."""
     def refuse(why: str):
-        raise SystemDescriptionError([f"{where} = {repr(value) if shown is None else shown}: {why}"],
-                                     "a start value cannot be used")
+        text = repr(value) if shown is None else shown
+        text = text if len(text) <= 60 else f"{text[:40]}... ({len(text)} characters)"
+        raise SystemDescriptionError([f"{where} = {text}: {why}"], "a start value cannot be used")
 
     if type_kind == "Boolean":
         if isinstance(value, bool):
@@ -60,13 +62,18 @@ def checked_value(type_kind: str, lo, hi, value, where: str, shown: str | None =
             return bool(value)
         refuse("a Boolean is true or false (or 1 or 0)")
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        refuse(f"a{'n' if type_kind == 'Integer' else ''} {type_kind} is a number")
+        refuse(f"{with_article(type_kind)} is a number")
     if type_kind == "Integer":
         if isinstance(value, float) and not value.is_integer():
             refuse("an Integer takes whole numbers only")
         value = int(value)
+        if not INT32[0] <= value <= INT32[1]:  # what fmi2Integer and FMI 3.0's Int32 hold
+            refuse(f"outside the range of an Integer [{INT32[0]}, {INT32[1]}]")
     elif type_kind == "Real":
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # a TOML or JSON integer of any length
+            refuse("beyond the range of a double")
         if not math.isfinite(value):
             refuse("not a finite number")
     else:
@@ -93,6 +100,11 @@ def value_from_text(type_kind: str, lo, hi, text: str, where: str):
     return checked_value(type_kind, lo, hi, value, where, shown=t)
 
 
+def with_article(word: str) -> str:
+    """'an input', 'an output', 'a parameter', 'an Integer', 'a Real': a causality or a kind in a message."""
+    return f"{'an' if word[:1].lower() in 'aeiou' else 'a'} {word}"
+
+
 def parse_port(text: str) -> Port:
     """'controller.u' -> ('controller', 'u'); variable names may contain dots and brackets."""
     comp, sep, var = text.partition(".")
@@ -106,12 +118,18 @@ class Component:
     name: str
     fmu: Path
     start_values: dict[str, float | int | bool] = field(default_factory=dict)
+    # how messages name the FMU: an .ssp's member, not the folder it was unpacked into
+    shown: str | None = field(default=None, compare=False, repr=False)
 
     @cached_property
     def model_description(self):
+        where = f"component {self.name}: FMU {self.shown or self.fmu}"
         if not Path(self.fmu).is_file():
-            raise SystemDescriptionError([f"component {self.name}: FMU {self.fmu} not found"])
-        return read_model_description(str(self.fmu))
+            raise SystemDescriptionError([f"{where} not found"])
+        try:
+            return read_model_description(str(self.fmu))
+        except Exception as exc:  # not a zip, no modelDescription.xml, not XML, not FMI: in fmpy's own words
+            raise SystemDescriptionError([f"{where} cannot be read as an FMU ({type(exc).__name__}: {exc})"]) from None
 
     @cached_property
     def variables(self) -> dict:
@@ -209,7 +227,8 @@ class System:
             for name, value in comp.start_values.items():
                 v = self._variable((comp.name, name), problems, f"start value {comp.name}.{name}")
                 if v is not None and v.causality not in ("parameter", "input"):
-                    problems.append(f"start value {comp.name}.{name}: a {v.causality} cannot be given a start value")
+                    problems.append(f"start value {comp.name}.{name}: {with_article(v.causality)} cannot be given "
+                                    "a start value")
                 elif v is not None:
                     try:
                         checked_value(kind(v), v.min, v.max, value, f"start value {comp.name}.{name}")
@@ -220,9 +239,9 @@ class System:
             src = self._variable(c.source, problems, f"connection {c}")
             dst = self._variable(c.target, problems, f"connection {c}")
             if src is not None and src.causality != "output":
-                problems.append(f"connection {c}: {'.'.join(c.source)} is a {src.causality}, not an output")
+                problems.append(f"connection {c}: {'.'.join(c.source)} is {with_article(src.causality)}, not an output")
             if dst is not None and dst.causality != "input":
-                problems.append(f"connection {c}: {'.'.join(c.target)} is a {dst.causality}, not an input")
+                problems.append(f"connection {c}: {'.'.join(c.target)} is {with_article(dst.causality)}, not an input")
             if src is not None and dst is not None and kind(src) != kind(dst):
                 problems.append(f"connection {c}: type mismatch, {src.type} -> {dst.type}")
             if src is not None and kind(src) != "Real":

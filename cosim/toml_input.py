@@ -12,6 +12,8 @@ def read_toml(path: Path) -> dict:
         return tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    except ValueError as exc:  # an integer beyond Python's digit limit for int(): TOML takes any length
+        raise ValueError(f"{path}: cannot be read ({exc})") from None
 
 
 def check_keys(table: dict, known: set[str], where: str) -> None:

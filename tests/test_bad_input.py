@@ -10,12 +10,12 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from cosim.ssp import write_ssv
 from fmu_driver import cli_refused
+from process_tools import descendants, mentioning, running
 
 VDSIFLC = [sys.executable, "-m", "vdsiflc.cli"]
 
@@ -141,43 +141,6 @@ def test_debug_shows_the_traceback(tmp_path):
     assert done.returncode != 0 and "Traceback" in done.stderr
 
 
-def _processes_mentioning(text: str) -> list[int]:
-    found = []
-    for pid in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            if text.encode() in Path(f"/proc/{pid}/cmdline").read_bytes():
-                found.append(int(pid))
-        except OSError:
-            pass
-    return found
-
-
-def _descendants(pid: int) -> set[int]:
-    """Every process below pid (from /proc: the parent of each)."""
-    parents = {}
-    for d in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            parents[int(d)] = int(Path(f"/proc/{d}/stat").read_text().rsplit(")", 1)[1].split()[1])
-        except (OSError, IndexError, ValueError):
-            pass
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {c for c, p in parents.items() if p in frontier} - found
-        found |= frontier
-    return found
-
-
-def _running(pids: set[int]) -> set[int]:
-    alive = set()
-    for pid in pids:
-        try:
-            if "zombie" not in Path(f"/proc/{pid}/status").read_text().lower():
-                alive.add(pid)
-        except OSError:
-            pass
-    return alive
-
-
 @pytest.mark.slow  # a tuning run per case, signalled mid-run
 @pytest.mark.parametrize("sig,backend", [(signal.SIGINT, ["--workers", "2"]), (signal.SIGTERM, ["--workers", "2"]),
                                          (signal.SIGINT, ["--dask", "local"])])
@@ -191,7 +154,7 @@ def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_p
     for line in p.stderr:  # a few generations in, so that there is a checkpoint
         if line.startswith("gen   3/"):
             break
-    workers = _descendants(p.pid)
+    workers = descendants(p.pid)
     assert workers  # the pool's or the cluster's processes
     start = time.monotonic()
     # Ctrl-C signals the whole process group, workers included; SIGTERM (kill) the parent alone
@@ -201,9 +164,9 @@ def test_an_interrupted_tuning_run_stops_its_workers_and_says_how_to_go_on(tmp_p
     assert time.monotonic() - start < 10  # within seconds
     assert "Traceback" not in rest and f"vdsiflc tune --resume {out}" in rest
     deadline = time.monotonic() + 5
-    while (_running(workers) or _processes_mentioning(str(out))) and time.monotonic() < deadline:
+    while (running(workers) or mentioning(str(out))) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert not _running(workers) and _processes_mentioning(str(out)) == []  # no worker left behind
+    assert not running(workers) and mentioning(str(out)) == []  # no worker left behind
     from vdsiflc.tuning.nsga2 import load_checkpoint
 
     state = load_checkpoint(out)  # intact, and where the message says

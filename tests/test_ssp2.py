@@ -292,7 +292,7 @@ def test_write_ssd_and_ssv_2_0_validate_and_1_0_is_as_before(loops, tmp_path):
     assert xsd(SHIPPED, SSD_XSD).validate(etree.parse(str(two)))
     assert b'version="2.0"' in two.read_bytes() and b"<ssc:Real" not in two.read_bytes()
     assert b'<ssd:Connector name="extra" kind="input">\n        <ssc:Float64/>' in two.read_bytes()
-    assert b'<ssv:ParameterSet version="2.0" name="plant">' in two.read_bytes()  # inline
+    assert b'<ssv:ParameterSet version="2.0" name="plant" generationTool="cosim">' in two.read_bytes()  # inline
     back = read_ssd(two)
     assert {n: c.start_values for n, c in back.components.items()} == \
         {n: c.start_values for n, c in moved.components.items()} and back.inputs == moved.inputs
@@ -304,7 +304,8 @@ def test_write_ssd_and_ssv_2_0_validate_and_1_0_is_as_before(loops, tmp_path):
     assert xsd(SHIPPED, SSV_XSD).validate(etree.parse(str(ssv))) and read_ssv(ssv) == values
     assert ssv_xml(values, "p") == (
         b"<?xml version='1.0' encoding='UTF-8'?>\n<ssv:ParameterSet xmlns:ssv=\"http://ssp-standard.org/SSP1/"
-        b'SystemStructureParameterValues" version="1.0" name="p">\n  <ssv:Parameters>\n    <ssv:Parameter name="k">\n'
+        b'SystemStructureParameterValues" version="1.0" name="p" generationTool="cosim">\n'
+        b'  <ssv:Parameters>\n    <ssv:Parameter name="k">\n'
         b'      <ssv:Real value="1.25"/>\n    </ssv:Parameter>\n    <ssv:Parameter name="mode">\n'
         b'      <ssv:Integer value="2"/>\n    </ssv:Parameter>\n    <ssv:Parameter name="waves">\n'
         b'      <ssv:Boolean value="false"/>\n    </ssv:Parameter>\n  </ssv:Parameters>\n</ssv:ParameterSet>\n')

@@ -183,7 +183,7 @@ def test_an_unexpected_violation_exits_1_and_is_a_junit_failure_with_its_time(ex
     page = (out / "report.html").read_text()
     assert "data:image/png;base64," in page and "src=\"http" not in page
     assert (out / "figures" / "003-sensor_bias-SETTLE.png").stat().st_size > 10_000
-    assert "| sensor bias | FAIL" in (out / "report.md").read_text()
+    assert "| sensor bias | NOT AS EXPECTED: violated, expected satisfied (margin" in (out / "report.md").read_text()
 
 
 def test_an_error_that_stops_a_run_leaves_the_window_after_it_undecided(export, tmp_path):
@@ -228,3 +228,26 @@ def test_the_acceptance_plan_from_a_fresh_export_runs_as_expected(export, tmp_pa
     assert len(data["cases"]) == 6
     verdicts = {r["verdict"] for r in data["results"]}
     assert verdicts == {"satisfied", "violated", "undecided"}  # the faults show all three
+
+
+def test_the_report_says_an_expected_violation_is_one_and_verdicts_json_is_the_same_anywhere(verified, export,
+                                                                                              tmp_path):
+    code, out = verified[1]
+    report = (out / "report.md").read_text()
+    assert "ALL AS EXPECTED" in report and "| NOT AS EXPECTED" not in report
+    assert "| sensor bias | violated, as expected (margin -" in report and ", first at 45 s)" in report
+    data = json.loads((out / "verdicts.json").read_text())
+    assert (data["plan"], data["system"]) == ("plan.toml", "uuv_depth_loop.ssp")  # relative to the plan
+    elsewhere = tmp_path / "elsewhere"
+    shutil.copytree(export, elsewhere)
+    assert main(["verify", str(elsewhere / "plan.toml"), "--out", str(tmp_path / "o"), "--workers", "1",
+                 "--results", "all"]) == 0
+    assert (tmp_path / "o" / "verdicts.json").read_bytes() == (out / "verdicts.json").read_bytes()
+
+
+def test_a_plan_too_large_for_memory_is_refused_before_its_first_line(export, tmp_path, capsys):
+    plan = write_plan(export, name="long.toml", **{"stop_time = 60.0": "stop_time = 5e6"})
+    assert main(["verify", str(plan), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "needs" in err and "of memory" in err and "use a shorter stop_time" in err
+    assert "cases on" not in err and not (tmp_path / "o").exists()  # nothing ran, nothing was written

@@ -75,32 +75,46 @@ BAD = [  # (what is changed: top, case, req), the key named, why
     (dict(case=CASE + "colour = 2\n"), "case[0].fault[0].colour", "unknown key"),
     (dict(case=CASE.replace("controller.z", "plant.w")), "case[0].fault", "no connection carries it"),
     (dict(case=CASE + "start = 5.0\n"), "case[0].fault[0].start", "the fault would never act"),
-    (dict(case=CASE + "seed = -3\n"), "case[0].fault[0].seed", "not a whole number >= 0"),
+    (dict(case=CASE.replace('"bias"', '"noise"') + "seed = -3\n"), "case[0].fault[0].seed", "not a whole number >= 0"),
+    (dict(case=CASE + "seed = 3\n"), "case[0].fault[0].seed", "a bias fault draws no random numbers"),
     (dict(case=CASE.replace('"bias"', '"delay"').replace("1.0", "2.5")), "case[0].fault[0]", "whole number of steps"),
     (dict(case=CASE + '[case.expect]\nNOPE = "violated"\n'), "case[0].expect.NOPE", "no requirement has the id"),
     (dict(case=CASE + '[case.expect]\nDEPTH = "maybe"\n'), "case[0].expect.DEPTH", "'maybe' is not one of"),
-    (dict(req=REQ.replace('"bound"', '"vibe"')), "requirement[0].kind", "is not one of"),
-    (dict(req=REQ + "colour = 3\n"), "requirement[0].colour", "unknown key"),
-    (dict(req=REQ.replace("max = 50.0", 'max = "deep"')), "requirement[0].max", "is not a finite number"),
-    (dict(req=REQ + "min = 60.0\n"), "requirement[0]", "min = 60.0 is not below max = 50.0"),
-    (dict(req=REQ.replace("max = 50.0\n", "")), "requirement[0]", "a bound needs at least one"),
+    (dict(req=REQ.replace('"bound"', '"vibe"')), "requirement[0] (DEPTH).kind", "is not one of"),
+    (dict(req=REQ + "colour = 3\n"), "requirement[0] (DEPTH).colour", "unknown key"),
+    (dict(req=REQ.replace("max = 50.0", 'max = "deep"')), "requirement[0] (DEPTH).max", "is not a finite number"),
+    (dict(req=REQ + "min = 60.0\n"), "requirement[0] (DEPTH)", "min = 60.0 is not below max = 50.0"),
+    (dict(req=REQ.replace("max = 50.0\n", "")), "requirement[0] (DEPTH)", "a bound needs at least one"),
     (dict(req=REQ + 'cases = ["zzz*"]\n'), "requirement[0] (DEPTH).cases", "matches no case"),
     (dict(req=REQ.replace("plant.z", "plant.nope")), "requirement[0] (DEPTH)", "plant has no variable 'nope'"),
     (dict(req=REQ.replace("plant.z", "delivered:plant.z")), "requirement[0] (DEPTH)", "no fault on plant.z"),
     (dict(req=REQ + "window = [1.0, 9.0]\n"), "requirement[0] (DEPTH).window", "is not inside the run"),
-    (dict(req=REQ + "window = [1.0]\n"), "requirement[0].window", "expected [t0, t1]"),
+    (dict(req=REQ + "window = [1.0]\n"), "requirement[0] (DEPTH).window", "expected [t0, t1]"),
     (dict(req=REQ + REQ), "requirement", "two requirements have the id 'DEPTH'"),
     (dict(req='[[requirement]]\nid = "S"\nkind = "settle"\nsignal = "plant.z"\nreference = "mission.z_ref"\n'
-              'band = 0.5\n'), "requirement[0].within", "a settle requirement needs it"),
+              'band = 0.5\n'), "requirement[0] (S).within", "a settle requirement needs it"),
     (dict(req='[[requirement]]\nid = "S"\nkind = "settle"\nsignal = "plant.z"\nreference = "mission.z_ref"\n'
-              'band = 0.5\nband_rel = 0.1\nwithin = 5.0\n'), "requirement[0]", "give one of them"),
+              'band = 0.5\nband_rel = 0.1\nwithin = 5.0\n'), "requirement[0] (S)", "give one of them"),
     (dict(req='[[requirement]]\nid = "I"\nkind = "integral"\nsignal = "plant.z"\nreference = "mission.z_ref"\n'
-              'of = "IAB"\nmax = 1.0\n'), "requirement[0]", "of = 'IAB': one of IAE, ISE, ITAE"),
+              'of = "IAB"\nmax = 1.0\n'), "requirement[0] (I)", "of = 'IAB': one of IAE, ISE, ITAE"),
     (dict(req='[[requirement]]\nid = "T"\nkind = "tube"\nsignal = "plant.z"\nfile = "ref.csv"\ncolumn = "nope"\n'),
-     "requirement[0].column", "is not a column of ref.csv"),
+     "requirement[0] (T).column", "is not a column of ref.csv"),
     (dict(req='[[requirement]]\nid = "E"\nkind = "error"\nexpect = "error"\ncomponent = "ghost"\n'),
      "requirement[0] (E).component", "no component 'ghost'"),
     (dict(req=""), "requirement", "a plan needs at least one [[requirement]]"),
+    # what the fourth round of the reliability issue found: tracebacks, silent acceptance, misleading words
+    (dict(top=TOP + '[matrix]\n"plant.sigma_w" = ["0.5", 1.0]\n'), "matrix.plant.sigma_w[0]", "a Real is a number"),
+    (dict(top=TOP + '[matrix]\n"plant.sigma_w" = ["x"]\n'), "matrix.plant.sigma_w[0]", "a Real is a number"),
+    (dict(top=TOP + '[matrix]\n"plant.sigma_w" = [[1], 2]\n'), "matrix.plant.sigma_w[0]", "a Real is a number"),
+    (dict(top=TOP + '[matrix]\n"plant.seed" = [1979-05-27]\n'), "matrix.plant.seed[0]", "an Integer is a number"),
+    (dict(top=TOP + '[matrix]\n"plant.seed" = [1, 1.0]\n'), "matrix.plant.seed", "lists a value twice"),
+    (dict(case=CASE.replace('"bias"', '"stuck"')), "case[0].fault[0].value", "a stuck fault takes no value"),
+    (dict(case=CASE.replace('"bias"', '"nan"')), "case[0].fault[0].value", "a nan fault takes no value"),
+    (dict(case=CASE + "start = -5.0\n"), "case[0].fault[0].start", "before the run's start, 0"),
+    (dict(case=CASE + "start = 1.0\nend = 1.0\n"), "case[0].fault[0].end", "not after its start"),
+    (dict(top='description = 5\n' + TOP), "description", "5 is not a non-empty string"),
+    (dict(top=f'description = "{"x" * 20_001}"\n' + TOP), "description", "20001 characters long; at most 20000"),
+    (dict(req=REQ.replace('id = "DEPTH"', f'id = "{"D" * 1001}"')), "requirement[0]", "at most 1000"),
 ]
 
 
@@ -126,3 +140,24 @@ def test_a_file_that_is_not_toml_and_a_glob_that_matches_no_case(export, tmp_pat
     with pytest.raises(PlanError) as info:  # every problem at once
         read_plan(plan_file(export, top=TOP + "colour = 1\nflavour = 2\n"))
     assert len(info.value.problems) == 2
+
+
+def test_every_problem_of_a_requirement_is_listed_at_its_own_place(export, capsys):
+    good = REQ.replace("DEPTH", "R{}")
+    bad = '[[requirement]]\nid = "O"\nkind = "bound"\nsignal = "plant.nope"\nmin = 60.0\nmax = 50.0\ncolour = 1\n'
+    path = plan_file(export, req="\n".join(good.format(i) for i in range(6)) + "\n" + bad)
+    assert main(["verify", str(path)]) == 2
+    err = capsys.readouterr().err
+    for where, why in (("requirement[6] (O).colour", "unknown key"),
+                       ("requirement[6] (O)", "min = 60.0 is not below max = 50.0"),
+                       ("requirement[6] (O).signal", "'plant.nope': plant has no variable 'nope'")):
+        assert f"{path}: {where}: {why}" in err, (where, err)
+    assert "requirement[0] (O)" not in err
+
+
+def test_a_plan_file_larger_than_a_plan_is_refused_unread(export, tmp_path, capsys):
+    path = export / "huge.toml"
+    path.write_text(TOP + f'description = "{"x" * 2**21}"\n' + REQ)
+    assert main(["verify", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "a test plan is at most 1.0 MiB" in err and len(err) < 1000

@@ -7,9 +7,11 @@ import sys
 from pathlib import Path
 
 from cosim.cli import error_text, show_messages
-from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
 from cosim.errors import CosimError
 from cosim.numbers import option_number
+from cosim.scratch import temporary_root
+from cosim.streams import OutputClosed, finish, guarded, say
 from vdsiflc._version import __version__
 from vdsiflc.fmu.builder import WIN64_CC, BuildError, fmu_platforms, win64_compiler
 from vdsiflc.fmus import DEFAULT_OUT, build_all
@@ -70,11 +72,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
 
 def _cmd_pick(args: argparse.Namespace) -> int:
-    from vdsiflc.commands.pick import parse_pairs, pick, write_pick
+    from vdsiflc.commands.pick import parse_pairs, pick, pick_output, write_pick
 
+    out = Path(args.out) if args.out else Path(args.run_dir) / "picked.ssv"
+    pick_output(Path(args.run_dir), out, "--out" if args.out else "--out (default RUN_DIR/picked.ssv)").check()
     row = pick(Path(args.run_dir), args.index, parse_pairs(args.weights, "weights") or None,
                parse_pairs(",".join(args.max), "max"))
-    out = Path(args.out) if args.out else Path(args.run_dir) / "picked.ssv"
     write_pick(Path(args.run_dir), row, out)
     print(", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}" for k, v in row.items()))
     print(out)
@@ -178,30 +181,35 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    show_messages(("vdsiflc", "cosim"), "vdsiflc")
-    import matplotlib
+    with guarded():
+        args = parser().parse_args(argv)
+        show_messages(("vdsiflc", "cosim"), "vdsiflc")
+        import matplotlib
 
-    matplotlib.use("Agg")  # the commands write figures to files; no window
-    from vdsiflc.tuning import Interrupted
+        matplotlib.use("Agg")  # the commands write figures to files; no window
+        from vdsiflc.tuning import Interrupted
 
-    try:
-        with terminate_as_interrupt():
-            return args.func(args)
-    except Interrupted as exc:
-        print(f"vdsiflc: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt as exc:
-        if args.debug:
-            raise
-        sig = interrupt_signal(exc)
-        print(f"vdsiflc: interrupted ({sig.name}); nothing of this run was kept", file=sys.stderr)
-        return 128 + sig
-    except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError, OSError) as exc:
-        if args.debug:
-            raise
-        print(f"vdsiflc: {error_text(exc)}", file=sys.stderr)
-        return 2
+        try:
+            with terminate_as_interrupt(), temporary_root(f"vdsiflc {args.command}"):
+                code = args.func(args)
+            finish()
+            return code
+        except Interrupted as exc:
+            say(f"vdsiflc: {exc}")
+            return exc.exit_code
+        except KeyboardInterrupt as exc:
+            if args.debug:
+                raise
+            # a result folder is put in place whole, so what is there was complete
+            kept = ("nothing half-written was kept" if isinstance(exc, OutputClosed)
+                    else "nothing of this run was kept")
+            say(f"vdsiflc: {interrupt_text(exc)}; {kept}")
+            return 128 + interrupt_signal(exc)
+        except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError, OSError) as exc:
+            if args.debug:
+                raise
+            say(f"vdsiflc: {error_text(exc)}")
+            return 2
 
 
 if __name__ == "__main__":

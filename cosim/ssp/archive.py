@@ -69,6 +69,8 @@ def read_ssp(path: str | Path, validate: bool = True) -> System:
         raise SystemDescriptionError([p.replace(folder.name + "/", f"{path}!").replace(folder.name, f"{path}!")
                                       for p in exc.problems], exc.headline) from None
     system.resources = folder
+    for comp in system.components.values():
+        comp.shown = str(comp.fmu).replace(folder.name + "/", f"{path}!")
     return system
 
 

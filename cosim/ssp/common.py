@@ -1,6 +1,7 @@
 """What the SSP files share: namespaces, the vendor annotations we read and write, the
 headlines of their errors, the SSP versions and their schemas, parsing with schema validation,
-the SSP type elements and the cosim kinds they map onto, and element construction."""
+the SSP type elements and the cosim kinds they map onto, the connector kinds, and element
+construction."""
 
 from __future__ import annotations
 
@@ -41,6 +42,15 @@ INTEGER_RANGES = {"Integer": (-2**31, 2**31 - 1), "Int32": (-2**31, 2**31 - 1), 
                   "UInt16": (0, 2**16 - 1), "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1)}
 OTHER_TYPES = ("String", "Enumeration", "Binary", "Clock")  # types cosim has no kind for
 TAKEN = "Real (Float64, Float32, Real), Integer (Int8 to UInt64, Integer) and Boolean"
+# The connector kinds each SSP version's schema enumerates. A component's connector has its FMI
+# 2.0/3.0 variable's causality as kind, so inout (for signal dictionary references only) and
+# 2.0's constant (FMI 1.0's) and unspecified (acausal Modelica) never fit an FMU's variable.
+CONNECTOR_KINDS = {"1.0": ("input", "output", "parameter", "calculatedParameter", "inout"),
+                   "2.0": ("input", "output", "parameter", "calculatedParameter", "structuralParameter",
+                           "constant", "local", "inout", "unspecified")}
+UNFIT_KINDS = {"inout": " (inout is for signal dictionary references, never an FMU's variable)",
+               "constant": " (FMI 2.0 and 3.0 have no causality constant: a constant output's kind is output)",
+               "unspecified": " (an FMU's variable has a causality, and that is its connector's kind)"}
 # The type names written, per SSP version: 2.0 writes FMI 3.0's (a cosim Integer is an Int32).
 WRITTEN_TYPES = {"1.0": {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"},
                  "2.0": {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}}

@@ -14,6 +14,8 @@ from cosim.ssp.common import (INTEGER_RANGES, KINDS, NS, PARAMETER_PROBLEM, TAKE
 from cosim.system import SystemDescriptionError
 
 _FLOAT32_MAX = 3.4028234663852886e38
+GENERATOR = "cosim"  # every parameter set cosim writes says so (SSP's generationTool)
+MAX_RECOGNISED = 16 * 2**20  # bytes: a larger file is not one of our parameter sets
 _XML_BLANKS = re.compile(r"[ \t\n\r]+")  # what separates the items of an xs:list
 
 
@@ -67,6 +69,26 @@ def parameter_set(element: etree._Element, where: str) -> dict[str, float | int 
     return values
 
 
+def written_here(path: str | Path) -> bool:
+    """Whether path is a parameter set that cosim wrote (its generationTool says so): the file
+    rule's test before an .ssv is replaced (cosim.output_file)."""
+    try:
+        if Path(path).stat().st_size > MAX_RECOGNISED:
+            return False
+        root = etree.parse(str(path)).getroot()
+    except (OSError, etree.XMLSyntaxError):
+        return False
+    return root.tag == f"{{{NS['ssv']}}}ParameterSet" and root.get("generationTool") == GENERATOR
+
+
+def stamped(path: str | Path) -> bytes:
+    """The bytes of an .ssv with cosim as its generationTool (a copy that written_here knows,
+    also of a file written before the attribute was)."""
+    tree = etree.parse(str(path))
+    tree.getroot().set("generationTool", GENERATOR)
+    return etree.tostring(tree, xml_declaration=True, encoding="UTF-8", pretty_print=True)
+
+
 def read_ssv(path: str | Path, validate: bool = True) -> dict[str, float | int | bool]:
     """The parameter values of an SSP 1.0 or 2.0 parameter-value file, by name."""
     path = Path(path)
@@ -85,7 +107,8 @@ def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str
 def ssv_xml(values: dict[str, float | int | bool], name: str, description: str | None = None, *,
             ssp_version: str = "1.0") -> bytes:
     types = WRITTEN_TYPES[written_version(ssp_version)]
-    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version=ssp_version, name=name)
+    root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version=ssp_version, name=name,
+                         generationTool=GENERATOR)
     if description:
         root.set("description", description)
     params = etree.SubElement(root, f"{{{NS['ssv']}}}Parameters")

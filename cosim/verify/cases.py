@@ -14,13 +14,14 @@ from cosim.manipulators import Fault
 from cosim.numbers import format_number
 from cosim.plan import Plan
 from cosim.ssp import read_ssv
-from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port
+from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port, with_article
 from cosim.verify.reader import Reader, flatten
 from cosim.verify.verdicts import VERDICTS
 
 CASE = {"name", "start", "params", "fault", "expect"}
 FAULT = {"variable", "kind", "value", "seed", "start", "end"}
-VALUELESS = {"stuck", "nan"}  # the fault kinds that take no value
+VALUELESS = {"stuck": "it holds the clean value of its first point", "nan": "it delivers NaN"}  # take no value
+DRAWS = ("noise", "dropout")  # the fault kinds that draw random numbers (and take a seed)
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ def _start_value(r: Reader, system: System, key: str, value, where: str):
         return None
     v = found[0]
     if v.causality not in ("parameter", "input"):
-        r.problem(where, f"{key} is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}, which takes no "
+        r.problem(where, f"{key} is {with_article(v.causality)}, which takes no "
                   "start value (parameters and inputs do)")
         return None
     try:
@@ -81,9 +82,11 @@ def matrix_cases(r: Reader, system: System, table) -> list[tuple[str, dict]]:
             r.problem(where, "must be a non-empty list of values")
             continue
         checked = [_start_value(r, system, key, v, f"{where}[{i}]") for i, v in enumerate(values)]
-        if len(set(map(repr, values))) != len(values):
+        if None in checked:  # refused (a string, a list, a date, out of range): said, and no case is named by it
+            continue
+        if len(set(checked)) != len(checked):
             r.problem(where, "lists a value twice")
-        axes.append([(key, v, shown) for v, shown in zip(checked, values)])
+        axes.append([(key, v, shown) for v, shown in zip(checked, values)])  # named as written
     cases = []
     for combination in itertools.product(*axes) if axes else ():  # no axes: no cases (not one unnamed)
         name = ", ".join(f"{key}={_shown(shown)}" for key, _, shown in combination)
@@ -109,6 +112,14 @@ def _fault(r: Reader, table, where: str, start_time: float, stop_time: float) ->
     if fault_kind not in VALUELESS and "value" not in table:
         r.problem(f"{where}.value", f"a {fault_kind} fault needs a value")
         return None
+    if fault_kind in VALUELESS and "value" in table:  # a value that is silently ignored misleads its reader
+        r.problem(f"{where}.value", f"a {fault_kind} fault takes no value ({VALUELESS[fault_kind]}); "
+                  + ("for a fixed value use kind = \"override\"" if fault_kind == "stuck" else "remove it"))
+        return None
+    if "seed" in table and fault_kind not in DRAWS:
+        r.problem(f"{where}.seed", f"a {fault_kind} fault draws no random numbers: only {' and '.join(DRAWS)} "
+                  "faults take a seed")
+        return None
     numbers = {k: r.number(table[k], f"{where}.{k}") for k in ("value", "start", "end") if k in table}
     seed = table.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -116,10 +127,19 @@ def _fault(r: Reader, table, where: str, start_time: float, stop_time: float) ->
         return None
     if variable is None or None in numbers.values():
         return None
-    start = numbers.get("start", start_time)
-    if not start_time <= start < stop_time:
-        r.problem(f"{where}.start", f"{start!r} is outside the run [{format_number(start_time)}, "
-                  f"{format_number(stop_time)}): the fault would never act")
+    start, end = numbers.get("start", start_time), numbers.get("end", math.inf)
+    run = f"[{format_number(start_time)}, {format_number(stop_time)})"
+    if start < start_time:
+        r.problem(f"{where}.start", f"{format_number(start)} is before the run's start, {format_number(start_time)}: "
+                  f"a fault acts inside the run {run} (leave start out to fault from the start)")
+        return None
+    if start >= stop_time:
+        r.problem(f"{where}.start", f"{format_number(start)} is not before the run's stop time, "
+                  f"{format_number(stop_time)}: the fault would never act")
+        return None
+    if end <= start:
+        r.problem(f"{where}.end", f"{format_number(end)} is not after its start, {format_number(start)}: the fault "
+                  "would never act")
         return None
     try:
         return Fault(variable, fault_kind, float(numbers.get("value", 0.0)), seed, float(start),

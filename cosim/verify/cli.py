@@ -6,18 +6,20 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 from pathlib import Path
 
+from cosim.cli import error_text, show_messages
 from cosim.errors import CosimError
 from cosim.files import FolderRefused
-from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
 from cosim.numbers import option_number
 from cosim.resources import ResourceError
+from cosim.scratch import temporary_root
+from cosim.streams import finish, guarded, say
 from cosim.system import SystemDescriptionError
 from cosim.verify.testplan import PlanError, read_plan
 from cosim.verify.verdicts import VERDICTS
-from cosim.verify.verification import RESULTS
+from cosim.verify.verification import RESULTS, verify
 
 
 def parser() -> argparse.ArgumentParser:
@@ -40,34 +42,38 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str]) -> int:
-    from cosim.cli import error_text, show_messages
-    from cosim.verify.verification import verify
+    with guarded():
+        args = parser().parse_args(argv)
+        show_messages(("cosim",), "cosim verify")
+        summary = None
+        try:
+            out = Path(args.out or f"{Path(args.plan).stem}_verify")
+            with terminate_as_interrupt(), temporary_root("cosim verify"):
+                plan = read_plan(args.plan).select(args.cases)
+                summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
+                                 shlex.join(["cosim", "verify", *argv]), results=args.results)
+            _print_summary(summary, args.junit)
+            finish()
+        except PlanError as exc:
+            say(f"cosim verify: {exc}")
+            return 2
+        except (SystemDescriptionError, CosimError, FolderRefused, ResourceError, ValueError, OSError,
+                RuntimeError) as exc:
+            say(f"cosim verify: {error_text(exc)}")
+            return 2
+        except KeyboardInterrupt as exc:
+            written = f"the results in {summary.out} are complete" if summary else "nothing written"
+            say(f"cosim verify: {interrupt_text(exc)}; {written}")
+            return 128 + interrupt_signal(exc)
+    return 0 if summary.passed else 1
 
-    args = parser().parse_args(argv)
-    show_messages(("cosim",), "cosim verify")
-    try:
-        plan = read_plan(args.plan).select(args.cases)
-        out = Path(args.out or f"{Path(args.plan).stem}_verify")
-        with terminate_as_interrupt():
-            summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
-                             shlex.join(["cosim", "verify", *argv]), results=args.results)
-    except PlanError as exc:
-        print(f"cosim verify: {exc}", file=sys.stderr)
-        return 2
-    except (SystemDescriptionError, CosimError, FolderRefused, ResourceError, ValueError, OSError,
-            RuntimeError) as exc:
-        print(f"cosim verify: {error_text(exc)}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt as exc:
-        sig = interrupt_signal(exc)
-        print(f"cosim verify: interrupted ({sig.name}); nothing written", file=sys.stderr)
-        return 128 + sig
+
+def _print_summary(summary, junit: str | None) -> None:
     s = summary.verdicts["summary"]
     counts = ", ".join(f"{s['verdicts'][v]} {v}" for v in VERDICTS)
     outcome = "all as expected" if summary.passed else f"{s['not_as_expected']} not as expected"
     print(f"{s['results']} verdicts over {s['cases']} cases ({counts}): {outcome}")
     for name in ("report.html", "report.md", "verdicts.json", "junit.xml"):
         print(summary.out / name)
-    if args.junit:
-        print(args.junit)
-    return 0 if summary.passed else 1
+    if junit:
+        print(junit)

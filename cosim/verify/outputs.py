@@ -11,13 +11,19 @@ value and the bound) or, when undecided, <skipped>; the suite's time is the case
 from __future__ import annotations
 
 import math
+import os
 import re
 from dataclasses import asdict
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from cosim.output_file import head
 from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan
 from cosim.verify.verdicts import UNDECIDED, VERDICTS, Verdict, json_number, shown
+
+
+JUNIT_GENERATOR = b"<!-- generator: cosim verify -->"  # how a JUnit file of ours is known again
 
 
 def file_stem(case) -> str:
@@ -69,7 +75,9 @@ def verdicts_json(plan: TestPlan, outcomes: list[Outcome]) -> dict:
         error = None if o.error is None else {**asdict(o.error), "time": json_number(o.error.time)}
         cases.append({"name": case.name, "number": case.number, "start": case.start,
                       "faults": [_fault(f) for f in case.faults], "error": error, "result": o.kept})
-    return {"plan": str(plan.path), "system": str(plan.system_path), "stop_time": plan.stop_time, "step": plan.step,
+    # paths relative to the plan's folder: the same plan gives the same file wherever it lies
+    system = Path(os.path.relpath(plan.system_path, plan.path.parent)).as_posix()
+    return {"plan": plan.path.name, "system": system, "stop_time": plan.stop_time, "step": plan.step,
             "method": plan.method, "cases": cases, "results": results,
             "summary": {"cases": len(plan.cases), "results": len(results), "verdicts": counts,
                         "not_as_expected": sum(not r["passed"] for r in results),
@@ -95,7 +103,15 @@ def junit_xml(plan: TestPlan, outcomes: list[Outcome]) -> bytes:
     for key, value in totals.items():
         root.set(key, f"{value:.3f}" if key == "time" else str(value))
     ET.indent(root)
-    return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
+    declaration, _, body = ET.tostring(root, encoding="utf-8", xml_declaration=True).partition(b"\n")
+    return b"\n".join([declaration, JUNIT_GENERATOR, body]) + b"\n"
+
+
+def written_junit(path) -> bool:
+    """Whether path is a JUnit file cosim verify wrote (its generator comment, after the XML
+    declaration): the file rule's test before --junit replaces a file (cosim.output_file)."""
+    lines = head(Path(path), 512).split(b"\n")
+    return len(lines) > 2 and lines[0].startswith(b"<?xml") and lines[1] == JUNIT_GENERATOR
 
 
 def _testcase(suite: ET.Element, plan: TestPlan, case: str, r: dict) -> None:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+MAX_TEXT = 1_000  # characters of a name, an id or a requirement's text
+
 
 class PlanError(ValueError):
     """A plan that cannot run; `problems` lists every finding as 'file: key: why'."""
@@ -19,6 +21,7 @@ class Reader:
     def __init__(self, path: Path):
         self.path, self.folder = path, path.parent
         self.problems: list[str] = []
+        self.files: list[Path] = [path]  # every file the plan reads: what no output may replace
 
     def problem(self, where: str, why: str) -> None:
         self.problems.append(f"{self.path}: {where}: {why}")
@@ -33,16 +36,19 @@ class Reader:
 
     def number(self, value, where: str, positive: bool = False):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.problem(where, f"{value!r} is not a finite number")
+            self.problem(where, f"{shown_value(value)} is not a finite number")
             return None
         if positive and not value > 0:
             self.problem(where, f"{value!r} must be positive")
             return None
         return value
 
-    def text(self, value, where: str):
+    def text(self, value, where: str, limit: int = MAX_TEXT):
         if not isinstance(value, str) or not value.strip():
-            self.problem(where, f"{value!r} is not a non-empty string")
+            self.problem(where, f"{shown_value(value)} is not a non-empty string")
+            return None
+        if len(value) > limit:  # it is copied into every report, figure title and JUnit file
+            self.problem(where, f"{len(value)} characters long; at most {limit}")
             return None
         return value
 
@@ -55,8 +61,15 @@ class Reader:
         elif not path.is_file():
             self.problem(where, f"{value!r}: no such file ({path})")
         else:
+            self.files.append(path)
             return path
         return None
+
+
+def shown_value(value, limit: int = 60) -> str:
+    """A value in a message: its repr, cut short (a plan may hold a list of a million numbers)."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + " ..."
 
 
 def flatten(table: dict, prefix: str = "") -> dict:

@@ -14,20 +14,20 @@ from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan
 from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, shown
 
-MARK = {SATISFIED: "pass", VIOLATED: "FAIL", UNDECIDED: "undecided"}
+MARK = {SATISFIED: "satisfied", VIOLATED: "violated", UNDECIDED: "undecided"}  # the verdicts, in order
 
 
 def _cell(r: dict) -> str:
-    """A table cell: the verdict, its margin, where it broke, and the expectation if not met or
-    not 'satisfied'."""
-    text = MARK[r["verdict"]]
-    if r["margin"] is not None:
-        text += f" {shown(r['margin'])}"
+    """A table cell that a reader cannot misread: the verdict, whether it was the one expected
+    (an expected violation is a pass of the test, and says so), the margin and where it broke."""
+    if r["passed"]:
+        text = "pass" if r["verdict"] == SATISFIED else f"{r['verdict']}, as expected"
+    else:
+        text = f"NOT AS EXPECTED: {r['verdict']}, expected {r['expected']}"
+    details = [f"margin {shown(r['margin'])}"] if r["margin"] is not None else []
     if r["first_violation"] is not None:
-        text += f" @{shown(r['first_violation']['time'])} s"
-    if r["expected"] != SATISFIED:
-        text += f" (expected {r['expected']}{'' if r['passed'] else ': NOT MET'})"
-    return text
+        details.append(f"first at {shown(r['first_violation']['time'])} s")
+    return f"{text} ({', '.join(details)})" if details else text
 
 
 def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, command: str,
@@ -51,9 +51,11 @@ def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, c
     ids = [q.id for q in plan.requirements]
     by = {(r["case"], r["requirement"]): r for r in results}
     doc.add(Heading("Verdicts"),
-            Paragraph("Each cell: the verdict, its margin (how far from failing, in the requirement's unit: "
-                      ">= 0 passed; negative by as much as the worst break), the time of the first violation, "
-                      "and the expectation where it is not 'satisfied'. '-': the requirement does not apply."),
+            Paragraph("Each cell: the verdict and whether it is the one the case expects ('pass': satisfied as "
+                      "expected; 'violated, as expected': a fault case that broke the requirement as it must; "
+                      "'NOT AS EXPECTED': a failed test), then the margin (how far from failing, in the "
+                      "requirement's unit: >= 0 satisfied; negative by as much as the worst break) and the time of "
+                      "the first violation. '-': the requirement does not apply."),
             Table(["case", *ids], [[c.name, *(_cell(by[(c.name, i)]) if (c.name, i) in by else "-" for i in ids)]
                                    for c in plan.cases]))
     if failed:

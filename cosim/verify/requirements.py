@@ -27,6 +27,14 @@ from cosim.verify.verdicts import (SATISFIED, UNDECIDED, VIOLATED, Run, Verdict,
                                    shown)
 
 
+class RequirementError(ValueError):
+    """A requirement's values break its kind's rules; `problems` lists every one."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("; ".join(problems))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Requirement:
     id: str
@@ -34,6 +42,15 @@ class Requirement:
     kind: str = ""
     cases: tuple[str, ...] = ("*",)  # glob patterns over case names
     window: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        found = self.problems()
+        if found:
+            raise RequirementError(found)
+
+    def problems(self) -> list[str]:
+        """What is wrong with its values, every finding (a kind's own rules)."""
+        return []
 
     def signals(self) -> list[str]:
         """The recorded signals it reads."""
@@ -53,11 +70,12 @@ class Bound(Requirement):
     min: float | None = None
     max: float | None = None
 
-    def __post_init__(self):
+    def problems(self) -> list[str]:
         if self.min is None and self.max is None:
-            raise ValueError("min, max: a bound needs at least one")
+            return ["min, max: a bound needs at least one"]
         if self.min is not None and self.max is not None and not self.min < self.max:
-            raise ValueError(f"min = {self.min} is not below max = {self.max}")
+            return [f"min = {self.min} is not below max = {self.max}"]
+        return []
 
     def evaluate(self, run: Run) -> Verdict:
         t0, t1 = self.limits(run)
@@ -97,13 +115,11 @@ class Settle(Requirement):
     band_rel: float | None = None
     hold: float | None = None
 
-    def __post_init__(self):
-        if (self.band is None) == (self.band_rel is None):
-            raise ValueError("band, band_rel: give one of them (absolute, or relative to the step)")
-        for name in ("within", "band", "band_rel", "hold"):
-            value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ValueError(f"{name} = {value}: must be positive")
+    def problems(self) -> list[str]:
+        out = [] if (self.band is None) != (self.band_rel is None) else \
+            ["band, band_rel: give one of them (absolute, or relative to the step)"]
+        values = {name: getattr(self, name) for name in ("within", "band", "band_rel", "hold")}
+        return out + [f"{name} = {v}: must be positive" for name, v in values.items() if v is not None and not v > 0]
 
     def width(self, before: float, after: float) -> float:
         return self.band if self.band is not None else self.band_rel * abs(after - before)
@@ -135,9 +151,8 @@ class Overshoot(Requirement):
     reference: str
     max_rel: float
 
-    def __post_init__(self):
-        if not self.max_rel >= 0:
-            raise ValueError(f"max_rel = {self.max_rel}: must be >= 0")
+    def problems(self) -> list[str]:
+        return [] if self.max_rel >= 0 else [f"max_rel = {self.max_rel}: must be >= 0"]
 
     def evaluate(self, run: Run) -> Verdict:
         t0, t1 = self.limits(run)
@@ -166,11 +181,9 @@ class Integral(Requirement):
     of: str
     max: float
 
-    def __post_init__(self):
-        if self.of not in INTEGRALS:
-            raise ValueError(f"of = {self.of!r}: one of {', '.join(INTEGRALS)}")
-        if not self.max > 0:
-            raise ValueError(f"max = {self.max}: must be positive")
+    def problems(self) -> list[str]:
+        return ([] if self.of in INTEGRALS else [f"of = {self.of!r}: one of {', '.join(INTEGRALS)}"]) + \
+            ([] if self.max > 0 else [f"max = {self.max}: must be positive"])
 
     def running(self, run: Run) -> tuple[np.ndarray, np.ndarray]:
         """(times, the integral from the window's start to each): trapezoids between the
@@ -198,10 +211,9 @@ class Tube(Requirement):
     time_tol: float = 0.0
     reference_data: tuple = field(default=(), compare=False, repr=False)  # (times, values), read by the plan
 
-    def __post_init__(self):
-        for name in ("abs_tol", "rel_tol", "time_tol"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} = {getattr(self, name)}: must be >= 0")
+    def problems(self) -> list[str]:
+        return [f"{name} = {getattr(self, name)}: must be >= 0" for name in ("abs_tol", "rel_tol", "time_tol")
+                if not getattr(self, name) >= 0]
 
     def envelope(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) of the tube at times t (inside the reference's time span): over the
@@ -262,11 +274,9 @@ class Error(Requirement):
     expect: str = "none"  # 'none' or 'error'
     component: str | None = None  # with 'error': the component that must report it
 
-    def __post_init__(self):
-        if self.expect not in ("none", "error"):
-            raise ValueError(f"expect = {self.expect!r}: 'none' or 'error'")
-        if self.component is not None and self.expect != "error":
-            raise ValueError("component: only with expect = 'error'")
+    def problems(self) -> list[str]:
+        return ([] if self.expect in ("none", "error") else [f"expect = {self.expect!r}: 'none' or 'error'"]) + \
+            (["component: only with expect = 'error'"] if self.component is not None and self.expect != "error" else [])
 
     def evaluate(self, run: Run) -> Verdict:
         t0, t1 = self.limits(run)

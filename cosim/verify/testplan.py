@@ -21,6 +21,9 @@ import numpy as np
 
 from cosim.algorithm import ALGORITHMS, GAUSS_SEIDEL
 from cosim.numbers import format_number
+from cosim.observers import Recorder
+from cosim.plan import Plan
+from cosim.resources import size_text
 from cosim.results import load_csv
 from cosim.simulation import step_count
 from cosim.ssp import read_system
@@ -28,8 +31,10 @@ from cosim.system import System, SystemDescriptionError, kind, parse_port
 from cosim.toml_input import read_toml
 from cosim.verify.cases import Case, applies, matrix_cases, named_case, start_values
 from cosim.verify.reader import PlanError, Reader
-from cosim.verify.requirements import KINDS, Requirement, Tube
+from cosim.verify.requirements import KINDS, Requirement, RequirementError, Tube
 
+MAX_PLAN_BYTES = 2**20
+MAX_DESCRIPTION = 20_000  # characters: the report's first paragraph
 TOP = {"description", "system", "stop_time", "step", "method", "record", "start", "matrix", "case", "requirement"}
 
 
@@ -46,6 +51,8 @@ class TestPlan:
     cases: tuple[Case, ...]
     requirements: tuple[Requirement, ...]
     sources: dict  # each connected input 'comp.var' -> the output 'comp.var' that feeds it
+    inputs: tuple[Path, ...] = ()  # every file the plan reads (the plan, the system, its FMUs, .ssv, CSV)
+    case_bytes: int = 0  # the memory one case's run allocates (its frame and its result), the largest case's
     __test__ = False  # not a pytest class, whatever its name
 
     def applies(self, requirement: Requirement, case: Case) -> bool:
@@ -117,8 +124,9 @@ def _requirement(r: Reader, table, where: str) -> Requirement | None:
         return None
     try:
         requirement = KINDS[req_kind](**values)
-    except ValueError as exc:
-        r.problem(where, str(exc))
+    except RequirementError as exc:
+        for problem in exc.problems:
+            r.problem(where, problem)
         return None
     if isinstance(requirement, Tube):
         return _tube_reference(r, requirement, where)
@@ -193,6 +201,9 @@ def read_plan(path: str | Path) -> TestPlan:
     """The plan at path, checked against its system; PlanError listing every problem."""
     path = Path(path).resolve()
     try:
+        if path.stat().st_size > MAX_PLAN_BYTES:  # a plan is a page of text: anything larger is not one
+            raise PlanError([f"{path}: {size_text(path.stat().st_size)}; a test plan is at most "
+                             f"{size_text(MAX_PLAN_BYTES)}"])
         data = read_toml(path)
     except ValueError as exc:
         raise PlanError([str(exc)]) from None
@@ -226,7 +237,15 @@ def _read(r: Reader, data: dict, path: Path, system_path: Path, system: System) 
     if not isinstance(tables, list) or not tables:
         r.problem("requirement", "a plan needs at least one [[requirement]]")
         tables = tables if isinstance(tables, list) else []
-    requirements = [q for i, t in enumerate(tables) if (q := _requirement(r, t, f"requirement[{i}]")) is not None]
+    requirements, places = [], []  # the valid ones, and each one's place in the file: requirement[i] (id)
+    for i, table in enumerate(tables):
+        where = _place(i, table)
+        q = _requirement(r, table, where)
+        if q is None:  # its other problems said, the names it reads are checked all the same
+            _loose_signals(r, system, table, where)
+            continue
+        requirements.append(q)
+        places.append(where)
     common = start_values(r, system, data.get("start", {}), "start")
     cases = [Case(name, {**common, **values}) for name, values in matrix_cases(r, system, data.get("matrix", {}))]
     tables = data.get("case", [])
@@ -251,18 +270,43 @@ def _read(r: Reader, data: dict, path: Path, system_path: Path, system: System) 
         r.problem("system", f"it has system inputs ({', '.join(system.inputs)}): a plan runs a closed system "
                   "(connect each input to a source FMU)")
     sources = {".".join(c.target): ".".join(c.source) for c in system.connections}
-    plan = TestPlan(path, str(data.get("description", "")), system_path, start_time, stop_time, step, method,
-                    tuple(record), tuple(cases), tuple(requirements), sources)
-    _check_requirements(r, system, plan)
-    return plan
+    fmus = [c.fmu for c in system.components.values()] if system_path.suffix.lower() == ".ssd" else []
+    description = data.get("description", "")
+    if description != "" and r.text(description, "description", MAX_DESCRIPTION) is None:
+        description = ""
+    plan = TestPlan(path, description, system_path, start_time, stop_time, step, method,
+                    tuple(record), tuple(cases), tuple(requirements), sources, tuple(dict.fromkeys([*r.files, *fmus])))
+    _check_requirements(r, system, plan, places)
+    return replace(plan, case_bytes=_case_bytes(system, plan)) if not r.problems else plan
 
 
-def _check_requirements(r: Reader, system: System, plan: TestPlan) -> None:
+def _case_bytes(system: System, plan: TestPlan) -> int:
+    """What one case's run allocates (cosim.observers.Recorder.memory_needed, for the case with
+    the most faults): known before anything runs, so that a plan too large is refused first."""
+    ports = [parse_port(name) for name in plan.recorded() if name not in system.inputs]
+    faults = max((c.faults for c in plan.cases), key=len, default=())
+    recorder = Recorder(Plan(system, list(system.components), ports, faults), ports, [])
+    return recorder.memory_needed(step_count(plan.start_time, plan.stop_time, plan.step))
+
+
+def _place(i: int, table) -> str:
+    """requirement[i], with its id where it has one: how every message names a requirement."""
+    rid = table.get("id") if isinstance(table, dict) else None
+    return f"requirement[{i}] ({rid})" if isinstance(rid, str) and rid.strip() else f"requirement[{i}]"
+
+
+def _loose_signals(r: Reader, system: System, table, where: str) -> None:
+    """The signals an unusable requirement names, checked too (every problem at once)."""
+    for key in ("signal", "reference"):
+        if isinstance(table, dict) and isinstance(table.get(key), str):
+            _signal(r, system, table[key], f"{where}.{key}", None)
+
+
+def _check_requirements(r: Reader, system: System, plan: TestPlan, places: list[str]) -> None:
     ids = [q.id for q in plan.requirements]
     for rid in sorted({i for i in ids if ids.count(i) > 1}):
         r.problem("requirement", f"two requirements have the id {rid!r}")
-    for i, q in enumerate(plan.requirements):
-        where = f"requirement[{i}] ({q.id})"
+    for where, q in zip(places, plan.requirements):
         applies = [c for c in plan.cases if plan.applies(q, c)]
         if not applies and plan.cases:
             r.problem(f"{where}.cases", f"{list(q.cases)} matches no case")

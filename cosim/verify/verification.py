@@ -12,14 +12,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.files import replaced, written_whole
-from cosim.parallel import make_runner
+from cosim.files import written_whole
+from cosim.output_file import FileRefused, OutputFile
+from cosim.parallel import chunks, cores, make_runner
 from cosim.progress import Progress
-from cosim.resources import require_disk
+from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import csv_size, save_csv
 from cosim.verify import osp
 from cosim.verify.figures import draw, has_figure
-from cosim.verify.outputs import file_stem, junit_xml, result_file, verdicts_json
+from cosim.verify.outputs import file_stem, junit_xml, result_file, verdicts_json, written_junit
 from cosim.verify.report import build
 from cosim.verify.runner import Job, Outcome, Settings, release, run_cases
 from cosim.verify.testplan import TestPlan
@@ -53,13 +54,13 @@ def verify(plan: TestPlan, out: Path, workers: int | None = None, dask: str | No
            junit: Path | None = None, command: str = "cosim verify", stream=None, results: str = "failing") -> Summary:
     """Run the plan's cases and write the folder `out`; results: which cases' runs to keep (RESULTS)."""
     todo = jobs(plan)
-    if junit is not None and not junit.resolve().parent.is_dir():
-        raise ValueError(f"--junit {junit}: {junit.parent} is not a folder")
+    junit_file = None if junit is None else junit_output(junit, plan, out)
     if dask and Path(todo[0].settings.system).is_absolute():
         raise ValueError(f"--dask: the system {plan.system_path} must be inside the plan's folder "
                          f"{plan.path.parent} (the files travel to the workers by their place there)")
     if dask and plan.system_path.suffix.lower() != ".ssp":
         raise ValueError("--dask: the system must be an .ssp archive (one file that travels to the workers)")
+    _check_memory(plan, len(todo), workers, dask)
     columns = 1 + len(plan.recorded()) + max(len(c.faults) for c in plan.cases)
     rows = round((plan.stop_time - plan.start_time) / plan.step) + 1
     kept = {"all": len(todo), "failing": 1, "none": 0}[results]  # a failing case needs room for one at least
@@ -84,10 +85,36 @@ def verify(plan: TestPlan, out: Path, workers: int | None = None, dask: str | No
             summary = _write(plan, stage, outcomes, figures, wall, command, out)
     finally:
         shutil.rmtree(tmp_root, ignore_errors=True)
-    if junit is not None:
-        with replaced(junit) as tmp:
+    if junit_file is not None:
+        with junit_file.write() as tmp:
             tmp.write_bytes((out / "junit.xml").read_bytes())
     return summary
+
+
+def _check_memory(plan: TestPlan, n_cases: int, workers: int | None, dask: str | None) -> None:
+    """Refuse, before anything runs, a plan whose runs do not fit in memory: a worker keeps the
+    results of its chunk of cases until the chunk returns, and this process receives them."""
+    if workers == 1 and not dask:
+        held, where = 1, "one case at a time"
+    else:
+        n = min(workers or cores(), cores())  # as make_runner will cap them (and say so)
+        held = min(n_cases, 2 * n * len(chunks(list(range(n_cases)), 4 * n)[0][1]))
+        where = f"{held} case results at once ({n} workers' chunks, and here)"
+    try:
+        require_memory(held * plan.case_bytes, f"{plan.path.name}: {where}")
+    except ResourceError as exc:
+        fewer = " or --workers 1" if held > 1 else ""
+        raise ResourceError(f"{exc}: use a shorter stop_time, a larger step or fewer recorded signals{fewer}") from None
+
+
+def junit_output(junit: Path, plan: TestPlan, out: Path) -> OutputFile:
+    """--junit under the file rule (cosim.output_file), checked before anything runs: never an
+    input of the plan, never a file that is not a JUnit file of ours, never inside --out."""
+    output = OutputFile(junit, "--junit", "a JUnit file", written_junit, plan.inputs, WRITER)
+    if output.check().is_relative_to(Path(out).resolve()):
+        raise FileRefused(f"--junit {junit}: this is inside --out {out}, which is written whole (it has its "
+                          "own junit.xml); give a path outside it (nothing was written)")
+    return output
 
 
 def _writer(plan: TestPlan, stage: Path, figures: dict, progress, total: int, results: str):
@@ -111,7 +138,7 @@ def _writer(plan: TestPlan, stage: Path, figures: dict, progress, total: int, re
                     figures[(o.index, rid)] = draw(figure, by_id[rid], verdict, run, case, plan.sources)
             o.result = None
             count[0] += 1
-            progress(count[0] / total)
+        progress(count[0] / total)  # once a chunk: its cases came back together, and the estimate says so
     return done
 
 

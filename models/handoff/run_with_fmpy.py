@@ -18,6 +18,7 @@ first step sees depth 0 and reference 0) and labels each row with the time befor
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import sys
 import tempfile
@@ -111,13 +112,44 @@ def run(ssp: Path, stop: float | None = None) -> np.ndarray:
     return rows
 
 
+def refused_output(output: Path, ssp: Path) -> str | None:
+    """Why --output must not be written, or None: the rule cosim's own file options follow. Never
+    the archive (nor a link to it), never a folder or a device, never a file that is not a result
+    CSV (fmpy's form: a header of quoted names, "time" first)."""
+    if output.is_dir():
+        return "this is a folder; give a file name"
+    if not output.exists():
+        return None if output.resolve().parent.is_dir() else f"the folder {output.resolve().parent} does not exist"
+    if os.path.samefile(output, ssp):
+        return f"this is {ssp}, the archive this run reads"
+    if not output.is_file():
+        return "not a regular file"
+    with open(output, "rb") as f:
+        if not f.readline().startswith(b'"time"'):
+            return "the file is there and is not a result CSV; choose another name, or remove it if it is not needed"
+    return None
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("ssp", type=Path)
     p.add_argument("--stop", type=float, help="stop time (default: the file's DefaultExperiment)")
-    p.add_argument("--output", type=Path, default=Path("results_fmpy.csv"))
+    p.add_argument("--output", type=Path, default=Path("results_fmpy.csv"),
+                   help="the result CSV (default results_fmpy.csv; an earlier result is replaced, nothing else)")
     args = p.parse_args()
-    write_csv(args.output, run(args.ssp, args.stop))
+    why = refused_output(args.output, args.ssp)
+    if why:
+        print(f"run_with_fmpy.py: --output {args.output}: {why} (nothing was written)", file=sys.stderr)
+        return 2
+    rows = run(args.ssp, args.stop)
+    fd, tmp = tempfile.mkstemp(prefix=f".{args.output.name}.partial-", suffix=".csv", dir=args.output.resolve().parent)
+    os.close(fd)
+    try:  # written whole: a reader never sees half a file under the name
+        write_csv(tmp, rows)
+        os.replace(tmp, args.output)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     print(f"{args.output}: written")
     return 0
 

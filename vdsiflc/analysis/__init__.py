@@ -20,7 +20,10 @@ def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[
     over its order."""
     mission = load_scenario("paper_mission")
     progress("differences from the paper: (a) SIFLC-A")
-    a, sweep = siflc_a_finding(loop, mission, params, paper, known)
-    progress("differences from the paper: (b) the ascent, (c) alpha3, (d) Table 7")
-    return [a, ascent_finding(loop, mission, params, paper, known), alpha3_finding(loop, mission, paper, fronts),
-            table7_finding(loop, mission, params, paper, known)], sweep
+    a, sweep = siflc_a_finding(loop, mission, params, paper, known, progress)
+    progress("differences from the paper: (b) the ascent")
+    b = ascent_finding(loop, mission, params, paper, known, progress)
+    progress("differences from the paper: (c) alpha3")
+    c = alpha3_finding(loop, mission, paper, fronts)
+    progress("differences from the paper: (d) Table 7")
+    return [a, b, c, table7_finding(loop, mission, params, paper, known)], sweep

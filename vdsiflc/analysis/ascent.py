@@ -91,16 +91,22 @@ class _Readings:
         return brentq(q_excess, 5.0, self.mission.depths[2], xtol=1e-4)
 
 
-def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
+def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
+                   progress=lambda line: None) -> Finding:
+    """(b); progress(line) hears of each group of runs as it starts."""
     t6 = paper["table6"]
     numbers = [Number(label, x) for label, x in zip(LABELS, asymmetry(
         t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"],
         t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"]))]
     rd = _Readings(loop, mission, params, known.k_a, numbers[0].paper)
     literal = (known.results["vdsiflc"], known.results["siflc_a"])
+    progress("(b) the ascent's depth root-found to the paper's excess q of step 3")
     d3 = rd.ascent_for_q(numbers[1].paper)
     longer = rd.profile(d3)
+    places = f"{WAVE_OFFSETS.start}-{WAVE_OFFSETS[-1]} s after the ascent's step ({len(WAVE_OFFSETS)} places)"
+    progress(f"(b) block 3's internal wave moved to {places}")
     offset, moved_runs, ts_moved = rd.wave_in_ascent(mission)
+    progress(f"(b) the same on the {mission.depths[1] - d3:.1f} m ascent; the memory, the band and the currents")
     offset_both, both_runs, ts_both = rd.wave_in_ascent(longer)
     longer_values = rd.values(rd.runs(longer))
     hypotheses = [

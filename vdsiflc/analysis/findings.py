@@ -11,6 +11,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 STRONG_X10 = 50.0  # sigma_w_strong that matches Table 7's magnitude (docs/models.md 1.2)
+# what the findings read of a run: the columns of vdsiflc.metrics.mission_metrics, and the command
+# (whether it reverses); a loop recording only these steps the same and costs less per run
+MEASURED = ["mission.z_ref", "mission.strong", "plant.z", "plant.q", "plant.theta", "controller.u"]
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,8 @@ from vdsiflc.fmu.builder import DEFAULT_OUT, fmu_path
 
 SIGMOID_SLOPE = 27.6  # controller.c: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1
 PLANT_OUT = ("z", "q", "theta")
+FMI2_WARNING = 1  # fmi2Status: a status above it is an error
+_C1, _C2, _C3, _C4, _C5 = ((i - 3) / 3.0 for i in range(1, 6))  # the triangles' centres
 
 
 def gl_weights(alpha: float, n_mem: int) -> np.ndarray:
@@ -88,31 +90,46 @@ class Oustaloup:
             whole = int(math.floor(alpha))
             nu = alpha - whole
             sys = cont2discrete(oustaloup(nu, band, n), h, method="zoh")[:4] if nu > 0 else None
-            state = np.zeros(sys[0].shape[0]) if sys else None
-            self.blocks.append({"whole": whole, "sys": sys, "state": state, "last": [0.0] * whole})
+            # a block: its filter (Ad, Bd's column, Cd's row, Dd), the filter's state, and the last
+            # input of each backward difference
+            filt = (sys[0], sys[1][:, 0], sys[2][0], float(sys[3][0, 0])) if sys else None
+            self.blocks.append([filt, np.zeros(sys[0].shape[0]) if sys else None, [0.0] * whole])
 
     def sample(self, x: float, idx: int) -> float:
-        out = 0.0
+        out, h = 0.0, self.h
         for i, blk in enumerate(self.blocks):
+            filt, state, last = blk
             y = x
-            if blk["sys"] is not None:
-                ad, bd, cd, dd = blk["sys"]
-                y = float(cd[0] @ blk["state"] + dd[0, 0] * x)
-                blk["state"] = ad @ blk["state"] + bd[:, 0] * x
-            for j in range(blk["whole"]):  # backward differences, the history before the start 0
-                y, blk["last"][j] = (y - blk["last"][j]) / self.h, y
+            if filt is not None:  # ndarray.dot: the BLAS calls of @, with less overhead per call
+                ad, b, c, d = filt
+                y = float(c.dot(state)) + d * x
+                blk[1] = ad.dot(state) + b * x
+            for j in range(len(last)):  # backward differences, the history before the start 0
+                y, last[j] = (y - last[j]) / h, y
             if i == idx:
                 out = y
         return out
 
 
 def fuzzy_output(xi: float) -> float:
-    """controller.c's seven sets and weighted-average defuzzification."""
-    mu = [1.0 / (1.0 + math.exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)))]
-    mu += [max(0.0, 1.0 - 3.0 * abs(xi - (i - 3) / 3.0)) for i in range(1, 6)]
-    mu.append(1.0 / (1.0 + math.exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))))
-    num = sum(m * (i - 3) / 3.0 for i, m in enumerate(mu))
-    den = sum(mu)
+    """controller.c's seven sets and weighted-average defuzzification: sigmoids at the ends, five
+    triangles centred at -2/3 .. 2/3 between them, each sum taken in the sets' order (written out:
+    this runs every sample of the loop model)."""
+    m0 = 1.0 / (1.0 + math.exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)))
+    m1 = 1.0 - 3.0 * abs(xi - _C1)
+    m2 = 1.0 - 3.0 * abs(xi - _C2)
+    m3 = 1.0 - 3.0 * abs(xi - _C3)
+    m4 = 1.0 - 3.0 * abs(xi - _C4)
+    m5 = 1.0 - 3.0 * abs(xi - _C5)
+    m1 = m1 if m1 > 0.0 else 0.0
+    m2 = m2 if m2 > 0.0 else 0.0
+    m3 = m3 if m3 > 0.0 else 0.0
+    m4 = m4 if m4 > 0.0 else 0.0
+    m5 = m5 if m5 > 0.0 else 0.0
+    m6 = 1.0 / (1.0 + math.exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0)))
+    num = (0.0 + m0 * -3 / 3.0 + m1 * -2 / 3.0 + m2 * -1 / 3.0 + m3 * 0 / 3.0 + m4 * 1 / 3.0 + m5 * 2 / 3.0
+           + m6 * 3 / 3.0)
+    den = 0.0 + m0 + m1 + m2 + m3 + m4 + m5 + m6
     return num / den if den > 0 else 0.0
 
 
@@ -214,25 +231,40 @@ def run_loop(plant: PlantFMU, scenario, mission: dict, params: dict, derivative=
     f = plant.fmu
     vr_in = (ctypes.c_uint * 2)(plant.vars["u"].valueReference, plant.vars["strong"].valueReference)
     vr_out = (ctypes.c_uint * 3)(*(plant.vars[o].valueReference for o in PLANT_OUT))
-    vals_in, vals_out = (ctypes.c_double * 2)(), (ctypes.c_double * 3)()
-    z_ref, strong = mission["mission.z_ref"], mission["mission.strong"]
-    n = len(z_ref) - 1
-    out = {o: np.empty(n + 1) for o in ("plant.z", "plant.q", "plant.theta", "controller.u")}
+    vals_out = (ctypes.c_double * 3)()
+    # Python floats, not numpy scalars, for the controller's arithmetic: the same doubles, faster
+    z_ref, strong = mission["mission.z_ref"].tolist(), mission["mission.strong"].tolist()
     f.enterInitializationMode()
     # initialisation: the controller's preview of sample 0 (at the start depth) reaches the plant
     preview = Controller(v, make(orders(v), h)).sample(z_ref[0], scenario.z_initial)
     f.setReal([vr_in[0], vr_in[1]], [preview, strong[0]])
     f.exitInitializationMode()
     f.fmi2GetReal(f.component, vr_out, 3, vals_out)
-    z = vals_out[0]
-    out["plant.z"][0], out["plant.q"][0], out["plant.theta"][0], out["controller.u"][0] = *vals_out, preview
-    for i in range(n):
+    out = dict(zip(("plant.z", "plant.q", "plant.theta", "controller.u"),
+                   map(np.array, _closed_loop(f, ctrl, (vr_in, vr_out, vals_out), z_ref, strong, h, preview))))
+    return {"time": mission["time"], **{k: mission[k] for k in ("mission.z_ref", "mission.strong")}, **out}
+
+
+def _closed_loop(f: FMU2Slave, ctrl: Controller, refs: tuple, z_ref: list, strong: list, h: float,
+                 preview: float) -> tuple[list, list, list, list]:
+    """The loop's steps after initialisation, the controller then the plant: z, q, theta and u at
+    every communication point. The plant's FMI functions are called as fmpy loaded them, without
+    its wrapper per call (the same C calls; a status above fmi2Warning stops the loop)."""
+    vr_in, vr_out, vals_out = refs
+    vals_in = (ctypes.c_double * 2)()
+    set_real, do_step, get_real = f.dll.fmi2SetReal, f.dll.fmi2DoStep, f.dll.fmi2GetReal
+    c = f.component
+    z, q, theta = vals_out
+    zs, qs, thetas, us = [z], [q], [theta], [preview]
+    for i in range(len(z_ref) - 1):
         u = ctrl.sample(z_ref[i], z)
         vals_in[0], vals_in[1] = u, strong[i]
-        f.fmi2SetReal(f.component, vr_in, 2, vals_in)
-        f.fmi2DoStep(f.component, i * h, h, 1)
-        f.fmi2GetReal(f.component, vr_out, 3, vals_out)
-        z = vals_out[0]
-        out["plant.z"][i + 1], out["plant.q"][i + 1], out["plant.theta"][i + 1] = vals_out
-        out["controller.u"][i + 1] = u
-    return {"time": mission["time"], **{k: mission[k] for k in ("mission.z_ref", "mission.strong")}, **out}
+        if (set_real(c, vr_in, 2, vals_in) > FMI2_WARNING or do_step(c, i * h, h, 1) > FMI2_WARNING
+                or get_real(c, vr_out, 3, vals_out) > FMI2_WARNING):
+            raise RuntimeError(f"the plant FMU failed in the step from t = {i * h:g} s")
+        z, q, theta = vals_out
+        zs.append(z)
+        qs.append(q)
+        thetas.append(theta)
+        us.append(u)
+    return zs, qs, thetas, us

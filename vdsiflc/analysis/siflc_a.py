@@ -5,8 +5,9 @@ mission ITAE (vdsiflc.baselines)."""
 from __future__ import annotations
 
 from vdsiflc.analysis.findings import Finding, Hypothesis, MissionRuns, Number, extremum_time
+from vdsiflc.analysis.root_runs import matched_run, siflc_a
 from vdsiflc.analysis.theta_readings import theta_readings
-from vdsiflc.baselines import matched_gain, siflc_a, siflc_a_candidate
+from vdsiflc.baselines import siflc_a_candidate
 from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
@@ -46,12 +47,15 @@ def _low_first(loop: DepthLoop, mission, params: dict) -> tuple[dict, dict]:
     return a_low, vd_low
 
 
-def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
-                    known: MissionRuns) -> tuple[Finding, list[list[str]]]:
-    """(a), and the sweep of SIFLC-A over its fixed order as table rows."""
+def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
+                    progress=lambda line: None) -> tuple[Finding, list[list[str]]]:
+    """(a), and the sweep of SIFLC-A over its fixed order as table rows; progress(line) hears of
+    each group of runs as it starts."""
     t6, vd = paper["table6"], known.metrics["vdsiflc"]
     numbers = _numbers(t6)
     values = lambda a, v=vd: _values(a, v)
+    progress(f"(a) SIFLC-A at the fixed orders {', '.join(f'{o:g}' for o in SIFLC_ORDERS if o != 1.0)}, "
+             "each K_s root-found to VD-SIFLC's mission ITAE")
     sweep = {order: (known.k_a, known.metrics["siflc_a"]) if order == 1.0 else
              siflc_a(loop, mission, params, vd["itae"], order) for order in SIFLC_ORDERS}
     sweep_rows = [[f"{o:g}", f"{k:.4f}", *(f"{x:.4f}" for x in values(m)[:3])] for o, (k, m) in sweep.items()]
@@ -59,13 +63,15 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
     best = min((o for o in SIFLC_ORDERS if o < 1), key=lambda o: max(
         abs(x - n.paper) / abs(n.paper) for n, x in zip(numbers[:3], values(sweep[o][1]))))
     alpha3 = params["alpha3"]
+    progress("(a) SIFLC-A at order alpha3, with one k, and for the paper's q; VD-SIFLC's PWM low phase first")
     k_3, m_3 = siflc_a(loop, mission, params, vd["itae"], alpha3)
     k_1k, m_1k = siflc_a(loop, mission, params, vd["itae"], 1.0, one_k=True)
     order_1 = siflc_a_candidate(params)
-    k_q, _ = matched_gain(loop, mission, order_1, lambda r: abs(mission_metrics(r)["blocks"][0]["q_extremum"]),
-                          abs(t6["q_extremum_siflc_a"][0]), lo=params["b"] / 2, hi=params["b"])
-    m_q = mission_metrics(loop.run(mission, order_1(k_q)))
-    readings, reading_facts = theta_readings(loop, mission, params, values, known.results["vdsiflc"])
+    k_q, r_q, _ = matched_run(loop, mission, order_1, lambda r: abs(mission_metrics(r)["blocks"][0]["q_extremum"]),
+                              abs(t6["q_extremum_siflc_a"][0]), lo=params["b"] / 2, hi=params["b"])
+    m_q = mission_metrics(r_q)
+    low_first = values(*_low_first(loop, mission, params))
+    readings, reading_facts = theta_readings(loop, mission, params, values, known.results["vdsiflc"], progress)
     hypotheses = [
         Hypothesis(f"order 1.1 (K_s = {sweep[1.1][0]:.4f})", "section 2.1.3 runs its fixed-scale-factor "
                    "experiment (Figures 8-9) with a SIFLC of order 1.1", values(sweep[1.1][1])),
@@ -83,7 +89,7 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict,
                    "K_s root-found to Table 6's q of step 1, ITAE left free", values(m_q), fitted=True),
         Hypothesis("VD-SIFLC's PWM low phase first (alpha2 before alpha1)", "section 2.1.2 puts alpha1 first; the "
                    "reverse order is the other reading of y_PWM, tried because it acts on the first second",
-                   values(*_low_first(loop, mission, params))),
+                   low_first),
         *readings,
     ]
     facts = {"log_itae_vdsiflc": vd["log_itae"], **reading_facts, "about": paper["claims"]["about"],

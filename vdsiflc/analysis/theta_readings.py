@@ -12,9 +12,9 @@ import math
 
 import numpy as np
 
-from vdsiflc.analysis.findings import Hypothesis
+from vdsiflc.analysis.findings import MEASURED, Hypothesis
 from vdsiflc.analysis.loop_model import Oustaloup, PlantFMU, run_loop
-from vdsiflc.baselines import siflc_a
+from vdsiflc.analysis.root_runs import siflc_a
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 
@@ -23,6 +23,10 @@ TRAVEL = math.radians(30.0)  # rad: the DSRV's stern-plane travel (MSS DSRV.m)
 SAMPLE_PERIODS = (0.001, 0.002, 0.005, 0.02)  # s: the controller's h, the loop stepped at it
 # (band [rad/s], N): FOMCON's default first, then a narrower band, and fewer and more sections
 OUSTALOUP = (((1e-3, 1e3), 5), ((1e-2, 1e2), 5), ((1e-3, 1e3), 2), ((1e-3, 1e3), 9))
+
+
+def _span(xs) -> str:
+    return f"{min(xs):g}-{max(xs):g}"
 
 
 def reverses(r) -> bool:
@@ -40,11 +44,13 @@ def _numbers(loop: DepthLoop, mission, params: dict, values, vd_run) -> list[flo
     return values(a, vd)
 
 
-def _fmu_readings(loop: DepthLoop, mission, params: dict, values) -> tuple[list[Hypothesis], dict]:
+def _fmu_readings(loop: DepthLoop, mission, params: dict, values, progress) -> tuple[list[Hypothesis], dict]:
+    progress(f"(a) VD-SIFLC's first second: a stern-plane servo lag of {_span(SERVO_LAGS)} s, each with its SIFLC-A")
     lag = [Hypothesis(f"stern-plane servo lag {tau:g} s", "the paper's plant (section 2.2.2) has no actuator "
                       "dynamics; a real stern plane lags its command, which widens the first swing of q",
                       _numbers(loop, mission, p, values, loop.run(mission, p)))
            for tau in SERVO_LAGS for p in [{**params, "plant.servo_tau": tau}]]
+    progress("(a) VD-SIFLC's first second: the 30 deg travel, the derivative of -z")
     p_travel = {**params, "plant.u_max": TRAVEL}
     travel = Hypothesis(f"stern-plane travel limited to 30 deg (u_max = {TRAVEL:.4f} rad)", "the DSRV's stern "
                         "plane travels +-30 deg (MSS DSRV.m), while our commands reach about 4.6 rad",
@@ -56,7 +62,9 @@ def _fmu_readings(loop: DepthLoop, mission, params: dict, values) -> tuple[list[
                          _numbers(loop, mission, p_z, values, run_z))
     periods = []
     for h in SAMPLE_PERIODS:
-        with DepthLoop(step=h) as at_h:
+        progress(f"(a) VD-SIFLC's first second: the sample period h = {h * 1e3:g} ms "
+                 f"({mission.stop_time / h:.0f} steps a mission run)")
+        with DepthLoop(step=h, record=MEASURED) as at_h:
             p_h = {**params, "h": h}
             periods.append(Hypothesis(f"sample period h = {h * 1e3:g} ms", "the paper gives no sample period "
                                       "(ours: 10 ms); the Grunwald-Letnikov weights and the first second's shape "
@@ -66,11 +74,13 @@ def _fmu_readings(loop: DepthLoop, mission, params: dict, values) -> tuple[list[
     return [*lag, travel, minus_z, *periods], {"reverses_minus_z": reverses(run_z), "groups": groups}
 
 
-def _oustaloup_readings(loop: DepthLoop, mission, params: dict, values, literal_run) -> list[Hypothesis]:
+def _oustaloup_readings(loop: DepthLoop, mission, params: dict, values, literal_run, progress) -> list[Hypothesis]:
     plant = PlantFMU()
     try:
         out = []
         for i, (band, n) in enumerate(OUSTALOUP):
+            progress(f"(a) VD-SIFLC's first second: Oustaloup's derivative, {band[0]:g}-{band[1]:g} rad/s, N = {n} "
+                     "(the Python loop model)")
             run = run_loop(plant, mission, literal_run, params,
                            derivative=lambda orders, h, band=band, n=n: Oustaloup(orders, h, band, n))
             out.append(Hypothesis(
@@ -87,12 +97,14 @@ def _oustaloup_readings(loop: DepthLoop, mission, params: dict, values, literal_
         plant.close()
 
 
-def theta_readings(loop: DepthLoop, mission, params: dict, values, literal_run) -> tuple[list[Hypothesis], dict]:
+def theta_readings(loop: DepthLoop, mission, params: dict, values, literal_run,
+                   progress=lambda line: None) -> tuple[list[Hypothesis], dict]:
     """The readings as hypotheses of (a), `values(siflc_a_metrics, vdsiflc_metrics)` giving its
     numbers, and the facts their notes state. `literal_run` is VD-SIFLC's default run (the mission
-    signals of the Python loop model, and the reversal of the literal command)."""
-    fmu, facts = _fmu_readings(loop, mission, params, values)
-    oustaloup = _oustaloup_readings(loop, mission, params, values, literal_run)
+    signals of the Python loop model, and the reversal of the literal command). progress(line)
+    hears of each group of readings as it starts."""
+    fmu, facts = _fmu_readings(loop, mission, params, values, progress)
+    oustaloup = _oustaloup_readings(loop, mission, params, values, literal_run, progress)
     groups = {**facts.pop("groups"), "Oustaloup's derivative (4 bands and N)": oustaloup}
     # per group: VD-SIFLC's q and theta of step 1 and their ratio, (a)'s numbers 5-7, by reading
     summary = {g: [{"reading": h.label, "q": h.values[4], "theta_deg": h.values[5], "theta_per_q": h.values[6]}

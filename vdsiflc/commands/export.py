@@ -88,6 +88,6 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
         files.update({"README.md, README.html": "this text", SUMS: "SHA-256 of each file above",
                       MARKER: "the list of the files vdsiflc export wrote here (it replaces only these)"})
         readme(system, scenario, [Path(p).name for p in param_files], files, SUMS, plan).write(stage, "README")
-        written = sorted(p for p in stage.rglob("*") if p.is_file())
+        written = sorted(p for p in stage.rglob("*") if p.is_file() and p.name != MARKER)  # the marker: last
         (stage / SUMS).write_text("".join(f"{_sha256(p)}  {p.relative_to(stage).as_posix()}\n" for p in written))
     return sorted(p for p in out.rglob("*") if p.is_file() and p.name != MARKER)

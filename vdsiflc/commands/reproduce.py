@@ -7,6 +7,7 @@ recomputed from its run."""
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from cosim.results import save_csv
 from vdsiflc.analysis import findings
 from vdsiflc.analysis.claims import claims
 from vdsiflc.analysis.experiments import REPRO_RECORD, fixed_orders, fixed_scales, mission_runs, step_summary
+from vdsiflc.analysis.findings import MEASURED
 from vdsiflc.commands.tuning_folder import run_in_folder
 from vdsiflc.depth_loop import DepthLoop, default_parameters
 from vdsiflc.documents.differences import QUICK_TUNING, finding_data, section
@@ -63,9 +65,12 @@ def _mission(loop, params: dict, mission, out: Path, data: dict, progress):
     progress("figure 12, tables 6-7: VD-SIFLC, SIFLC-A (root-found K_s), SIFLC-B")
     known, numbers = mission_runs(loop, params, mission)
     data.update(numbers)
-    for name, r in known.results.items():
+    say = _now_and_then(progress)  # about 2 s a file
+    for i, (name, r) in enumerate(known.results.items()):
+        say(f"runs/: the mission runs behind tables 6-7 as CSV, {name}.csv ({i + 1} of {len(known.results)})")
         save_csv(r, out / "runs" / f"{name}.csv")
     vd, a = known.results["vdsiflc"], known.results["siflc_a"]
+    progress("figures 11-12: the mission and its waves")
     fig12 = mission_figure({"VD-SIFLC": vd, f"SIFLC-A (K_s = {known.k_a:.4f})": a}, out / "fig12_mission.png",
                            title="Figure 12: VD-SIFLC (Pareto solution 1) against SIFLC-A on the mission")
     return {"fig12": fig12, "fig11": wave_figure(vd, out / "fig11_waves.png")}, known
@@ -74,8 +79,21 @@ def _mission(loop, params: dict, mission, out: Path, data: dict, progress):
 def _tune_run(run_dir: Path, config: str, pop: int, gens: int, workers: int | None, progress) -> list[dict]:
     """A tuning run into its own folder, and its Pareto set (which does not depend on the workers)."""
     progress(f"NSGA-II: {config}, {pop} x {gens}, into {run_dir}")
-    run_in_folder(config, pop, gens, DEFAULT_SEED, workers, None, run_dir, force=True)
+    run_in_folder(config, pop, gens, DEFAULT_SEED, workers, None, run_dir, force=True, progress=_now_and_then(progress))
     return read_pareto(run_dir)
+
+
+def _now_and_then(progress, every: float = 10.0):
+    """progress for a source that says something every generation (a full run has 100 of about
+    1.6 s): its first line, then one when `every` seconds have passed since the last."""
+    last = -math.inf
+
+    def say(line: str) -> None:
+        nonlocal last
+        if time.perf_counter() - last >= every:
+            last = time.perf_counter()
+            progress(line)
+    return say
 
 
 def _table5(out: Path, quick: bool, tune_dir: Path | None, progress) -> tuple[list[dict], str]:
@@ -108,7 +126,7 @@ def _reproduce(out: Path, quick: bool, tune_dir: Path | None, progress) -> dict:
         short_l = load_config(L20_CONFIG).fixed["d_range"]
         fronts[f"A full NSGA-II run with L = {short_l:g} m ({L20_CONFIG}, in tune_L20/)"] = _tune_run(
             out / "tune_L20", L20_CONFIG, DEFAULT_POP, DEFAULT_GENS, None, progress)
-    with DepthLoop(step=0.01, record=REPRO_RECORD) as loop:
+    with DepthLoop(step=0.01, record=MEASURED) as loop:  # the findings read only these columns
         found, data["siflc_a_orders"] = findings(loop, params, paper, fronts, known, progress)
     about = paper["claims"]["about"]
     data["differences"] = [finding_data(f, about) for f in found]

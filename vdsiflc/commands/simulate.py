@@ -6,17 +6,19 @@ from __future__ import annotations
 import contextlib
 import json
 import multiprocessing
+import os
 import signal
 import time
 from pathlib import Path
 
 from cosim.files import check_replaceable, written_whole
 from cosim.numbers import format_number
+from cosim.processes import die_with_parent
 from cosim.progress import Progress
 from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import csv_size, save_csv
 from cosim.simulation import step_count
-from vdsiflc.baselines import baseline_of
+from vdsiflc.declarations.controller import baseline_of  # SIFLC-B, without vdsiflc.baselines' scipy import
 from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
 from vdsiflc.documents.simulate_summary import summary
 from vdsiflc.formats import save_mat, strict_json
@@ -33,15 +35,19 @@ WRITER = "vdsiflc simulate"
 def in_background(task):
     """task() in a forked child process while the body runs (where fork exists; else first,
     here); a failure of the child is raised after the body. The child ignores SIGINT: an
-    interrupt reaches the parent, which stops the child and lets the body's cleanup run."""
+    interrupt reaches the parent, which stops the child and lets the body's cleanup run; it
+    ends with its parent, however the parent ends."""
     ctx = multiprocessing.get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else None
     if ctx is None:
         task()
         yield
         return
 
+    parent = os.getpid()
+
     def child_task():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        die_with_parent(parent)  # a parent killed by SIGKILL takes its child along (cosim.processes)
         task()
 
     child = ctx.Process(target=child_task)
@@ -119,15 +125,19 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
 
 
 def _write_results(stage: Path, runs: dict, formats: tuple[str, ...], sc) -> list[str]:
-    """results.csv (and results_siflc_b.csv, .mat as asked) and mission.png in stage; the
-    baseline's files in a second process, the rest here: the two cores work at once."""
+    """results.csv (and results_siflc_b.csv, .mat as asked) and mission.png in stage: each run's
+    files in a child process of its own (in_background) while the figure is drawn here. A
+    mission's CSV is about twice the figure's work (the shortest repr of 1.6 M values), so the two
+    cores share the three tasks instead of this process doing one CSV and then the figure."""
     files = [(label, f"{stem}.{fmt}") for label, stem in (("VD-SIFLC", "results"), ("SIFLC-B", "results_siflc_b"))
              if label in runs for fmt in ("csv", "mat") if fmt in formats]
     writer = {"csv": save_csv, "mat": save_mat}
-    background = [(runs[label], stage / name) for label, name in files if label == "SIFLC-B"]
-    with in_background(lambda: [writer[path.suffix[1:]](r, path) for r, path in background]):
-        for label, name in files:
-            if label != "SIFLC-B":
-                writer[name.rsplit(".", 1)[1]](runs[label], stage / name)
+
+    def write(label: str):
+        return lambda: [writer[name.rsplit(".", 1)[1]](runs[label], stage / name) for of, name in files if of == label]
+
+    with contextlib.ExitStack() as children:
+        for label in dict.fromkeys(label for label, _ in files):
+            children.enter_context(in_background(write(label)))
         mission_figure(runs, stage / "mission.png", title=f"{sc.name}: {sc.description}")
     return [name for _, name in files]

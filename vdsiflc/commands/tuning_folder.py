@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 from cosim.files import check_replaceable, listed, register, remove_written, replaced, write_marker
-from cosim.interrupts import interrupt_signal, terminate_as_interrupt
+from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
 from cosim.ssp import write_ssv
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.fmus import DEFAULT_OUT, build_all
@@ -107,7 +107,7 @@ def _run(state, backend, out: Path, progress) -> None:
         done = len(state.history)
         where = (f"the checkpoint {out / CHECKPOINT} holds {done} of {state.generations} generations"
                  if done else "no generation was finished, so there is no checkpoint yet")
-        raise Interrupted(f"interrupted ({signum.name}); {where}. "
+        raise Interrupted(f"{interrupt_text(exc)}; {where}. "
                           + (f"Go on with: vdsiflc tune --resume {out}" if done else "Start the run again."),
                           signum) from None
 

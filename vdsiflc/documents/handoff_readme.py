@@ -165,7 +165,7 @@ def _acceptance(doc: Document, shipped: bool) -> None:
         "0.1 m noise, a 5-step delay, a NaN command), each with the outcome it must have and why (comments in the "
         "file). Requirements: per-step settling, overshoot, depth hold through internal waves, the depth envelope, "
         "pitch angle and pitch rate bounds, the mission's ITAE, no FMU error, degraded-mode settling and the "
-        "fail-safe refusal of a NaN command. It runs in about 20 s on two cores; exit 0 when every verdict is the "
+        "fail-safe refusal of a NaN command. It runs in about 25 s on two cores; exit 0 when every verdict is the "
         "one expected. The folder it writes holds verdicts.json, a JUnit file for a CI server, report.md and a "
         "self-contained report.html with a figure per violation, and an OSP scenario per override or bias case "
         "(load it into libcosim's scenario manager to run the same faults there)."),

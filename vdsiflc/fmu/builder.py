@@ -31,7 +31,8 @@ from pathlib import Path
 
 import fmpy
 
-from cosim.files import replaced, zip_member
+from cosim.files import zip_member
+from cosim.output_file import OutputFile
 from vdsiflc.fmu import c_interface
 from vdsiflc.fmu.declaration import ModelDeclaration
 from vdsiflc.fmu.documentation import index_html
@@ -139,8 +140,15 @@ def build_key(fmu: Path) -> str | None:
     return comment[len(_KEY_PREFIX):].decode() if comment.startswith(_KEY_PREFIX) else None
 
 
+def fmu_output(target: Path) -> OutputFile:
+    """Where an FMU is built, under the file rule (cosim.output_file): an FMU there is replaced
+    only when this builder wrote it (its build key), a file of anyone else's never."""
+    return OutputFile(target, "the FMU", "an FMU", lambda path: build_key(path) is not None,
+                      writer="the vdsiflc builder")
+
+
 def _zip(root: Path, target: Path, key: str) -> None:
-    with replaced(target) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:  # never half an FMU
+    with fmu_output(target).write() as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:  # never half
         for path in sorted(p for p in root.rglob("*") if p.is_file()):
             zip_member(zf, path.relative_to(root).as_posix(), path.read_bytes())
         zf.comment = _KEY_PREFIX + key.encode()
@@ -175,6 +183,7 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
     v = version(fmi_version)
     target = fmu_path(decl.model_identifier, out_dir, fmi_version)
     target.parent.mkdir(parents=True, exist_ok=True)
+    fmu_output(target).check()  # before anything is compiled
     cc = _compiler()
     with tempfile.TemporaryDirectory(prefix=f"{decl.model_identifier}-") as tmp:
         root = Path(tmp) / "fmu"

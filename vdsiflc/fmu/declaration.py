@@ -20,6 +20,8 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
 
+from cosim.numbers import format_number
+
 VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]
 Variability = Literal["constant", "fixed", "tunable", "discrete", "continuous"]
@@ -110,7 +112,9 @@ class Variable:
         return math.isfinite(value) and self.lower <= value <= self.upper
 
     def domain_text(self) -> str:
-        return f"[{self.lower:g}, {self.upper:g}]"
+        """[min, max] as a person reads it: whole numbers without a point (a seed's [0, 2147483647],
+        which :g showed as 2.14748e+09), others in their shortest exact form; -inf or inf without a bound."""
+        return f"[{format_number(self.lower)}, {format_number(self.upper)}]"
 
 
 @dataclass(frozen=True)
