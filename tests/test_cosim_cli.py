@@ -129,6 +129,9 @@ def test_bad_files_are_clear_errors(tmp_path, make, words):
     (["--step", "0"], ["argument --step: 0 must be a positive number"]),
     (["--stop-time", "1.005"], ["not a whole number of steps"]),
     (["--record", "plant.nope"], ["plant has no variable 'nope'"]),
+    (["--start", "plant.z=1"], ["--start plant.z=1: plant.z is an output, which takes no start value"]),
+    (["--start", "controller.u=1"], ["controller.u is an output, which"]),
+    (["--start", "controller.seed=1"], ["controller has no variable 'seed'"]),
 ])
 def test_bad_options_are_clear_errors(fmus, tmp_path, args, words):
     ssd = write_ssd(open_loop(beside(fmus, tmp_path)), tmp_path / "loop.ssd")

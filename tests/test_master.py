@@ -211,12 +211,14 @@ def test_inconsistent_systems_are_reported_before_anything_runs(fmus):
     s = depth_loop(fmus)
     s.connect("plant.zz", "controller.z_ref")        # no such variable
     s.connect("plant.theta", "controller.mode")      # a parameter, and Real -> Integer
+    s.connect("controller.z", "plant.strong")        # an input as a source
     s.add_component("ghost", "/no/such.fmu")
     s.components["controller"].start_values["nope"] = 1.0
     with pytest.raises(SystemDescriptionError) as info:
         Simulation(s, 0.01)
     text = "\n".join(info.value.problems)
     for words in ("plant has no variable 'zz'", "controller.mode is a parameter, not an input",
+                  "controller.z is an input, not an output",
                   "type mismatch, Real -> Integer", "FMU /no/such.fmu not found", "controller has no variable 'nope'"):
         assert words in text, (words, text)
 
