@@ -6,78 +6,33 @@ recorded variable). `cosim verify PLAN.toml` runs a test plan instead (cosim ver
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
 from cosim.algorithm import GAUSS_SEIDEL, JACOBI
-from cosim.errors import CosimError
-from cosim.simulation import Simulation, step_count
-from cosim.numbers import format_number, option_number
-from cosim.progress import Progress
-from cosim.resources import ResourceError, require_disk, require_memory
-from cosim.output_file import OutputFile, inputs_of
+from cosim.base import command_line
+from cosim.base.budget import ResourceError, require_disk, require_memory
+from cosim.base.number_text import format_number, option_number
+from cosim.base.output_file import OutputFile, inputs_of
+from cosim.base.progress import Progress
+from cosim.base.refusal import Refusal
 from cosim.results import csv_size, load_csv, save_csv, written_as_results
 from cosim.signals import Timeline
-from cosim.scratch import temporary_root
-from cosim.streams import finish, guarded, say
+from cosim.simulation import Simulation, step_count
 from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text, with_article
 
 
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("vdsiflc")
-    except PackageNotFoundError:
-        return "not installed"
-
-
-class UsageError(ValueError):
+class UsageError(Refusal):
     """A command-line value that cannot be used; the message names the option."""
-
-
-class _Stderr(logging.StreamHandler):
-    """A handler writing to whatever sys.stderr is when a message comes (not when it was made)."""
-
-    @property
-    def stream(self):
-        return sys.stderr
-
-    @stream.setter
-    def stream(self, value):
-        pass
-
-
-def show_messages(loggers: tuple[str, ...], prefix: str) -> None:
-    """What the library modules log (a build, a penalised candidate, a capped --workers) shown on
-    stderr, after `prefix: `, as a command line shows it; once per logger."""
-    for name in loggers:
-        logger = logging.getLogger(name)
-        handler = next((h for h in logger.handlers if isinstance(h, _Stderr)), None)
-        if handler is None:
-            handler = _Stderr()
-            logger.addHandler(handler)
-            logger.setLevel(logging.INFO)
-        handler.setFormatter(logging.Formatter(f"{prefix}: %(message)s"))
-
-
-def error_text(exc: BaseException) -> str:
-    """What went wrong, for a person: an OSError as 'path: reason' (not '[Errno 17] ...')."""
-    if isinstance(exc, OSError) and exc.strerror:
-        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
-        return f"{where}: {exc.strerror}" if where else exc.strerror
-    return str(exc)
 
 
 def typed_value(system: System, key: str, text: str, option: str = "--start"):
     """'comp.var=TEXT' -> the value in the variable's own type (cosim.system.value_from_text: a
     value the type cannot hold exactly, 1.5 for an Integer or 'yes' for a Boolean, is refused;
-    numbers by cosim.numbers' grammar)."""
+    numbers by cosim.base.number_text' grammar)."""
     comp, var = parse_port(key)
     if comp not in system.components:
         raise UsageError(f"{option} {key}={text}: no component {comp!r} (components: {', '.join(system.components)})")
@@ -188,7 +143,7 @@ def run(args: argparse.Namespace) -> Path:
 
 def result_file(args: argparse.Namespace, system: System) -> OutputFile:
     """--output-file (default <stem>_out.csv here) under the file rule: never the system file, the
-    input file or an FMU of the run, never a file that is not a result CSV (cosim.output_file)."""
+    input file or an FMU of the run, never a file that is not a result CSV (cosim.base.output_file)."""
     path = Path(args.output_file or f"{Path(args.file).stem}_out.csv")
     option = "--output-file" if args.output_file else "the result file (--output-file's default)"
     fmus = [] if getattr(system, "resources", None) is not None else [c.fmu for c in system.components.values()]
@@ -198,7 +153,8 @@ def result_file(args: argparse.Namespace, system: System) -> OutputFile:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description=__doc__)
-    p.add_argument("--version", action="version", version=f"cosim (vdsiflc {_version()})")
+    p.add_argument("--version", action="version", version=f"cosim (vdsiflc {command_line.distribution_version()})")
+    command_line.debug_option(p)
     p.add_argument("file", help="the system: an SSP archive (.ssp) or a system structure file (.ssd)")
     p.add_argument("--start-time", type=option_number(), help="start time [s] (default: the file's DefaultExperiment, "
                    "else 0)")
@@ -223,19 +179,9 @@ def main(argv: list[str] | None = None) -> int:
         from cosim.verify.cli import main as verify_main
 
         return verify_main(argv[1:])
-    with guarded():
-        args = parser().parse_args(argv)
-        show_messages(("cosim",), "cosim")
-        out = None
-        try:
-            with terminate_as_interrupt(), temporary_root("cosim"):
-                out = run(args)
-            print(out)
-            finish()
-        except (SystemDescriptionError, CosimError, UsageError, ValueError, OSError, RuntimeError) as exc:
-            say(f"cosim: {error_text(exc)}")
-            return 2
-        except KeyboardInterrupt as exc:
-            say(f"cosim: {interrupt_text(exc)}; " + (f"the result {out} is complete" if out else "no result written"))
-            return 128 + interrupt_signal(exc)
+    return command_line.run("cosim", parser(), argv, _simulate, lambda args: "cosim")
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    print(run(args))
     return 0

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import enum
 
+from cosim.base.refusal import Refusal
+
 
 class Errc(enum.Enum):
     """The kind of a CosimError: what a caller can act on without reading the message."""
@@ -14,10 +16,12 @@ class Errc(enum.Enum):
     NONFINITE = "non-finite value"  # NaN or inf crossed a connection (or left a manipulator)
 
 
-class CosimError(RuntimeError):
+class CosimError(Refusal, RuntimeError):
     """A run stopped: its kind, the component, the FMI function (None where no FMI call failed,
     as for a non-finite value), the variable concerned (a connection's input), the simulation
-    time and the FMU's own last log lines."""
+    time and the FMU's own last log lines; `partial`, the rows up to there (set by the run)."""
+
+    partial: object = None  # numpy's structured array of the rows a run completed
 
     def __init__(self, message: str, component: str | None = None, function: str | None = None,
                  time: float | None = None, log: list[str] | None = None, kind: Errc = Errc.MODEL_ERROR,

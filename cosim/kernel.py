@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
-from functools import lru_cache
+from functools import cache
+
+from cosim.base.refusal import Refusal
 
 c_u64, c_i64, c_double, c_void_p = ctypes.c_uint64, ctypes.c_int64, ctypes.c_double, ctypes.c_void_p
 P_U32, P_I64, P_DOUBLE = ctypes.POINTER(ctypes.c_uint32), ctypes.POINTER(c_i64), ctypes.POINTER(c_double)
@@ -46,11 +48,11 @@ class State(ctypes.Structure):
                 ("component", c_i64), ("slot", c_i64), ("time", c_double), ("value", c_double)]
 
 
-class KernelMissing(RuntimeError):
+class KernelMissing(Refusal, RuntimeError):
     """The compiled kernel is not there: the package was not installed with pip."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def load():
     """cosim_kernel_run from the installed extension cosim._kernel."""
     spec = importlib.util.find_spec("cosim._kernel")

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim import kernel as native
+from cosim.base.refusal import Refusal
 from cosim.signals import time_tolerance
 
 KINDS = ("override", "stuck", "bias", "gain", "noise", "delay", "dropout", "nan")
@@ -44,18 +45,18 @@ class Fault:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ValueError(f"fault on {self.variable}: kind {self.kind!r} is not one of {', '.join(KINDS)}")
+            raise Refusal(f"fault on {self.variable}: kind {self.kind!r} is not one of {', '.join(KINDS)}")
         if not (math.isfinite(self.start) and self.end > self.start):
-            raise ValueError(f"fault on {self.variable}: its window [{self.start}, {self.end}] is empty")
+            raise Refusal(f"fault on {self.variable}: its window [{self.start}, {self.end}] is empty")
         if not math.isfinite(self.value):
-            raise ValueError(f"fault on {self.variable}: value {self.value} is not finite")
+            raise Refusal(f"fault on {self.variable}: value {self.value} is not finite")
         if self.kind == "delay" and not (self.value >= 1 and float(self.value).is_integer() and
                                          self.value <= MAX_DELAY):
-            raise ValueError(f"fault on {self.variable}: a delay is a whole number of steps from 1 to {MAX_DELAY}")
+            raise Refusal(f"fault on {self.variable}: a delay is a whole number of steps from 1 to {MAX_DELAY}")
         if self.kind == "dropout" and not 0 <= self.value <= 1:
-            raise ValueError(f"fault on {self.variable}: a dropout's value is a probability, in [0, 1]")
+            raise Refusal(f"fault on {self.variable}: a dropout's value is a probability, in [0, 1]")
         if self.kind == "noise" and self.value < 0:
-            raise ValueError(f"fault on {self.variable}: a noise's value is its standard deviation, >= 0")
+            raise Refusal(f"fault on {self.variable}: a noise's value is its standard deviation, >= 0")
 
 
 class Armed:

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from concurrent.futures import CancelledError
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
 from cosim.pool import MAX_RESUBMISSIONS, PoolRunner, chunks, cores
 
 log = logging.getLogger("cosim.parallel")
@@ -99,7 +100,7 @@ class DaskRunner:
             import dask
             from distributed import Client, LocalCluster
         except ImportError as exc:
-            raise RuntimeError("--dask needs the 'distributed' package: pip install 'dask[distributed]'") from exc
+            raise Refusal("--dask needs the 'distributed' package: pip install 'dask[distributed]'") from exc
         self.cluster = None
         self.tmp_root = tmp_root if address == "local" else None  # a remote worker's folders are its own
         if address == "local":
@@ -176,7 +177,7 @@ def worker_count(workers: int | None, option: str = "--workers") -> int | None:
     if workers is None:
         return None
     if workers < 1:
-        raise ValueError(f"{option} {workers}: at least one worker is needed")
+        raise Refusal(f"{option} {workers}: at least one worker is needed")
     if workers > cores():
         log.warning("note: %s %d: this machine has %d cores; using %d", option, workers, cores(), cores())
         return cores()

@@ -164,7 +164,7 @@ class Plan:
                 self.column[(name, reads[0])] if reads else 0,
                 tuple((slot, self.feed_column(name, slot, src), algorithm.fresh(src[0], name),
                        (name, slot) not in self.chains) for slot, src in self.feeds[name]),
-                [a for a, spec in zip(armed, self.faults) if spec.owner == name], arrays.get(name)))
+                [a for a, spec in zip(armed, self.faults, strict=True) if spec.owner == name], arrays.get(name)))
         return specs
 
     def input_events(self, inputs: dict[str, Timeline], times: np.ndarray, bufs: dict) -> dict[int, list]:

@@ -10,7 +10,7 @@ worker that ends without its answer is seen at once, its chunk goes to a new wor
 MAX_RESUBMISSIONS times), and stopping the pool is killing processes whose pipes nobody else
 reads. Workers ignore SIGINT and SIGHUP (Ctrl-C and a closed terminal reach the whole process
 group; the parent stops them) and end with their parent, even one killed by SIGKILL
-(cosim.processes).
+(cosim.base.processes).
 """
 
 from __future__ import annotations
@@ -25,8 +25,9 @@ import time
 import traceback
 from collections import deque
 
-from cosim.processes import die_with_parent
-from cosim.streams import check_open
+from cosim.base.processes import die_with_parent
+from cosim.base.refusal import Refusal
+from cosim.base.streams import check_open
 
 log = logging.getLogger("cosim.parallel")
 MAX_RESUBMISSIONS = 3
@@ -183,7 +184,7 @@ class PoolRunner:
         self._pool[self._pool.index(worker)] = _Worker(self.tmp_root)
         deaths[job[0]] = deaths.get(job[0], 0) + 1
         if deaths[job[0]] > MAX_RESUBMISSIONS:
-            raise RuntimeError(f"worker processes kept dying ({how}): {len(job[1])} jobs could not be run after "
+            raise Refusal(f"worker processes kept dying ({how}): {len(job[1])} jobs could not be run after "
                                f"{MAX_RESUBMISSIONS} resubmissions")
         log.warning("a worker process died (%s); resubmitting %d jobs (attempt %d)", how, len(job[1]),
                     deaths[job[0]])

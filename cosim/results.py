@@ -1,7 +1,6 @@
 """Results of a run: a numpy structured array with a 'time' column. CSV in fmpy's format (the
 text of fmpy.util.write_csv: quoted names, then every value as Python's shortest repr), so files
-read back with fmpy.util.read_csv and compare with FMI cross-check tools; plots with matplotlib
-(fmpy's plot_result needs plotly)."""
+read back with fmpy.util.read_csv and compare with FMI cross-check tools."""
 
 from __future__ import annotations
 
@@ -11,9 +10,8 @@ from pathlib import Path
 import numpy as np
 from fmpy.util import read_csv, write_csv
 
-from cosim.files import replaced
-from cosim.output_file import head
-
+from cosim.base.output_file import head
+from cosim.base.result_folders import replaced
 
 CHUNK_ROWS = 65_536  # rows formatted at a time: the text of a long run is never held whole
 CSV_BYTES_PER_VALUE = 20  # a double's shortest repr and its comma, typically (for a disk check, not a bound)
@@ -38,11 +36,6 @@ def _csv_chunks(result: np.ndarray):
         yield _csv.format_rows(rows, len(names))
 
 
-def csv_bytes(result: np.ndarray) -> bytes:
-    """The whole CSV text (see _csv_chunks)."""
-    return b"".join(_csv_chunks(result))
-
-
 def save_csv(result: np.ndarray, path: str | Path) -> Path:
     """results as CSV, written to a temporary name and renamed (a complete file or none).
     Float64 columns take the compiled formatter; anything else, or a package installed without
@@ -65,7 +58,7 @@ def save_csv(result: np.ndarray, path: str | Path) -> Path:
 def written_as_results(path: str | Path) -> bool:
     """Whether path reads as a result CSV of save_csv's (or fmpy's write_csv's) form: a header of
     quoted names, "time" first, then rows of as many numbers: the file rule's test before
-    `cosim --output-file` replaces a file (cosim.output_file)."""
+    `cosim --output-file` replaces a file (cosim.base.output_file)."""
     lines = head(Path(path), 1 << 16).split(b"\n")
     names = lines[0].split(b",")
     if names[0] != b'"time"' or not all(len(n) > 2 and n.startswith(b'"') and n.endswith(b'"') for n in names):
@@ -83,20 +76,3 @@ def written_as_results(path: str | Path) -> bool:
 
 def load_csv(path: str | Path) -> np.ndarray:
     return read_csv(str(path))
-
-
-def save_plot(result: np.ndarray, path: str | Path, names: list[str] | None = None) -> Path:
-    """One panel per column (default: all) against time, as a PNG."""
-    import matplotlib.pyplot as plt  # the backend is the caller's choice
-
-    names = names or [n for n in result.dtype.names if n != "time"]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.2 * len(names) + 0.6), sharex=True, squeeze=False)
-    for ax, name in zip(axes[:, 0], names):
-        ax.plot(result["time"], result[name], lw=0.9)
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.base.refusal import Refusal
 
 TIME_TOLERANCE = 1e-9  # relative, and at least this many seconds: the FMUs' rule too (fmu_src/fmi/wrapper_core.c)
 
@@ -25,22 +26,22 @@ class Timeline:
 
     def __post_init__(self) -> None:
         if len(self.times) != len(self.values) or not self.times:
-            raise ValueError("a timeline needs as many times as values, and at least one")
-        if any(b < a for a, b in zip(self.times, self.times[1:])):
-            raise ValueError(f"timeline times must not decrease: {self.times}")
+            raise Refusal("a timeline needs as many times as values, and at least one")
+        if any(b < a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise Refusal(f"timeline times must not decrease: {self.times}")
         if not np.all(np.isfinite(self.values)) or not np.all(np.isfinite(self.times)):
-            raise ValueError("timeline times and values must be finite")
+            raise Refusal("timeline times and values must be finite")
 
     @classmethod
-    def constant(cls, value: float) -> "Timeline":
+    def constant(cls, value: float) -> Timeline:
         return cls((0.0,), (float(value),))
 
     @classmethod
-    def of(cls, pairs) -> "Timeline":
+    def of(cls, pairs) -> Timeline:
         """From [(time, value), ...] or a constant."""
         if isinstance(pairs, (int, float)):
             return cls.constant(pairs)
-        times, values = zip(*pairs)
+        times, values = zip(*pairs, strict=True)
         return cls(tuple(map(float, times)), tuple(map(float, values)))
 
     def sample(self, t: np.ndarray) -> np.ndarray:

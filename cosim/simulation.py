@@ -24,18 +24,19 @@ from fmpy.fmi1 import FMICallException
 
 from cosim import kernel as native
 from cosim.algorithm import ALGORITHMS, GAUSS_SEIDEL, derive_order
+from cosim.base.budget import require_memory
+from cosim.base.number_text import format_number
+from cosim.base.refusal import Refusal
 from cosim.errors import CosimError
 from cosim.manipulators import Fault
-from cosim.numbers import format_number
 from cosim.observers import Recorder
 from cosim.plan import Plan
-from cosim.resources import require_memory
 from cosim.signals import Timeline, time_tolerance
 from cosim.slave import Slave
 from cosim.stepping import Loop
 from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port
 
-NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the readable reference loop
+NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the Python reference loop
 
 
 def step_count(start_time: float, stop_time: float, step: float) -> int:
@@ -44,7 +45,7 @@ def step_count(start_time: float, stop_time: float, step: float) -> int:
     n = (stop_time - start_time) / step
     n_steps = int(round(n)) if math.isfinite(n) else 0
     if n_steps < 1 or abs(n_steps * step - (stop_time - start_time)) > time_tolerance(stop_time):
-        raise ValueError(f"the run from {format_number(start_time)} s to {format_number(stop_time)} s is not a whole "
+        raise Refusal(f"the run from {format_number(start_time)} s to {format_number(stop_time)} s is not a whole "
                          f"number of steps of {format_number(step)} s ({n:.10g} steps)")
     return n_steps
 
@@ -57,13 +58,13 @@ class Simulation:
                  order: list[str] | None = None, record: list[str] | None = None,
                  record_every: int = 1, check_finite: bool = True, kernel: str = NATIVE):
         if not (math.isfinite(step) and step > 0):
-            raise ValueError(f"step = {step} must be a positive number")
+            raise Refusal(f"step = {step} must be a positive number")
         if method not in ALGORITHMS:
-            raise ValueError(f"method {method!r} is not one of {', '.join(map(repr, ALGORITHMS))}")
+            raise Refusal(f"method {method!r} is not one of {', '.join(map(repr, ALGORITHMS))}")
         if record_every < 1:
-            raise ValueError("record_every must be at least 1")
+            raise Refusal("record_every must be at least 1")
         if kernel not in (NATIVE, PYTHON):
-            raise ValueError(f"kernel {kernel!r} is neither {NATIVE!r} nor {PYTHON!r}")
+            raise Refusal(f"kernel {kernel!r} is neither {NATIVE!r} nor {PYTHON!r}")
         if kernel == NATIVE:
             native.load()  # a missing build is reported here, before anything is loaded
         system.check()
@@ -144,14 +145,14 @@ class Simulation:
         one column per recorded system input (by its name) and one column 'component.variable'
         per recorded variable. inputs: a Timeline or a constant per system input (a missing one
         is an error). start_values: 'comp.var' -> value, applied over the system's start values
-        for this run only. progress(fraction) is called as the run goes (cosim.progress).
+        for this run only. progress(fraction) is called as the run goes (cosim.base.progress).
         faults: cosim.manipulators.Fault, for this run only; what each delivers is recorded as
         'delivered:component.variable'. A CosimError carries `partial`, the result up to the last
         complete communication point."""
         n_steps = step_count(start_time, stop_time, self.step)
-        inputs = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
-        missing = sorted(set(self.system.inputs) - set(inputs))
-        unknown = sorted(set(inputs) - set(self.system.inputs))
+        signals = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
+        missing = sorted(set(self.system.inputs) - set(signals))
+        unknown = sorted(set(signals) - set(self.system.inputs))
         if missing or unknown:
             raise SystemDescriptionError([f"system input {m} has no signal" for m in missing] +
                                          [f"{u} is not a system input" for u in unknown])
@@ -162,7 +163,7 @@ class Simulation:
         times = start_time + self.step * np.arange(n_steps + 1)
         frame, scratch = recorder.frame(n_steps)
         bufs = plan.buffers()
-        events = plan.input_events(inputs, times, bufs)
+        events = plan.input_events(signals, times, bufs)
         armed, arrays = plan.arm(times)
         complete = 0  # communication points done: none until initialisation is over
         try:
@@ -176,9 +177,9 @@ class Simulation:
             for slave in self._slaves.values():  # the run is over (the next one resets)
                 self._call(slave, slave.fn("terminate"), float(times[-1]), slave.terminate)
         except CosimError as exc:  # the loops say how far they came (exc.points)
-            exc.partial = recorder.result(frame, times, inputs, getattr(exc, "points", complete))
+            exc.partial = recorder.result(frame, times, signals, getattr(exc, "points", complete))
             raise
-        return recorder.result(frame, times, inputs)
+        return recorder.result(frame, times, signals)
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
         merged = {n: dict(c.start_values) for n, c in self.system.components.items()}
@@ -231,9 +232,9 @@ class Simulation:
             if reads:
                 values = self._call(slave, slave.fn("get"), t, slave.get_reals,
                                     [slave.variables[v].valueReference for v in reads])
-                for var, value in zip(reads, values):
+                for var, value in zip(reads, values, strict=True):
                     frame[0, plan.column[(name, var)]] = value
-        for fault, spec in zip(armed, plan.faults):  # in plan order: a chain's faults in turn
+        for fault, spec in zip(armed, plan.faults, strict=True):  # in plan order: a chain's faults in turn
             clean = frame[0, fault.c.source_col]
             if self.check_finite and fault.check and not math.isfinite(clean):
                 raise Loop.nonfinite_output(self._slaves[spec.owner], fault, clean, t)
@@ -265,7 +266,7 @@ class Simulation:
         self._slaves = {}
         shutil.rmtree(self._tmp, ignore_errors=True)
 
-    def __enter__(self) -> "Simulation":
+    def __enter__(self) -> Simulation:
         return self
 
     def __exit__(self, *exc) -> None:

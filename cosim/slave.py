@@ -11,13 +11,18 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fmpy import calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.fmi3 import FMU3Slave
 
-from cosim.archives import ArchiveError, unpack_all
+from cosim.base.archives import ArchiveError, unpack_all
+from cosim.base.number_text import parse_value
 from cosim.errors import CosimError, Errc
-from cosim.numbers import parse_value
 from cosim.system import Component, SystemDescriptionError, kind
 
 STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
@@ -30,14 +35,20 @@ class Slave:
     version: int
     FUNCTIONS: dict[str, str]
 
+    def get_reals(self, vrs: list[int]) -> list[float]:
+        raise NotImplementedError
+
+    def set_reals(self, vrs: list[int], values: list[float]) -> None:
+        raise NotImplementedError
+
     def __init__(self, name: str, component: Component):
         self.name, self.component = name, component
         self.log: deque = deque(maxlen=40)
         self.fmu = None
 
     @staticmethod
-    def of(name: str, component: Component, tmp: Path) -> "Slave":
-        """The component's FMU unpacked under tmp (within cosim.archives' limits) and instantiated by
+    def of(name: str, component: Component, tmp: Path) -> Slave:
+        """The component's FMU unpacked under tmp (within cosim.base.archives' limits) and instantiated by
         the adapter of its FMI version; SystemDescriptionError or CosimError saying why not."""
         adapter = {2: Fmi2Slave, 3: Fmi3Slave}.get(component.fmi_version)
         if adapter is None:

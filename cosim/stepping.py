@@ -1,5 +1,6 @@
 """The step loop of a run, twice: the compiled kernel (cosim/_kernel.c, the default) and the
-readable Python reference it must equal call for call, bit for bit and error for error.
+Python reference it must equal call for call, bit for bit and error for error (itself tuned:
+locals bound once, ctypes arrays over the frame, so that a test over a mission stays short).
 
 Both walk the same StepSpecs (cosim.plan) over the same frame, in stretches
 (`stretches`) that start at every input event and are planned to last about STRETCH_SECONDS:
@@ -132,7 +133,7 @@ class Loop:
             return a
 
         comps = (native.Component * len(self.specs))()
-        for c, sp in zip(comps, self.specs):
+        for c, sp in zip(comps, self.specs, strict=True):
             sp.slave.kernel_entry(c)
             c.n_in, c.in_vr, c.in_buf = sp.n_in, ctypes.cast(sp.in_vr, native.P_U32), sp.buf
             c.n_feeds = len(sp.feeds)

@@ -17,10 +17,11 @@ from pathlib import Path
 
 from fmpy import read_model_description
 
-from cosim.numbers import NumberTextError, format_number, parse_number, parse_value
+from cosim.base.number_text import NumberTextError, format_number, parse_number, parse_value
+from cosim.base.refusal import Refusal
 
 
-class SystemDescriptionError(ValueError):
+class SystemDescriptionError(Refusal):
     """The system is inconsistent with its FMUs or its file; `problems` lists every finding."""
 
     def __init__(self, problems: list[str], headline: str = "the system is not consistent with its FMUs"):
@@ -87,9 +88,10 @@ def checked_value(type_kind: str, lo, hi, value, where: str, shown: str | None =
 
 def value_from_text(type_kind: str, lo, hi, text: str, where: str):
     """Text (an option, a CSV cell) as a value of the variable's kind and range: a number by
-    cosim.numbers' grammar for a Real or an Integer, true/false (or 1/0) for a Boolean, then
+    cosim.base.number_text' grammar for a Real or an Integer, true/false (or 1/0) for a Boolean, then
     checked_value; the message shows the text as given."""
     t = text.strip()
+    value: int | float | bool | str
     try:
         if type_kind in ("Real", "Integer") and t.lower() not in ("true", "false"):
             value = parse_number(t)
@@ -109,7 +111,7 @@ def parse_port(text: str) -> Port:
     """'controller.u' -> ('controller', 'u'); variable names may contain dots and brackets."""
     comp, sep, var = text.partition(".")
     if not sep or not comp or not var:
-        raise ValueError(f"{text!r} is not of the form component.variable")
+        raise Refusal(f"{text!r} is not of the form component.variable")
     return comp, var
 
 
@@ -147,14 +149,14 @@ class Component:
             return self.variables[name], None
         m = _ELEMENT.match(name)
         v = self.variables.get(m.group(1)) if m else None
-        if v is None or not v.dimensions or any(d.start is None for d in v.dimensions):
+        if m is None or v is None or not v.dimensions or any(d.start is None for d in v.dimensions):
             return None
         shape = [int(d.start) for d in v.dimensions]
         index = [int(i) for i in m.group(2).split(",")]
-        if len(index) != len(shape) or not all(1 <= i <= n for i, n in zip(index, shape)):
+        if len(index) != len(shape) or not all(1 <= i <= n for i, n in zip(index, shape, strict=True)):
             return None
         position = 0
-        for i, n in zip(index, shape):
+        for i, n in zip(index, shape, strict=True):
             position = position * n + i - 1
         return v, position
 
@@ -190,7 +192,7 @@ class System:
 
     def add_component(self, name: str, fmu: str | Path, **start_values) -> Component:
         if name in self.components:
-            raise ValueError(f"component {name!r} exists already")
+            raise Refusal(f"component {name!r} exists already")
         self.components[name] = Component(name, Path(fmu), dict(start_values))
         return self.components[name]
 

@@ -9,10 +9,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 from fmpy import calloc, free
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 
 CONTROLLER_OUTPUTS = ("u", "e", "frac_derivative", "d_fd", "alpha", "pwm", "scale", "y_flc")
 
@@ -73,7 +78,7 @@ def step_controller(unzipdir, md, steps, stop, z_ref, z, params=None, start=0.0,
         s.set(z_ref=z_ref[0], z=z[0])
         s.fmu.exitInitializationMode()
         vrs = [s.vr[o] for o in outputs]
-        initial = dict(zip(outputs, s.fmu.getReal(vrs)))
+        initial = dict(zip(outputs, s.fmu.getReal(vrs), strict=True))
         rec = np.empty((len(steps), len(outputs)))
         in_vr = [s.vr["z_ref"], s.vr["z"]]
         for j, (t, H) in enumerate(steps):

@@ -13,12 +13,12 @@ def libcosim_run(ssp: Path, stop: float, step: float, signals: list[tuple[str, s
     """The archive in libcosim exactly as it is: its algorithm, step and thread count come from
     the file's OSP annotation; `scenario`: an OSP scenario file, loaded into its scenario manager
     before the first step. Every communication point of `signals`, by 'component.variable'."""
-    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy._internal import libcosimc, wrap_function
     from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy._internal import libcosimc, wrap_function
 
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(str(ssp))

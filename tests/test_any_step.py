@@ -12,8 +12,9 @@ from fractions import Fraction
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
-
+from fmpy.fmi1 import FMICallException
 from fmu_driver import CONTROLLER_OUTPUTS, Slave, run_controller, step_controller
+
 from vdsiflc.declarations import CONTROLLER
 
 H_SAMPLE = 0.01
@@ -29,8 +30,8 @@ def step_run(controller_dir, controller_md, starts, stop, z_ref=20.0, params=Non
     once per step, at its start. Returns the outputs after each step."""
     ends = list(starts[1:]) + [stop]
     z = [float(depth(t)) for t in starts]
-    _, rec, _ = step_controller(controller_dir, controller_md, [(t, end - t) for t, end in zip(starts, ends)], stop,
-                                [z_ref] * len(starts), z, params=params)
+    steps = [(t, end - t) for t, end in zip(starts, ends, strict=True)]
+    _, rec, _ = step_controller(controller_dir, controller_md, steps, stop, [z_ref] * len(starts), z, params=params)
     return rec
 
 
@@ -142,7 +143,7 @@ def test_fixed_parameters_stay_fixed_and_tunable_cross_checks_hold_in_step_mode(
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
         s.fmu.doStep(0.0, 0.01)
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException):
             s.set(h=0.02)  # sizes the history: fixed
         assert any("'h' is a fixed parameter" in m for _, _, m in s.messages)
         s.fmu.reset()
@@ -150,7 +151,7 @@ def test_fixed_parameters_stay_fixed_and_tunable_cross_checks_hold_in_step_mode(
         s.fmu.enterInitializationMode()
         s.fmu.exitInitializationMode()
         s.set(b=3.0)  # a1 = 4.07 > b: refused at the step where it would act
-        with pytest.raises(Exception):
+        with pytest.raises(FMICallException):
             s.fmu.doStep(0.0, 0.01)
         assert any("a1 = 4.0732 must not exceed b = 3" in m for _, _, m in s.messages)
     finally:

@@ -12,10 +12,10 @@ import sys
 import time
 
 import pytest
-
-from cosim.ssp import write_ssv
 from fmu_driver import cli_refused
 from process_tools import descendants, mentioning, running
+
+from cosim.ssp import write_ssv
 
 VDSIFLC = [sys.executable, "-m", "vdsiflc.cli"]
 
@@ -24,6 +24,7 @@ def cli(*args, cwd=None) -> subprocess.CompletedProcess:
     """vdsiflc's main in this process (tests/fmu_driver.run_main); the interrupt and --debug
     tests start real processes."""
     from fmu_driver import run_main
+
     from vdsiflc.cli import main
 
     return run_main(main, args, cwd)
@@ -133,12 +134,6 @@ def test_a_run_folder_is_not_replaced_without_force(tmp_path):
     cli_refused(cli("tune", "--pop", "4", "--gens", "1", "--out", tmp_path / "mine", "--force"),
                 "holds files that vdsiflc tune did not write: notes.txt")
     assert (tmp_path / "mine" / "notes.txt").read_text() == "mine"
-
-
-def test_debug_shows_the_traceback(tmp_path):
-    done = subprocess.run([*VDSIFLC, "--debug", "simulate", "--set", "mode=1.5", "--out", str(tmp_path / "o")],
-                          capture_output=True, text=True)
-    assert done.returncode != 0 and "Traceback" in done.stderr
 
 
 @pytest.mark.slow  # a tuning run per case, signalled mid-run

@@ -13,13 +13,13 @@ import pytest
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
+from fmu_driver import run_controller, run_mission, run_plant
 
-from fmu_driver import run_controller, run_plant, run_mission
-from vdsiflc.fmu import c_interface
-from vdsiflc.fmu.versions import FMI2
-from vdsiflc.fmu.builder import aarch64_compiler, build_fmu, win64_compiler
 from vdsiflc.declarations import ALL, CONTROLLER
+from vdsiflc.fmu import c_interface
+from vdsiflc.fmu.builder import aarch64_compiler, build_fmu, win64_compiler
 from vdsiflc.fmu.declaration import Variable
+from vdsiflc.fmu.versions import FMI2
 
 
 def test_fmpy_validator_finds_no_problem(fmus):
@@ -98,9 +98,8 @@ def test_c_interface_agrees_with_the_model_description(fmus, ident):
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
     for v in md.modelVariables:
         assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
-        row = re.search(r'\{ "%s", (\w+), (\w+), (\w+), offsetof\(ModelVariables, [\w\[\]]+\), '
-                        r'([^,]+), ([^,]+), ([^,}]+) \},'
-                        % re.escape(v.name), source)
+        row = re.search(r'\{ "' + re.escape(v.name) + r'", (\w+), (\w+), (\w+), offsetof\(ModelVariables, '
+                        r'[\w\[\]]+\), ([^,]+), ([^,]+), ([^,}]+) \},', source)
         assert row, v.name
         assert row.group(1) == f"VT_{v.type.upper()}"
         assert row.group(2) == f"CAUS_{v.causality.upper()}"

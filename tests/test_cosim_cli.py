@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fmu_driver import cli_refused
 
 from cosim.cli import main
-from cosim.simulation import simulate
 from cosim.results import load_csv
 from cosim.signals import Timeline
+from cosim.simulation import simulate
 from cosim.ssp import read_ssd, read_ssp, write_ssd, write_ssp
 from cosim.system import Experiment, System, SystemDescriptionError
-from fmu_driver import cli_refused
 
 RECORD = ["plant.z", "plant.q", "controller.u"]
 

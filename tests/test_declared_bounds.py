@@ -9,7 +9,6 @@ import math
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-
 from fmu_driver import Slave
 
 CROSS_PARAMETER_RULES = ("must be smaller than x_p", "must not exceed b", "must be at least one sample period",

@@ -11,9 +11,9 @@ import zipfile
 
 import numpy as np
 import pytest
+from c_harness import C_DIR, fmi2_0_0_headers
 from fmpy import extract, read_model_description
 
-from c_harness import C_DIR, fmi2_0_0_headers
 from vdsiflc import __version__
 from vdsiflc.fmu.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
 from vdsiflc.fmus import build_all
@@ -89,8 +89,8 @@ def test_win64_binary_exports_the_fmi_functions_and_needs_only_windows(tmp_path,
 
 @needs_mingw
 def test_win64_build_is_reproducible(tmp_path):
-    from vdsiflc.fmu.builder import build_fmu
     from vdsiflc.declarations import PLANT
+    from vdsiflc.fmu.builder import build_fmu
 
     a = build_fmu(PLANT, tmp_path / "a")
     b = build_fmu(PLANT, tmp_path / "b", force=True)

@@ -16,20 +16,30 @@ import numpy as np
 import pytest
 from fmpy.cross_check.validate_vendor_repo import validate_repo
 from lxml import etree
+from peers import libcosim_run
 
+from cosim.base.result_folders import MARKER
 from cosim.cli import main as cosim_main
-from cosim.files import MARKER
 from cosim.results import load_csv
 from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
-from vdsiflc.fmu.cross_check import read_case, validate
 from vdsiflc.commands.export import export
 from vdsiflc.documents.handoff_readme import fmpy_ssp_call
+from vdsiflc.fmu.cross_check import validate
 from vdsiflc.handoff import FMPY_SCRIPT, SSP2_NAME, SSP_NAME
 
-from peers import libcosim_run
-
 SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
+
+
+def read_case(folder: Path) -> tuple[Path, np.ndarray, np.ndarray | None, dict]:
+    """(fmu, reference, inputs or None, options) of a cross-check case folder, read back as a
+    cross-check tool reads it."""
+    from fmpy.util import read_csv, read_ref_opt_file
+
+    model = Path(folder).name
+    inputs = folder / f"{model}_in.csv"
+    return (folder / f"{model}.fmu", read_csv(str(folder / f"{model}_ref.csv")),
+            read_csv(str(inputs)) if inputs.is_file() else None, read_ref_opt_file(str(folder / f"{model}_ref.opt")))
 
 
 @pytest.fixture(scope="module")
@@ -132,7 +142,7 @@ def test_same_inputs_same_bytes_and_checksums_hold(tuning_export, tmp_path):
     for line in (tuning_export / "SHA256SUMS").read_text().splitlines():
         digest, name = line.split("  ", 1)
         listed[name] = digest
-    # every file but the checksums themselves and the folder's marker (cosim.files: what export wrote)
+    # every file but the checksums themselves and the folder's marker (cosim.base.result_folders: what export wrote)
     assert set(listed) == {k.as_posix() for k in first} - {"SHA256SUMS", MARKER}
     for name, digest in listed.items():
         assert hashlib.sha256((tuning_export / name).read_bytes()).hexdigest() == digest

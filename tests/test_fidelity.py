@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from cosim.base.refusal import Refusal
 from vdsiflc.analysis.findings import Finding, Hypothesis, Number, hypothesis_verdict, number_verdict, unexplained
 from vdsiflc.baselines import matched_gain, siflc_a_candidate, siflc_a_gain
 
@@ -80,7 +81,7 @@ def test_matched_gain_widens_its_bracket_and_finds_the_root():
     loop = SquareLoop()
     g, runs = matched_gain(loop, None, lambda g: {"g": g}, lambda r: r * r, 45.0**2)  # beyond hi = 10
     assert g == pytest.approx(45.0, abs=1e-6) and runs == loop.calls  # brentq: xtol = 1e-6
-    with pytest.raises(RuntimeError, match="no gain in"):
+    with pytest.raises(Refusal, match="no gain in"):
         matched_gain(SquareLoop(), None, lambda g: {"g": g}, lambda r: r * r, 1e6)  # sqrt = 1000 > 100
 
 

@@ -12,12 +12,12 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.validation import validate_fmu
 
-from vdsiflc.fmu.builder import fmu_platforms, win64_compiler
-from vdsiflc.fmus import build_all, fmu_path
 from vdsiflc.declarations import ALL
 from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV, B_DSRV, PLANT
 from vdsiflc.depth_loop import DepthLoop
+from vdsiflc.fmu.builder import fmu_platforms, win64_compiler
+from vdsiflc.fmus import build_all, fmu_path
 from vdsiflc.scenario import load_scenario
 
 MODELS = ("vdsiflc_controller", "vdsiflc_plant", "vdsiflc_mission")
@@ -203,7 +203,6 @@ def test_depth_loop_refuses_an_unknown_component_in_the_version_map():
 def test_an_fmi3_component_error_is_reported_as_for_fmi2():
     """The same CosimError: component, the FMU's function name, time and the FMU's own log."""
     from cosim.errors import CosimError
-
     from vdsiflc.depth_loop import scenario_start_values
 
     sc = load_scenario("tuning")

@@ -11,8 +11,8 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-
 from fmu_driver import refused
+
 from vdsiflc.declarations import PLANT
 from vdsiflc.fmu.builder import build_fmu
 from vdsiflc.fmus import build_all

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2CoSimulation
-
 from fmu_driver import Slave, refused, run_controller
 
 

@@ -6,7 +6,6 @@ import struct
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
-
 from fmu_driver import Slave
 
 HEADER = 4 + 4 + 40 + 8 + 8  # magic, version, GUID, payload length, checksum

@@ -5,9 +5,8 @@ alpha_siflc = alpha), `frac_derivative` after doStep(t_n) is D^alpha e(t_n)."""
 
 import numpy as np
 import pytest
-from scipy.special import binom, rgamma
-
 from fmu_driver import run_controller
+from scipy.special import binom, rgamma
 
 ALPHAS = [0.3, 0.5, 0.8, 1.0, 1.1, 1.5, 1.9]
 

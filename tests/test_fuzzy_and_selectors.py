@@ -3,7 +3,6 @@ scale-factor selector (2.5) against direct evaluations of the formulas of docs/m
 
 import numpy as np
 import skfuzzy as fuzz
-
 from fmu_driver import run_controller
 
 SOL1 = dict(k=1.5124, b=10.1324, a1=4.0732, a2=1.1467, alpha3=1.0973, T_PWM=0.2, D_PWM=33.3214)

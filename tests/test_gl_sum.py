@@ -13,8 +13,8 @@ import subprocess
 
 import numpy as np
 import pytest
-
 from c_harness import C_DIR
+
 from cosim.simulation import Simulation
 from vdsiflc.depth_loop import depth_loop_system
 from vdsiflc.fmu.builder import AARCH64_CC, aarch64_compiler

@@ -5,6 +5,9 @@
     vdsiflc.analysis                the paper's experiments and differences, computed
     vdsiflc (domain)                declarations, depth loop, scenarios, metrics, objectives, tuning, ...
     vdsiflc.fmu, cosim              the FMU build chain and the master, general: no UUV
+    cosim.base                      the utilities beneath both (files and folders, numbers, TOML,
+                                    documents, interrupts, streams, progress, budgets, the runner),
+                                    with vdsiflc.paths and vdsiflc._version: they use neither
 
 Arrows run down only. And the sizes the code keeps to: no function over 60 lines, no module over
 400 (generated code is not in the tree: it is written at build time)."""
@@ -17,7 +20,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYERS = ["commands", "documents", "analysis", "domain", "base"]  # top to bottom
+LAYERS = ["commands", "documents", "analysis", "domain", "general", "base"]  # top to bottom
 COMMANDS = {"vdsiflc.commands.simulate", "vdsiflc.commands.export", "vdsiflc.commands.reproduce",
             "vdsiflc.commands.tune", "vdsiflc.commands.pick"}
 
@@ -50,9 +53,15 @@ def in_build_chain(module: str) -> bool:
     return module == "vdsiflc.fmu" or module.startswith("vdsiflc.fmu.")
 
 
+def in_base(module: str) -> bool:
+    return module == "cosim.base" or module.startswith("cosim.base.")
+
+
 def layer(module: str) -> str:
-    if module.startswith("cosim") or in_build_chain(module) or module in BASE:
+    if in_base(module) or module in BASE:
         return "base"
+    if module.startswith("cosim") or in_build_chain(module):
+        return "general"
     for name in ("commands", "documents", "analysis"):
         if module.startswith(f"vdsiflc.{name}"):
             return name
@@ -80,6 +89,22 @@ def test_imports_run_down_the_layers(module):
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("cosim")))
 def test_the_master_knows_no_uuv(module):
     assert not any(i.startswith("vdsiflc") for i in imports(MODULES[module])), module
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if in_base(m)))
+def test_the_utilities_use_neither_the_master_nor_the_build_chain(module):
+    above = {i for i in imports(MODULES[module]) if not in_base(i) and i != "cosim"}
+    assert not above, (module, above)
+
+
+def test_the_utilities_load_without_the_master():
+    import subprocess
+    import sys
+
+    code = ("import sys, cosim.base.command_line, cosim.base.result_folders, cosim.base.output_file; "
+            "print(sorted(m for m in sys.modules if m.startswith('cosim') and not m.startswith('cosim.base')))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "['cosim']", done.stdout
 
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if in_build_chain(m)))

@@ -118,12 +118,12 @@ number_texts = st.one_of(
 @SETTINGS
 @given(number_texts)
 def test_number_text_is_the_json_grammar_or_a_little_more_never_other_scripts(text):
-    """cosim.numbers against independent references: every finite JSON number is taken, with the
+    """cosim.base.number_text against independent references: every finite JSON number is taken, with the
     value json reads; whatever is taken is made of ASCII digits, sign, point and exponent only,
     with the value float() gives it, and finite."""
     import json
 
-    from cosim.numbers import NumberTextError, parse_number
+    from cosim.base.number_text import NumberTextError, parse_number
 
     try:
         as_json = json.loads(text)
@@ -149,12 +149,12 @@ references = st.one_of(st.lists(path_parts, max_size=6).map("/".join), st.text(m
 @SETTINGS
 @given(references)
 def test_a_path_a_system_file_names_is_refused_or_stays_inside(reference):
-    """cosim.archives.inside against os.path: a path it takes lies inside the root after
+    """cosim.base.archives.inside against os.path: a path it takes lies inside the root after
     normalisation; what it refuses is absolute, has a backslash, a colon or a control
-    character, or climbs out (checked by os.path.normpath, an independent resolver)."""
+    character (C0, DEL or C1), or climbs out (checked by os.path.normpath, an independent resolver)."""
     import os
 
-    from cosim.archives import ArchiveError, inside
+    from cosim.base.archives import ArchiveError, inside
 
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
@@ -164,7 +164,7 @@ def test_a_path_a_system_file_names_is_refused_or_stays_inside(reference):
             assert repr(reference) in str(exc)
             climbs = os.path.normpath(os.path.join("r", reference)).split(os.sep)[0] != "r"
             assert (reference.startswith("/") or "\\" in reference or ":" in reference or climbs
-                    or not reference.strip("/.") or any(ord(c) < 32 or ord(c) == 127 for c in reference)
+                    or not reference.strip("/.") or any(ord(c) < 32 or 127 <= ord(c) < 160 for c in reference)
                     or os.path.normpath(os.path.join("r", reference)) == "r"), reference
             return
         assert os.path.commonpath([os.path.abspath(path), str(root)]) == str(root)
@@ -180,7 +180,7 @@ member_names = st.one_of(references, st.sampled_from(["../x", "a/../../x", "/etc
 def test_an_archive_with_random_member_names_unpacks_inside_or_is_refused(names):
     import zipfile
 
-    from cosim.archives import ArchiveError, Unpacker
+    from cosim.base.archives import ArchiveError, Unpacker
 
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)

@@ -5,16 +5,16 @@ import math
 
 import numpy as np
 import pytest
-from fmpy.fmi2 import FMU2Slave
 from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from fmu_driver import run_controller
 
 from cosim.algorithm import derive_order
 from cosim.errors import CosimError, Errc
-from cosim.simulation import Simulation, simulate
 from cosim.signals import Timeline
+from cosim.simulation import Simulation, simulate
 from cosim.ssp import read_ssd, read_ssv, write_ssv
 from cosim.system import System, SystemDescriptionError
-from fmu_driver import run_controller
 from vdsiflc.depth_loop import SSD
 
 REF = Timeline.of([(0.0, 20.0), (30.0, 35.0)])
@@ -330,12 +330,11 @@ def test_an_omsimulator_style_file_with_system_level_bindings(fmus, tmp_path):
         read_ssd(bad)
 
 
-def test_results_round_trip_through_fmpys_csv_and_plot(fmus, tmp_path):
-    from cosim.results import load_csv, save_csv, save_plot
+def test_results_round_trip_through_fmpys_csv(fmus, tmp_path):
+    from cosim.results import load_csv, save_csv
 
     r = simulate(depth_loop(fmus), 5.0, 0.01, inputs={"z_ref": REF, "strong": GATE}, record=["z_ref", *RECORD])
     back = load_csv(save_csv(r, tmp_path / "r.csv"))
     assert back.dtype.names == r.dtype.names
     for name in r.dtype.names:
         np.testing.assert_array_equal(back[name], r[name])  # fmpy writes repr-exact floats
-    assert save_plot(r, tmp_path / "r.png", names=["plant.z", "controller.u"]).stat().st_size > 10_000

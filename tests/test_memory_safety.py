@@ -8,9 +8,9 @@ import shutil
 import subprocess
 
 import pytest
+from c_harness import compile_with_fmu
+from c_harness import fmu_sources as extract_sources
 
-
-from c_harness import compile_with_fmu, fmu_sources as extract_sources
 from vdsiflc.fmus import build_all
 
 pytestmark = pytest.mark.slow  # the whole module: reproduce --quick / valgrind and sanitizers

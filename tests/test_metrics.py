@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from cosim.base.refusal import Refusal
 from vdsiflc.metrics import extremum, ise, itae, mission_metrics, settling_time
 from vdsiflc.scenario import load_scenario
 
@@ -93,5 +94,5 @@ def test_scenarios_load():
     assert paper.plant_start_values() == {"seed": 2022, "x0[4]": 0.0, "waves": True}
     assert paper.strong.sample(np.array([199.0, 200.0, 259.0, 260.0, 560.0])).tolist() == [0, 1, 1, 0, 1]
     assert load_scenario("tuning").stop_time == 120
-    with pytest.raises(FileNotFoundError, match="known: paper_mission, tuning"):
+    with pytest.raises(Refusal, match="known: paper_mission, tuning"):
         load_scenario("nope")

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-
 from fmu_driver import Slave, refused, run_mission
+
 from vdsiflc.declarations.mission import CAPACITY, PAPER_REFERENCE, PAPER_WINDOWS
 from vdsiflc.scenario import Scenario, load_scenario
 
@@ -74,7 +74,7 @@ def test_a_scenario_sets_the_breakpoints(mission):
     sc = Scenario("probe", "", 50.0, 1, times=(0.0, 12.5, 30.0), depths=(5.0, 15.0, 10.0),
                   windows=((3.0, 4.0), (20.0, 20.5)), z_initial=0.0)
     r = run_mission(d, md, 2000, 0.025, params=sc.mission_start_values())
-    z_ref, strong = closed_form(np.arange(2001) / 40, list(zip(sc.times, sc.depths)), sc.windows)
+    z_ref, strong = closed_form(np.arange(2001) / 40, list(zip(sc.times, sc.depths, strict=True)), sc.windows)
     np.testing.assert_array_equal(r["z_ref"], z_ref)
     np.testing.assert_array_equal(r["strong"], strong)
     # the master-side statement of the same scenario (cosim Timelines) agrees

@@ -8,17 +8,17 @@ import tomllib
 import numpy as np
 from fmpy import read_model_description
 
+from vdsiflc.baselines import baseline_of
 from vdsiflc.depth_loop import DepthLoop, default_parameters, parameter_values
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import load_scenario
-from vdsiflc.baselines import baseline_of
 
 TUNED = ("k", "b", "a1", "a2", "alpha3", "T_PWM", "D_PWM")
 
 
 def test_the_built_fmus_defaults_are_table5_solution_1(fmus):
     t5 = tomllib.loads((MODELS / "paper" / "tables.toml").read_text())["table5"]  # read here, independently
-    row = dict(zip(t5["columns"], t5["rows"][0]))
+    row = dict(zip(t5["columns"], t5["rows"][0], strict=True))
     start = {v.name: v.start for v in read_model_description(str(fmus["vdsiflc_controller"])).modelVariables}
     for name in TUNED:
         assert float(start[name]) == row[name], name

@@ -1,4 +1,4 @@
-"""The file rule (cosim.output_file; docs/running.md) on every option that names a FILE, as a user
+"""The file rule (cosim.base.output_file; docs/running.md) on every option that names a FILE, as a user
 meets it: `cosim verify --junit`, `cosim --output-file`, `vdsiflc pick --out`, the builder's FMUs
 and the handoff's run_with_fmpy.py --output. An existing path is replaced only when it is a file
 the program wrote (known by its content), never when it is an input of the same run (by path,
@@ -14,7 +14,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from fmu_driver import cli_refused, run_main
 
 PLAN = """system = "uuv_depth_loop.ssp"

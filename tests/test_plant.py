@@ -5,9 +5,9 @@ checks of docs/models.md 1; plus determinism of its seeded sea across runs, inst
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
+from fmu_driver import Slave, run_plant
 from scipy import signal
 
-from fmu_driver import Slave, run_plant
 from vdsiflc.declarations.plant import A_DSRV, B_DSRV
 
 A = np.array(A_DSRV)

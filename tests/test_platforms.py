@@ -14,11 +14,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_harness import C_DIR
 from fmpy import extract, read_model_description
 
-from c_harness import C_DIR
-from vdsiflc.fmu.builder import GLIBC_FLOOR, AARCH64_CC, BuildError, aarch64_compiler, check_glibc_floor, \
-    fmi_headers_dir
+from vdsiflc.fmu.builder import (
+    AARCH64_CC,
+    GLIBC_FLOOR,
+    BuildError,
+    aarch64_compiler,
+    check_glibc_floor,
+    fmi_headers_dir,
+)
 from vdsiflc.fmu.elf import glibc_version, needed_versions
 
 MODELS = ("vdsiflc_controller", "vdsiflc_plant", "vdsiflc_mission")
@@ -99,7 +105,7 @@ def test_the_aarch64_binaries_run_the_closed_loop_under_qemu_as_x86_64_does(fmus
                    [vr("vdsiflc_plant", n) for n in ("u", "strong", "z", "q", "theta", "d")])
     runs = {}
     for platform, exe in exes.items():
-        lib = lambda m: str(folders[m] / "binaries" / platform / f"{m}.so")
+        lib = lambda m, platform=platform: str(folders[m] / "binaries" / platform / f"{m}.so")
         args = [lib("vdsiflc_controller"), mds["vdsiflc_controller"].instantiationToken, lib("vdsiflc_plant"),
                 mds["vdsiflc_plant"].instantiationToken, vrs, "120", "0.01", "default"]
         prefix = ["qemu-aarch64", "-L", str(AARCH64_SYSROOT)] if platform.startswith("aarch64") else []

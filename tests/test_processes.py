@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from process_tools import descendants, running, until
 
 COSIM = [sys.executable, "-m", "cosim"]
@@ -67,7 +66,7 @@ def test_a_cut_pipe_ends_verify_at_once_and_leaves_nothing(export, env, both):
     code, seconds, err = cut([*COSIM, "verify", "uuv_depth_acceptance.toml", "--workers", "2", "--out", "o"],
                              export, env, both)
     assert code == 128 + signal.SIGPIPE and seconds < 10
-    assert "Traceback" not in err and (both or "stdout or stderr was closed); nothing written" in err)
+    assert "Traceback" not in err and (both or "stdout or stderr was closed); nothing of this run was kept" in err)
     assert not (export / "o").exists() and leftovers(export, env) == []
 
 

@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from cosim.files import MARKER
 from fmu_driver import cli_refused, run_main
+
+from cosim.base.result_folders import MARKER
 
 VDSIFLC = [sys.executable, "-m", "vdsiflc.cli"]
 SHORT = """stop_time = 10.0
@@ -213,7 +213,7 @@ def test_2_resuming_from_the_data_checkpoint_continues_exactly(tmp_path):
 
 
 def test_2_the_incremental_evaluations_text_writes_the_same_content(tmp_path):
-    """RowsText (the evaluations' JSON made once per row, issue 26) gives what a whole json.dumps
+    """RowsText (the evaluations' JSON made once per row) gives what a whole json.dumps
     of them gives, over appends, with a non-finite value, and for a list that is not its own."""
     from vdsiflc.tuning import checkpoint
 
@@ -370,7 +370,7 @@ def test_5_a_tiny_step_is_refused_with_its_size(tmp_path, ssp):
 def test_5_memory_and_disk_are_checked_before_a_long_run(tmp_path, monkeypatch):
     """--step 1e-5 on the paper mission: 144 million steps; refused by the memory it needs (here
     as if the machine had 8 GiB) or the disk its CSV needs (as if 1 GiB were free)."""
-    import cosim.resources as resources
+    import cosim.base.budget as resources
 
     monkeypatch.setattr(resources, "available_memory", lambda: 8 * 2**30)
     cli_refused(vdsiflc("simulate", "--step", "1e-5", "--no-baseline", "--out", tmp_path / "o"), "--step 1e-05",
@@ -445,7 +445,7 @@ def test_6_sigterm_is_handled_as_ctrl_c_is(tmp_path, ssp):
     assert list(tmp.iterdir())  # the archive unpacked while it runs
     p.send_signal(signal.SIGTERM)
     rest = p.communicate(timeout=60)[1]
-    assert p.returncode == 143 and "interrupted (SIGTERM); no result written" in rest, rest
+    assert p.returncode == 143 and "interrupted (SIGTERM); nothing of this run was kept" in rest, rest
     assert not out.exists() and list(tmp.iterdir()) == []
 
 
@@ -496,7 +496,7 @@ def test_6_an_ssp_unpacks_only_what_the_system_uses_within_limits(tmp_path, ssp,
     used = _with_members(ssp, tmp_path / "used.ssp", {"resources/zeros.ssv": bytes(2**28)},
                          lambda ssd: ssd.replace("resources/plant.ssv", "resources/zeros.ssv"))
     cli_refused(cosim(used, cwd=tmp_path), "resources/zeros.ssv", "times larger")
-    import cosim.archives as archives
+    import cosim.base.archives as archives
 
     monkeypatch.setattr(archives, "MAX_MEMBERS", 3)
     cli_refused(cosim(ssp, cwd=tmp_path), "members, more than the 3")
@@ -595,7 +595,7 @@ def test_8_system_errors_are_in_words_not_errno(tmp_path):
     done = vdsiflc("simulate", "--scenario", "tuning", "--no-baseline", "--out", a_file / "sub")
     cli_refused(done, f"--out {a_file / 'sub'}: {a_file} is a file, not a folder")
     assert "[Errno" not in done.stderr
-    from cosim.cli import error_text
+    from cosim.base.command_line import error_text
 
     assert error_text(FileExistsError(17, "File exists", "/x")) == "/x: File exists"
 

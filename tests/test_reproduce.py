@@ -7,12 +7,11 @@ import subprocess
 import sys
 
 import pytest
-
 from fmpy.util import read_csv
 
 from vdsiflc.depth_loop import DepthLoop
-from vdsiflc.paper import pareto_solution
 from vdsiflc.metrics import mission_metrics
+from vdsiflc.paper import pareto_solution
 from vdsiflc.scenario import load_scenario
 
 pytestmark = pytest.mark.slow  # the whole module: reproduce --quick / valgrind and sanitizers
@@ -94,14 +93,15 @@ def test_claims_get_quantitative_verdicts_computed_from_the_runs(report):
     m = {n: mission_metrics(read_csv(str(out / "runs" / f"{n}.csv"))) for n in ("vdsiflc", "siflc_a")}
     for row, key, claim in ((rows[0], "q_extremum", "q_extremum_ratio"), (rows[1], "theta_extremum_deg",
                                                                            "theta_extremum_ratio")):
-        ratios = [abs(v[key]) / abs(a[key]) for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"])]
+        ratios = [abs(v[key]) / abs(a[key])
+                  for v, a in zip(m["vdsiflc"]["blocks"], m["siflc_a"]["blocks"], strict=True)]
         smaller = "yes" if max(ratios) < 1 else "no"
         near = "yes" if all(abs(r - claimed[claim]) <= claimed["about"] * claimed[claim] for r in ratios) else "no"
         assert row[3].startswith(f"smaller: {smaller}; about {round(100 * claimed[claim])}%: {near} (")
         assert f"{round(100 * min(ratios))}%" in row[2]
     ise_vd = [v["ise"] for v in data["metrics"]["vdsiflc"]["ise_q"]]
     ise_b = [b["ise"] for b in data["metrics"]["siflc_b"]["ise_q"]]
-    below = sum(v < b for v, b in zip(ise_vd, ise_b))
+    below = sum(v < b for v, b in zip(ise_vd, ise_b, strict=True))
     assert rows[2][2] == f"{below} of 4" and rows[2][3].startswith(
         f"{below} of 4: {'yes' if below >= claimed['ise_windows_lower'] else 'no'}")
     assert rows[6][3].startswith("faster: yes; about 6 x: no (")  # thousands of times real time, not 6
@@ -136,22 +136,22 @@ def test_differences_section_is_recomputed_from_the_runs(report):
     for over, row in ((mission.windows, diffs["d"]["literal"]), ([(a, a + 360.0) for a in mission.times], blocks)):
         vd, b = [ise(runs["vdsiflc"], *w) for w in over], [ise(runs["siflc_b"], *w) for w in over]
         assert row[0] == pytest.approx(sum(vd) / 4, rel=1e-9) and row[1] == pytest.approx(sum(b) / 4, rel=1e-9)
-        assert row[2] == sum(x < y for x, y in zip(vd, b))
+        assert row[2] == sum(x < y for x, y in zip(vd, b, strict=True))
     sa = mission_metrics(runs["siflc_a"])["blocks"][0]  # (a)'s literal row is Table 6's SIFLC-A
     assert diffs["a"]["literal"][:3] == [sa["q_extremum"], sa["theta_extremum_deg"], sa["settling_time"]]
     for d in diffs.values():
         rows = [[c.replace("\\|", "|") for c in r] for r in table(md, f"({d['key']})")]  # '### (a) ...'
         assert len(rows) == len(d["hypotheses"]) + 2 and rows[0][0] == "literal reading (the default)"
         assert rows[-1][0] == "the paper"
-        for row, h in zip(rows[1:], d["hypotheses"]):
+        for row, h in zip(rows[1:], d["hypotheses"], strict=False):
             assert row[0] == h["label"] and row[-1] == h["verdict"]
-            for cell, n, v in zip(row[1:], d["numbers"], h["values"]):
+            for cell, n, v in zip(row[1:], d["numbers"], h["values"], strict=False):
                 assert cell == (f"{v:.0f}" if n["count"] else f"{v:.4f}")
     assert "What ships by default: the literal reading" in md
 
 
 def test_difference_a_tries_every_reading_of_the_first_second(report):
-    """(a) carries issue 27's readings of VD-SIFLC's pitch angle, each row's theta/q its own
+    """(a) carries the readings of VD-SIFLC's pitch angle, each row's theta/q its own
     |theta| / |q|; the servo-lag row is an FMU run with that lag, recomputed here."""
     from vdsiflc.analysis.theta_readings import OUSTALOUP, SAMPLE_PERIODS, SERVO_LAGS
 

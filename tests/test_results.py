@@ -8,9 +8,9 @@ import pytest
 import scipy.io
 from fmpy.util import write_csv
 
-from cosim.results import csv_bytes, load_csv, save_csv
-from vdsiflc.plots import envelope
+from cosim.results import load_csv, save_csv
 from vdsiflc.formats import save_mat
+from vdsiflc.plots import envelope
 
 
 def awkward(n: int = 5000) -> np.ndarray:
@@ -29,8 +29,8 @@ def awkward(n: int = 5000) -> np.ndarray:
 def test_the_compiled_writer_gives_fmpys_text_byte_for_byte(tmp_path):
     r = awkward()
     write_csv(str(tmp_path / "fmpy.csv"), r)  # the reference: fmpy's per-value writer
-    assert csv_bytes(r) == (tmp_path / "fmpy.csv").read_bytes()
     save_csv(r, tmp_path / "ours.csv")
+    assert (tmp_path / "ours.csv").read_bytes() == (tmp_path / "fmpy.csv").read_bytes()
     back = load_csv(tmp_path / "ours.csv")
     for name in r.dtype.names:
         np.testing.assert_array_equal(back[name], r[name])  # every value reads back exactly
@@ -38,7 +38,7 @@ def test_the_compiled_writer_gives_fmpys_text_byte_for_byte(tmp_path):
 
 def test_an_empty_result_is_its_header(tmp_path):
     r = np.zeros(0, dtype=[("time", "f8"), ("x.y", "f8")])
-    assert csv_bytes(r) == b'"time","x.y"\n'
+    assert save_csv(r, tmp_path / "e.csv").read_bytes() == b'"time","x.y"\n'
 
 
 def test_the_envelope_keeps_every_extremum_and_the_ends():
@@ -48,7 +48,8 @@ def test_the_envelope_keeps_every_extremum_and_the_ends():
     assert len(te) <= 2002 and np.all(np.diff(te) > 0)
     assert ye.max() == y.max() and ye.min() == y.min() and te[np.argmax(ye)] == t[77777]
     assert (te[0], te[-1]) == (t[0], t[-1])
-    assert set(zip(te.tolist(), ye.tolist())) <= set(zip(t.tolist(), y.tolist()))  # only real samples
+    # only real samples
+    assert set(zip(te.tolist(), ye.tolist(), strict=True)) <= set(zip(t.tolist(), y.tolist(), strict=True))
     short = np.arange(10.0)
     assert envelope(short, short)[0] is short
 

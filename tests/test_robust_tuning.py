@@ -14,8 +14,8 @@ import sys
 
 import numpy as np
 import pytest
-
 from test_tuning import rows as pareto_rows  # pareto.csv's rows, as the nominal tuning tests read them
+
 from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES
 from vdsiflc.paper import pareto_solution
 from vdsiflc.tuning.config import Seas, TuningConfig, load_config

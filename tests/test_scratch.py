@@ -1,4 +1,4 @@
-"""What a killed run leaves is swept by the next one, and only that (cosim.scratch): a folder by
+"""What a killed run leaves is swept by the next one, and only that (cosim.base.scratch): a folder by
 its marker and a file by its name, each only when no live process holds its lock; a result set
 aside for a swap that a kill interrupted goes back into its place."""
 
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.files import MARKER, written_whole
-from cosim.scratch import partial_file, release, sweep, temporary_folder
+from cosim.base.result_folders import MARKER, written_whole
+from cosim.base.scratch import partial_file, release, sweep, temporary_folder
 
 
 def _hold_and_wait(parent: str, ready, prefix: str) -> None:

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_harness import C_DIR
 from fmpy import extract, read_model_description
 
-from c_harness import C_DIR
 from cosim.simulation import Simulation
 from cosim.system import System
 from vdsiflc.fmu.builder import fmi_headers_dir

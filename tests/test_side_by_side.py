@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from c_harness import C_DIR, fmi2_0_0_headers
 from fmpy import extract, read_model_description
 
-from c_harness import C_DIR, fmi2_0_0_headers
 from vdsiflc.fmu.builder import WARNINGS, fmi_headers_dir
 
 MODELS = ("vdsiflc_controller", "vdsiflc_plant", "vdsiflc_mission")

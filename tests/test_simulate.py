@@ -58,11 +58,11 @@ def test_metrics_against_the_papers_table_6_and_7(paper_run):
     for i in (0, 1, 3):  # the dives; the paper's ascent (step 3, 69 s) is the open asymmetry of docs/paper.md
         assert vd["blocks"][i]["settling_time"] == pytest.approx(t6["settling_time_vdsiflc"][i], rel=0.2)
         assert vd["blocks"][i]["q_extremum"] == pytest.approx(t6["q_extremum_vdsiflc"][i], rel=0.05)
-    for v, b in zip(vd["blocks"], base["blocks"]):
+    for v, b in zip(vd["blocks"], base["blocks"], strict=True):
         assert abs(v["q_extremum"]) < abs(b["q_extremum"])  # VD-SIFLC's pitch-rate peak is below SIFLC-B's
     assert vd["log_itae"] == pytest.approx(t6["log_itae_vdsiflc"], abs=1.5)  # ours is ~e^1.2 smaller
     # at the stated internal-wave strength our ISE is about 100 x below Table 7's (docs/models.md 1.2)
-    ratios = [w["ise"] / p for w, p in zip(vd["ise_q"], t7["ise_q_vdsiflc"])]
+    ratios = [w["ise"] / p for w, p in zip(vd["ise_q"], t7["ise_q_vdsiflc"], strict=True)]
     assert len(ratios) == 4 and all(1 / 300 < r < 1 / 30 for r in ratios), ratios
 
 

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
+from fmu_driver import cli_refused, run_main
 from lxml import etree
 
 from cosim.cli import main
 from cosim.results import load_csv
 from cosim.simulation import simulate
 from cosim.ssp import write_ssp
-from fmu_driver import cli_refused, run_main
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.fmus import build_all
 from vdsiflc.handoff import handoff_system

@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -121,8 +122,10 @@ def test_a_dying_worker_loses_nothing(small_run, tmp_path):
     out, _ = small_run
     marker = tmp_path / "killed-once"
     again = tmp_path / "again"
-    proc = tune(again, "--pop", "12", "--gens", "4", "--seed", "5", "--workers", "2",
-                env={"VDSIFLC_KILL_WORKER_ONCE": str(marker)})
+    proc = subprocess.run([sys.executable, str(Path(__file__).parent / "kill_worker_once.py"), str(marker), "tune",
+                           "--out", str(again), "--pop", "12", "--gens", "4", "--seed", "5", "--workers", "2"],
+                          capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
     assert marker.exists()  # a worker did die
     assert "worker process died" in proc.stderr
     assert (again / "pareto.csv").read_text() == (out / "pareto.csv").read_text()

@@ -12,10 +12,10 @@ import tomllib
 from pathlib import Path
 
 import pytest
-from hypothesis import given
-
 from fmu_driver import cli_refused, run_main
+from hypothesis import given
 from test_loaders_property import SETTINGS, corrupted  # the scenario loader's corruptions, applied here too
+
 from vdsiflc.declarations import CONTROLLER, PLANT
 from vdsiflc.fmu.declaration import Variable
 from vdsiflc.tuning.config import TUNING, Seas, TuningConfig, load_config

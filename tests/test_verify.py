@@ -11,12 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from junitparser import Failure, JUnitXml, Skipped
+from peers import libcosim_run
 
 from cosim.cli import main
 from cosim.results import load_csv
 from vdsiflc.handoff import ACCEPTANCE_PLAN
-
-from peers import libcosim_run
 
 PLAN = """
 description = "two seas, a biased sensor, an overridden depth"
@@ -216,8 +215,8 @@ def test_the_osp_scenario_of_a_fault_case_gives_cosims_jacobi_results_in_libcosi
 
 def test_the_acceptance_plan_from_a_fresh_export_runs_as_expected(export, tmp_path):
     """The plan `vdsiflc export` ships, as its README says to run it, in an empty folder: the
-    cross-check case and the fault cases (the 24 seas: the closing note of issue 23; all of it
-    takes ~20 s on two cores)."""
+    cross-check case and the fault cases (the 24 seas are the plan's own; all of it takes about
+    25 s on two cores)."""
     folder = tmp_path / "handoff"
     shutil.copytree(export, folder)
     plan = folder / ACCEPTANCE_PLAN

@@ -7,6 +7,7 @@ import math
 
 from scipy.optimize import brentq
 
+from cosim.base.refusal import Refusal
 from vdsiflc.declarations.controller import baseline_of  # noqa: F401 (SIFLC-B is defined beside the defaults)
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
@@ -29,7 +30,7 @@ def matched_gain(loop: DepthLoop, scenario, candidate, measure, target: float, l
         hi *= 2
         g_hi = gap(hi)
     if g_lo * g_hi > 0:
-        raise RuntimeError(f"no gain in [{first:g}, {hi:g}] brings the measure to {target:.6g}")
+        raise Refusal(f"no gain in [{first:g}, {hi:g}] brings the measure to {target:.6g}")
     return brentq(gap, lo, hi, xtol=1e-6, rtol=1e-10), runs
 
 

@@ -6,19 +6,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from cosim.cli import error_text, show_messages
-from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
-from cosim.errors import CosimError
-from cosim.numbers import option_number
-from cosim.scratch import temporary_root
-from cosim.streams import OutputClosed, finish, guarded, say
+from cosim.base import command_line
+from cosim.base.number_text import option_number
+from cosim.base.refusal import Refusal
 from vdsiflc._version import __version__
-from vdsiflc.fmu.builder import WIN64_CC, BuildError, fmu_platforms, win64_compiler
-from vdsiflc.fmus import DEFAULT_OUT, build_all
+from vdsiflc.fmu.builder import WIN64_CC, fmu_platforms, win64_compiler
 from vdsiflc.fmu.versions import FMI_VERSIONS
+from vdsiflc.fmus import DEFAULT_OUT, build_all
 from vdsiflc.paths import OUTPUT_ROOT
 from vdsiflc.tuning.config import DEFAULT_CONFIG, DEFAULT_GENS, DEFAULT_POP, DEFAULT_SEED
-
 
 integer = option_number("Integer")
 
@@ -63,7 +59,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.resume:
         fixed = [f"--{name}" for name in ("config", "pop", "gens", "seed") if getattr(args, name) is not None]
         if fixed:
-            raise ValueError(f"{', '.join(fixed)}: a resumed run keeps the settings it was started with")
+            raise Refusal(f"{', '.join(fixed)}: a resumed run keeps the settings it was started with")
     default = lambda value, fallback: fallback if value is None else value
     tune(default(args.config, DEFAULT_CONFIG), default(args.pop, DEFAULT_POP), default(args.gens, DEFAULT_GENS),
          default(args.seed, DEFAULT_SEED),
@@ -169,7 +165,7 @@ def _reproduce_parser(sub) -> None:
 def parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vdsiflc", description=__doc__)
     parser.add_argument("--version", action="version", version=f"vdsiflc {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
+    command_line.debug_option(parser)
     sub = parser.add_subparsers(dest="command", required=True)
     _build_parser(sub)
     _simulate_parser(sub)
@@ -181,35 +177,15 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with guarded():
-        args = parser().parse_args(argv)
-        show_messages(("vdsiflc", "cosim"), "vdsiflc")
-        import matplotlib
+    return command_line.run("vdsiflc", parser(), argv, _dispatch, lambda args: f"vdsiflc {args.command}",
+                            loggers=("vdsiflc", "cosim"))
 
-        matplotlib.use("Agg")  # the commands write figures to files; no window
-        from vdsiflc.tuning import Interrupted
 
-        try:
-            with terminate_as_interrupt(), temporary_root(f"vdsiflc {args.command}"):
-                code = args.func(args)
-            finish()
-            return code
-        except Interrupted as exc:
-            say(f"vdsiflc: {exc}")
-            return exc.exit_code
-        except KeyboardInterrupt as exc:
-            if args.debug:
-                raise
-            # a result folder is put in place whole, so what is there was complete
-            kept = ("nothing half-written was kept" if isinstance(exc, OutputClosed)
-                    else "nothing of this run was kept")
-            say(f"vdsiflc: {interrupt_text(exc)}; {kept}")
-            return 128 + interrupt_signal(exc)
-        except (BuildError, FileNotFoundError, ValueError, CosimError, RuntimeError, OSError) as exc:
-            if args.debug:
-                raise
-            say(f"vdsiflc: {error_text(exc)}")
-            return 2
+def _dispatch(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the commands write figures to files; no window
+    return args.func(args)
 
 
 if __name__ == "__main__":

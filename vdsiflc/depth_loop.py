@@ -11,14 +11,16 @@ default) or FMI 3.0: the same model, the same numbers.
 from __future__ import annotations
 
 import difflib
+from collections.abc import Sequence
 from pathlib import Path
 
 from cosim.algorithm import GAUSS_SEIDEL
+from cosim.base.refusal import Refusal
 from cosim.simulation import NATIVE, Simulation
 from cosim.ssp import read_ssd, read_ssv
 from cosim.system import Component, System, SystemDescriptionError, checked_value, value_from_text
-from vdsiflc.fmu.builder import DEFAULT_OUT, fmu_path
 from vdsiflc.declarations import CONTROLLER, MISSION, PLANT
+from vdsiflc.fmu.builder import DEFAULT_OUT, fmu_path
 from vdsiflc.paper import pareto_solution
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import START_DEPTH, Scenario
@@ -39,13 +41,13 @@ def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2)
     versions = fmi_version if isinstance(fmi_version, dict) else dict.fromkeys(system.components, fmi_version)
     unknown = sorted(set(versions) - set(system.components))
     if unknown:
-        raise ValueError(f"fmi_version names {unknown}, but the depth loop's components are "
+        raise Refusal(f"fmi_version names {unknown}, but the depth loop's components are "
                          f"{sorted(system.components)}")
     for name, comp in list(system.components.items()):
         version = versions.get(name, 2)
         fmu = fmu_path(Path(comp.fmu).stem, fmu_dir, version)
         if not fmu.is_file():
-            raise FileNotFoundError(f"{fmu} is not built: vdsiflc build (or vdsiflc.build_all(fmi_version={version})) "
+            raise Refusal(f"{fmu} is not built: vdsiflc build (or vdsiflc.build_all(fmi_version={version})) "
                                     "builds the FMUs")
         system.components[name] = Component(name, fmu, comp.start_values)
     system.order = ["controller", "plant", "mission"]  # the file's order (docs/fmus.md, Timing)
@@ -65,33 +67,33 @@ def declared_parameter(key: str, where: str):
         comp, name = "controller", key
     decl = COMPONENTS[comp]
     if f"{comp}.{name}" in _START_DEPTH:
-        raise ValueError(f"{where}: {comp}.{name} is the start depth, which the scenario's z_initial sets for the "
+        raise Refusal(f"{where}: {comp}.{name} is the start depth, which the scenario's z_initial sets for the "
                          "controller and the plant together (docs/scenarios.md)")
     params = [v.name for v in decl.variables if v.causality == "parameter"]
     if name not in params:
         other = next((v for v in decl.variables if v.name == name), None)
         if other is not None:
             article = "an" if other.causality[0] in "aeiou" else "a"
-            raise ValueError(f"{where}: {comp}.{name} is {article} {other.causality} of the {comp} FMU, not a "
+            raise Refusal(f"{where}: {comp}.{name} is {article} {other.causality} of the {comp} FMU, not a "
                              "parameter: only parameters take start values here")
         near = difflib.get_close_matches(name, params, n=3)
-        raise ValueError(f"{where}: {comp} has no variable {name!r}" +
+        raise Refusal(f"{where}: {comp} has no variable {name!r}" +
                          (f" (did you mean {', '.join(near)}?)" if near else f" (its parameters: {', '.join(params)})"))
     return (name if comp == "controller" else f"{comp}.{name}"), decl.variable(name)
 
 
-def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict:
+def parameter_values(files: Sequence[str | Path] = (), sets: Sequence[str] = ()) -> dict:
     """Start values from .ssv files and name=value strings, in order (a later one wins), each
     checked against the FMUs' declarations (name, type, range) with its source named. A bare
     name is a controller parameter ('controller.name' is the same: the prefix is dropped);
     'plant.name' and 'mission.name' say which FMU. A name given twice in --set is refused, and
-    numbers are read by cosim.numbers' grammar (no 1_5, no other scripts' digits)."""
+    numbers are read by cosim.base.number_text' grammar (no 1_5, no other scripts' digits)."""
     values: dict = {}
     for f in files:
         try:
             held = read_ssv(f)
         except SystemDescriptionError as exc:
-            raise ValueError("--params " + "; ".join(exc.problems)) from None
+            raise Refusal("--params " + "; ".join(exc.problems)) from None
         for k, value in held.items():
             key, v = declared_parameter(k, f"--params {f}: parameter {k}")
             values[key] = checked_value(v.type, v.min, v.max, value, f"--params {f}: parameter {k}")
@@ -99,10 +101,10 @@ def parameter_values(files: list[str | Path] = (), sets: list[str] = ()) -> dict
     for item in sets:
         name, sep, text = item.partition("=")
         if not sep:
-            raise ValueError(f"--set {item!r}: expected name=value")
+            raise Refusal(f"--set {item!r}: expected name=value")
         key, v = declared_parameter(name.strip(), f"--set {item}")
         if key in given:
-            raise ValueError(f"--set {key} is given twice ({given[key]}, {item}): give each name once")
+            raise Refusal(f"--set {key} is given twice ({given[key]}, {item}): give each name once")
         given[key] = item
         values[key] = value_from_text(v.type, v.min, v.max, text, f"--set {name.strip()}")
     return values
@@ -121,7 +123,7 @@ def qualified(values: dict) -> dict:
             for k, v in values.items()}
 
 
-class ParameterRuleError(ValueError):
+class ParameterRuleError(Refusal):
     """Start values that break a declared rule between parameters (vdsiflc.fmu_declaration.Rule)."""
 
 
@@ -158,7 +160,7 @@ class DepthLoop:
     def close(self) -> None:
         self.sim.close()
 
-    def __enter__(self) -> "DepthLoop":
+    def __enter__(self) -> DepthLoop:
         return self
 
     def __exit__(self, *exc) -> None:

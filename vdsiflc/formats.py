@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.files import replaced
+from cosim.base.result_folders import replaced
 
 
 def strict_json(value):

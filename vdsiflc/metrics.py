@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cosim.base.refusal import Refusal
 from cosim.signals import TIME_TOLERANCE, time_tolerance
 
 TIME_DIGITS = round(-math.log10(TIME_TOLERANCE))  # a duration is rounded to the time tolerance
@@ -84,7 +85,7 @@ def reference_blocks(result) -> list[Block]:
     ends = [*starts[1:], len(t) - 1]
     befores = [float(result["plant.z"][0]), *(float(z_ref[i - 1]) for i in starts[1:])]
     return [Block(k, float(t[a]), float(t[b]), zb, float(z_ref[a]))
-            for k, (a, b, zb) in enumerate(zip(starts, ends, befores))]
+            for k, (a, b, zb) in enumerate(zip(starts, ends, befores, strict=True))]
 
 
 def gate_windows(result) -> list[tuple[float, float]]:
@@ -93,7 +94,7 @@ def gate_windows(result) -> list[tuple[float, float]]:
     t = result["time"]
     on = np.concatenate([[False], result["mission.strong"] > 0, [False]])
     edges = np.flatnonzero(np.diff(on.astype(np.int8)))
-    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2], strict=False)]
 
 
 def mission_metrics(result, *, band_of: str = "step") -> dict:
@@ -101,7 +102,7 @@ def mission_metrics(result, *, band_of: str = "step") -> dict:
     from a result with columns time, mission.z_ref, mission.strong, plant.z, plant.q, plant.theta.
     The settling band is 2 % of the step (band_of="step") or of the final depth (band_of="final")."""
     if band_of not in ("step", "final"):
-        raise ValueError(f"band_of must be 'step' or 'final', not {band_of!r}")
+        raise Refusal(f"band_of must be 'step' or 'final', not {band_of!r}")
     t = result["time"]
     e = result["mission.z_ref"] - result["plant.z"]
     theta_deg = np.degrees(result["plant.theta"])
@@ -127,5 +128,5 @@ def mission_metrics(result, *, band_of: str = "step") -> dict:
         "ise_q": [{"window": [a, b], "ise": ise(t, result["plant.q"], a, b)} for a, b in windows],
         # the other reading of Table 7: its rows are labelled with the blocks (0-360 s, ...)
         "ise_q_blocks": [{"window": [b["t_step"], end], "ise": ise(t, result["plant.q"], b["t_step"], end)}
-                         for b, end in zip(blocks, [*(b["t_step"] for b in blocks[1:]), float(t[-1])])],
+                         for b, end in zip(blocks, [*(b["t_step"] for b in blocks[1:]), float(t[-1])], strict=True)],
     }

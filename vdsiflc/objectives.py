@@ -31,7 +31,6 @@ METRICS = (
     Metric("q_max", "q_max", ("q",), "rad/s", "|q|_max [rad/s]", 10.0, True),
     Metric("theta_max_deg", "theta_max_deg", ("theta",), "deg", "|theta|_max [deg]", None, False),
 )
-BY_KEY = {m.key: m for m in METRICS}
 OBJECTIVES = tuple(m.key for m in METRICS if m.objective)  # all minimised, in this order everywhere
 METRIC_KEYS = tuple(m.key for m in METRICS)
 LOG_ITAE = "log_ITAE"  # pareto.csv's and Table 5's ln ITAE, beside ITAE itself

@@ -9,9 +9,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt  # the backend is the caller's choice (the CLI picks Agg)
 import numpy as np
 
-from cosim.files import replaced
+from cosim.base.result_folders import replaced
 from vdsiflc.metrics import gate_windows
-
 
 DISPLAY_BUCKETS = 2000  # per line: more than the figure's 1,210 pixel columns
 
@@ -52,7 +51,7 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
             ax.axvspan(a, b, color="tab:red", alpha=0.08, lw=0)
     labels = ["depth z [m]", "heave w [m/s]", "pitch theta [deg]", "pitch rate q [rad/s]", "order alpha",
               "scale factor"]
-    for ax, label in zip(axes, labels):
+    for ax, label in zip(axes, labels, strict=True):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].invert_yaxis()  # depth positive down
@@ -70,7 +69,7 @@ def mission_figure(runs: dict[str, np.ndarray], path: str | Path, title: str = "
 def comparison_figure(runs: dict, columns: list[tuple[str, str, float]], path: Path, title: str) -> Path:
     """One panel per (column, label, t_max); one line per run."""
     fig, axes = plt.subplots(len(columns), 1, figsize=(9, 3.2 * len(columns)))
-    for ax, (col, label, t_max) in zip(np.atleast_1d(axes), columns):
+    for ax, (col, label, t_max) in zip(np.atleast_1d(axes), columns, strict=True):
         for name, r in runs.items():
             m = r["time"] <= t_max
             ax.plot(r["time"][m], r[col][m], lw=1, label=name)
@@ -108,7 +107,7 @@ def _labels(ax, rows: list[dict], x, y) -> None:
     placed (in the axes' display coordinates, final once the figure is drawn): every point stays
     readable, crowded ones by the nearest label."""
     placed: list[tuple[float, float]] = []
-    for r, xi, yi in sorted(zip(rows, x, y), key=lambda item: item[0]["#"]):
+    for r, xi, yi in sorted(zip(rows, x, y, strict=True), key=lambda item: item[0]["#"]):
         px, py = ax.transData.transform((xi, yi))
         if all(abs(px - qx) > 14 or abs(py - qy) > 9 for qx, qy in placed):
             ax.annotate(str(r["#"]), (xi, yi), xytext=(3, 3), textcoords="offset points", fontsize=7, alpha=0.8)

@@ -22,8 +22,7 @@ from fmpy.util import write_csv
 
 from cosim.simulation import Simulation
 from cosim.ssp import ssv_xml
-from vdsiflc.declarations import ALL
-from vdsiflc.declarations import controller
+from vdsiflc.declarations import ALL, controller
 from vdsiflc.declarations.controller import baseline_of
 from vdsiflc.depth_loop import depth_loop_system
 from vdsiflc.fmu import cross_check, ls_ref

@@ -12,13 +12,14 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from cosim.numbers import format_number
+from cosim.base.number_text import format_number
+from cosim.base.refusal import Refusal
+from cosim.base.toml_input import check_keys, check_tables, read_toml
 from cosim.signals import Timeline
 from cosim.system import checked_value
 from vdsiflc.declarations.mission import CAPACITY
 from vdsiflc.declarations.plant import PLANT
 from vdsiflc.paths import MODELS
-from cosim.toml_input import check_keys, check_tables, read_toml
 
 SCENARIOS = MODELS / "scenarios"
 
@@ -37,26 +38,26 @@ class Scenario:
 
     def __post_init__(self) -> None:
         if len(self.times) != len(self.depths) or not self.times:
-            raise ValueError(f"scenario {self.name}: reference times and depths must pair up")
+            raise Refusal(f"scenario {self.name}: reference times and depths must pair up")
         if not self.stop_time > 0:
-            raise ValueError(f"scenario {self.name}: stop_time = {format_number(self.stop_time)} must be positive")
+            raise Refusal(f"scenario {self.name}: stop_time = {format_number(self.stop_time)} must be positive")
         if self.times[0] < 0:
-            raise ValueError(f"scenario {self.name}: [reference] times[0] = {format_number(self.times[0])}: the "
+            raise Refusal(f"scenario {self.name}: [reference] times[0] = {format_number(self.times[0])}: the "
                              "mission starts at 0 s, so a reference time is at least 0")
-        if any(b <= a for a, b in zip(self.times, self.times[1:])) or self.times[-1] >= self.stop_time:
-            raise ValueError(f"scenario {self.name}: reference times must increase and end before stop_time")
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)) or self.times[-1] >= self.stop_time:
+            raise Refusal(f"scenario {self.name}: reference times must increase and end before stop_time")
         for a, b in self.windows:
             window = f"internal-wave window [{format_number(a)}, {format_number(b)}]"
             if not b > a:
-                raise ValueError(f"scenario {self.name}: {window}: its end must be after its start")
+                raise Refusal(f"scenario {self.name}: {window}: its end must be after its start")
             if not (0 <= a and b <= self.stop_time):
-                raise ValueError(f"scenario {self.name}: {window} is outside the mission [0, "
+                raise Refusal(f"scenario {self.name}: {window} is outside the mission [0, "
                                  f"{format_number(self.stop_time)}] s")
-        if any(before[1] > after[0] for before, after in zip(self.windows, self.windows[1:])):
-            raise ValueError(f"scenario {self.name}: internal-wave windows must be in order and must not overlap")
+        if any(before[1] > after[0] for before, after in zip(self.windows, self.windows[1:], strict=False)):
+            raise Refusal(f"scenario {self.name}: internal-wave windows must be in order and must not overlap")
         for what, n in (("reference breakpoints", len(self.times)), ("internal-wave windows", len(self.windows))):
             if n > CAPACITY:
-                raise ValueError(f"scenario {self.name}: {n} {what}; the mission FMU holds at most {CAPACITY}")
+                raise Refusal(f"scenario {self.name}: {n} {what}; the mission FMU holds at most {CAPACITY}")
 
     @property
     def reference(self) -> Timeline:
@@ -75,7 +76,7 @@ class Scenario:
     def mission_start_values(self) -> dict:
         """The mission FMU's parameters for this scenario (entries beyond the counts are unused)."""
         values: dict = {"n_ref": len(self.times), "n_windows": len(self.windows)}
-        for k, (t, z) in enumerate(zip(self.times, self.depths), start=1):
+        for k, (t, z) in enumerate(zip(self.times, self.depths, strict=True), start=1):
             values[f"ref_time[{k}]"], values[f"ref_depth[{k}]"] = t, z
         for k, (a, b) in enumerate(self.windows, start=1):
             values[f"window_start[{k}]"], values[f"window_end[{k}]"] = a, b
@@ -97,13 +98,13 @@ _TABLES = {"reference": {"times", "depths"}, "internal_waves": {"windows"}}
 
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{where} = {value!r}: not a finite number")
+        raise Refusal(f"{where} = {value!r}: not a finite number")
     return float(value)
 
 
 def _numbers(value, where: str) -> tuple[float, ...]:
     if not isinstance(value, list):
-        raise ValueError(f"{where} = {value!r}: not a list of numbers")
+        raise Refusal(f"{where} = {value!r}: not a list of numbers")
     return tuple(_number(x, f"{where}[{i}]") for i, x in enumerate(value))
 
 
@@ -116,36 +117,36 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = SCENARIOS / f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in SCENARIOS.glob("*.toml")))
-        raise FileNotFoundError(f"no scenario {name_or_path!r} (known: {known})")
+        raise Refusal(f"no scenario {name_or_path!r} (known: {known})")
     data = read_toml(path)
     check_keys(data, _TOP, str(path))
     check_tables(data, _TABLES, str(path))
     for required in ("stop_time", "reference"):
         if required not in data:
-            raise ValueError(f"{path}: missing {required!r}")
+            raise Refusal(f"{path}: missing {required!r}")
     ref = data["reference"]
     for required in ("times", "depths"):
         if required not in ref:
-            raise ValueError(f"{path}: [reference] is missing {required!r}")
+            raise Refusal(f"{path}: [reference] is missing {required!r}")
     windows = data.get("internal_waves", {}).get("windows", [])
     if not isinstance(windows, list) or any(not isinstance(w, list) or len(w) != 2 for w in windows):
-        raise ValueError(f"{path}: [internal_waves] windows = {windows!r}: a list of [start, end] pairs")
+        raise Refusal(f"{path}: [internal_waves] windows = {windows!r}: a list of [start, end] pairs")
     plant = data.get("plant", {})
     if not isinstance(plant, dict):
-        raise ValueError(f"{path}: plant must be a table [plant]")
+        raise Refusal(f"{path}: plant must be a table [plant]")
     plant_values = {}
     parameters = [x.name for x in PLANT.variables if x.causality == "parameter"]
     for key, value in plant.items():
         if key in _SET_ELSEWHERE:
-            raise ValueError(f"{path}: [plant] {key}: {_SET_ELSEWHERE[key]}")
+            raise Refusal(f"{path}: [plant] {key}: {_SET_ELSEWHERE[key]}")
         if key not in parameters:
             causality = next((x.causality for x in PLANT.variables if x.name == key), None)
             if causality:
                 hint = " (the start depth is z_initial)" if key == "z" else ""
-                raise ValueError(f"{path}: [plant] {key!r} is a plant {causality}, not a parameter: a scenario "
+                raise Refusal(f"{path}: [plant] {key!r} is a plant {causality}, not a parameter: a scenario "
                                  f"sets parameters{hint}")
             near = difflib.get_close_matches(key, parameters, n=3)
-            raise ValueError(f"{path}: [plant] {key!r} is not a plant parameter" +
+            raise Refusal(f"{path}: [plant] {key!r} is not a plant parameter" +
                              (f" (did you mean {', '.join(near)}?)" if near else f" (its parameters: "
                                                                                  f"{', '.join(parameters)})"))
         v = PLANT.variable(key)
@@ -153,7 +154,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     seed_var = PLANT.variable("seed")
     for text_key in ("name", "description"):
         if text_key in data and not isinstance(data[text_key], str):
-            raise ValueError(f"{path}: {text_key} = {data[text_key]!r}: not a string")
+            raise Refusal(f"{path}: {text_key} = {data[text_key]!r}: not a string")
     fields = dict(
         name=data.get("name", path.stem), description=data.get("description", ""),
         stop_time=_number(data["stop_time"], f"{path}: stop_time"),
@@ -165,4 +166,4 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     try:
         return Scenario(**fields)
     except ValueError as exc:  # the rules between the values (Scenario.__post_init__)
-        raise ValueError(f"{path}: {exc}") from None
+        raise Refusal(f"{path}: {exc}") from None

@@ -17,7 +17,7 @@ String, Enumeration, Binary and Clock values or connectors (where cosim uses the
 in 2.0, array connectors and parameters (ssc:Dimension, startIndices/endIndices), clocked
 connectors and components without a source (an architecture placeholder). A system file is its
 own world: every path it names (FMUs, parameter files) lies inside its archive or its folder
-(cosim.archives), and an archive is unpacked only as far as the system uses it.
+(cosim.base.archives), and an archive is unpacked only as far as the system uses it.
 
 Written as SSP 1.0 by default (the bytes of earlier versions, for the peers that read 1.0 only);
 with ssp_version="2.0" every root says version="2.0" and the types are FMI 3.0's names
@@ -31,7 +31,8 @@ resources/ (the FMUs and one .ssv per component).
 
 from cosim.ssp.archive import read_ssp, read_system, write_ssp
 from cosim.ssp.common import FILE_PROBLEM, NS, OMS, OMS_NS, OSP, OSP_NS, PARAMETER_PROBLEM, SSD_NAME
-from cosim.ssp.ssd import read_ssd, ssd_xml, write_ssd
+from cosim.ssp.ssd import read_ssd
+from cosim.ssp.ssd_writer import ssd_xml, write_ssd
 from cosim.ssp.ssv import read_ssv, ssv_xml, write_ssv
 
 __all__ = ["FILE_PROBLEM", "NS", "OMS", "OMS_NS", "OSP", "OSP_NS", "PARAMETER_PROBLEM", "SSD_NAME", "read_ssd",

@@ -1,5 +1,5 @@
 """SSP archives (.ssp): a zip of SystemStructure.ssd and resources/ (the FMUs and one .ssv per
-component), written reproducibly, and read as untrusted input (cosim.archives)."""
+component), written reproducibly, and read as untrusted input (cosim.base.archives)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from cosim.archives import ArchiveError, Unpacker
-from cosim.files import replaced, zip_member
+from cosim.base.archives import ArchiveError, Unpacker, zip_member
+from cosim.base.result_folders import replaced
 from cosim.ssp.common import FILE_PROBLEM, SSD_NAME, written_version
-from cosim.ssp.ssd import read_ssd, ssd_xml
+from cosim.ssp.ssd import read_ssd
+from cosim.ssp.ssd_writer import ssd_xml
 from cosim.ssp.ssv import ssv_xml
 from cosim.system import Experiment, System, SystemDescriptionError
 
@@ -20,10 +21,12 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
     """Write system as a self-contained SSP archive: SystemStructure.ssd, the FMUs in
     resources/ (by file name) and each component's start values as resources/<component>.ssv.
     The same system gives the same bytes. ssp_version: "1.0" or "2.0", of the .ssd and every
-    .ssv (2.0: FMI 3.0's type names, cosim.ssp.ssd.ssd_xml)."""
+    .ssv (2.0: FMI 3.0's type names, cosim.ssp.ssd_writer.ssd_xml)."""
     written_version(ssp_version)
     path = Path(path)
-    sources, bindings, files = {}, {}, {}
+    sources: dict[str, str] = {}
+    bindings: dict[str, str] = {}
+    files: dict[str, Path] = {}
     for name, comp in system.components.items():
         fmu = Path(comp.fmu)
         member = f"resources/{fmu.name}"
@@ -45,7 +48,7 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
 
 
 def read_ssp(path: str | Path, validate: bool = True) -> System:
-    """A System from an SSP archive. The archive is checked as a whole (cosim.archives: no
+    """A System from an SSP archive. The archive is checked as a whole (cosim.base.archives: no
     member name that leads outside, no duplicate, a bounded count), then only what the system
     uses is unpacked, on demand and within the size limits, into a temporary folder that lives
     as long as the System (system.resources): SystemStructure.ssd, the FMUs its components name

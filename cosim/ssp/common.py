@@ -11,6 +11,7 @@ from pathlib import Path
 import fmpy.ssp.ssd as fmpy_ssd
 from lxml import etree
 
+from cosim.base.refusal import Refusal
 from cosim.system import SystemDescriptionError
 
 NS = {
@@ -88,7 +89,7 @@ def parse(path: Path, schema: str, validate: bool, headline: str = FILE_PROBLEM)
 def written_version(ssp_version: str) -> str:
     """The SSP version to write, or ValueError."""
     if ssp_version not in WRITTEN_VERSIONS:
-        raise ValueError(f"ssp_version {ssp_version!r} is not one of {', '.join(map(repr, WRITTEN_VERSIONS))}")
+        raise Refusal(f"ssp_version {ssp_version!r} is not one of {', '.join(map(repr, WRITTEN_VERSIONS))}")
     return ssp_version
 
 

@@ -5,12 +5,23 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
+from typing import NoReturn
 
 from lxml import etree
 
-from cosim.numbers import NumberTextError, parse_number
-from cosim.ssp.common import (INTEGER_RANGES, KINDS, NS, PARAMETER_PROBLEM, TAKEN, WRITTEN_TYPES, parse, type_element,
-                              written_version)
+from cosim.base.number_text import NumberTextError, parse_number
+from cosim.base.refusal import Refusal
+from cosim.ssp.common import (
+    INTEGER_RANGES,
+    KINDS,
+    NS,
+    PARAMETER_PROBLEM,
+    TAKEN,
+    WRITTEN_TYPES,
+    parse,
+    type_element,
+    written_version,
+)
 from cosim.system import SystemDescriptionError
 
 _FLOAT32_MAX = 3.4028234663852886e38
@@ -19,12 +30,12 @@ MAX_RECOGNISED = 16 * 2**20  # bytes: a larger file is not one of our parameter 
 _XML_BLANKS = re.compile(r"[ \t\n\r]+")  # what separates the items of an xs:list
 
 
-def _refuse(where: str, why: str):
+def _refuse(where: str, why: str) -> NoReturn:
     raise SystemDescriptionError([f"{where}: {why}"], PARAMETER_PROBLEM)
 
 
 def _value(type_: str, text: str | None, where: str) -> float | int | bool:
-    """An .ssv value attribute of SSP type type_ in its cosim kind, by cosim.numbers' grammar
+    """An .ssv value attribute of SSP type type_ in its cosim kind, by cosim.base.number_text' grammar
     (no underscores, ASCII digits, finite), as the SSP schema's xs:double, xs:int and
     xs:boolean write them; an integer inside its type's range (UInt8: 0 to 255, ...)."""
     items = _XML_BLANKS.split((text or "").strip(" \t\n\r"))
@@ -58,9 +69,9 @@ def parameter_set(element: etree._Element, where: str) -> dict[str, float | int 
         if name in values:
             _refuse(where, f"parameter {name} is given twice")
         typed = type_element(p, "ssv")
-        type_ = None if typed is None else etree.QName(typed).localname
-        if type_ is None:
+        if typed is None:
             _refuse(where, f"parameter {name} has no Real, Integer or Boolean value")
+        type_ = etree.QName(typed).localname
         if type_ not in KINDS:
             _refuse(where, f"parameter {name} is of type {type_}: cosim takes {TAKEN} values only")
         if p.find("ssc:Dimension", NS) is not None:
@@ -71,7 +82,7 @@ def parameter_set(element: etree._Element, where: str) -> dict[str, float | int 
 
 def written_here(path: str | Path) -> bool:
     """Whether path is a parameter set that cosim wrote (its generationTool says so): the file
-    rule's test before an .ssv is replaced (cosim.output_file)."""
+    rule's test before an .ssv is replaced (cosim.base.output_file)."""
     try:
         if Path(path).stat().st_size > MAX_RECOGNISED:
             return False
@@ -119,11 +130,11 @@ def ssv_xml(values: dict[str, float | int | bool], name: str, description: str |
         elif isinstance(value, int):
             lo, hi = INTEGER_RANGES[types["Integer"]]
             if ssp_version != "1.0" and not lo <= value <= hi:
-                raise ValueError(f"parameter {key} = {value} is outside the range of an {types['Integer']}")
+                raise Refusal(f"parameter {key} = {value} is outside the range of an {types['Integer']}")
             etree.SubElement(p, f"{{{NS['ssv']}}}{types['Integer']}", value=str(value))
         else:
             if not math.isfinite(float(value)):
-                raise ValueError(f"parameter {key} = {value} is not finite")
+                raise Refusal(f"parameter {key} = {value} is not finite")
             etree.SubElement(p, f"{{{NS['ssv']}}}{types['Real']}", value=repr(float(value)))
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 

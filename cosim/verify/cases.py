@@ -9,9 +9,9 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
+from cosim.base.number_text import format_number
 from cosim.manipulators import KINDS as FAULT_KINDS
 from cosim.manipulators import Fault
-from cosim.numbers import format_number
 from cosim.plan import Plan
 from cosim.ssp import read_ssv
 from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port, with_article
@@ -86,7 +86,7 @@ def matrix_cases(r: Reader, system: System, table) -> list[tuple[str, dict]]:
             continue
         if len(set(checked)) != len(checked):
             r.problem(where, "lists a value twice")
-        axes.append([(key, v, shown) for v, shown in zip(checked, values)])  # named as written
+        axes.append([(key, v, shown) for v, shown in zip(checked, values, strict=True)])  # named as written
     cases = []
     for combination in itertools.product(*axes) if axes else ():  # no axes: no cases (not one unnamed)
         name = ", ".join(f"{key}={_shown(shown)}" for key, _, shown in combination)

@@ -8,16 +8,9 @@ import argparse
 import shlex
 from pathlib import Path
 
-from cosim.cli import error_text, show_messages
-from cosim.errors import CosimError
-from cosim.files import FolderRefused
-from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
-from cosim.numbers import option_number
-from cosim.resources import ResourceError
-from cosim.scratch import temporary_root
-from cosim.streams import finish, guarded, say
-from cosim.system import SystemDescriptionError
-from cosim.verify.testplan import PlanError, read_plan
+from cosim.base import command_line
+from cosim.base.number_text import option_number
+from cosim.verify.testplan import read_plan
 from cosim.verify.verdicts import VERDICTS
 from cosim.verify.verification import RESULTS, verify
 
@@ -38,33 +31,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--results", choices=RESULTS, default="failing",
                    help="which cases' runs to keep as results/*.csv: those with a verdict not as expected "
                    "(default), all, or none")
+    command_line.debug_option(p)
     return p
 
 
 def main(argv: list[str]) -> int:
-    with guarded():
-        args = parser().parse_args(argv)
-        show_messages(("cosim",), "cosim verify")
-        summary = None
-        try:
-            out = Path(args.out or f"{Path(args.plan).stem}_verify")
-            with terminate_as_interrupt(), temporary_root("cosim verify"):
-                plan = read_plan(args.plan).select(args.cases)
-                summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
-                                 shlex.join(["cosim", "verify", *argv]), results=args.results)
-            _print_summary(summary, args.junit)
-            finish()
-        except PlanError as exc:
-            say(f"cosim verify: {exc}")
-            return 2
-        except (SystemDescriptionError, CosimError, FolderRefused, ResourceError, ValueError, OSError,
-                RuntimeError) as exc:
-            say(f"cosim verify: {error_text(exc)}")
-            return 2
-        except KeyboardInterrupt as exc:
-            written = f"the results in {summary.out} are complete" if summary else "nothing written"
-            say(f"cosim verify: {interrupt_text(exc)}; {written}")
-            return 128 + interrupt_signal(exc)
+    return command_line.run("cosim verify", parser(), argv, lambda args: _verify(args, argv),
+                            lambda args: "cosim verify")
+
+
+def _verify(args: argparse.Namespace, argv: list[str]) -> int:
+    plan = read_plan(args.plan).select(args.cases)
+    out = Path(args.out or f"{Path(args.plan).stem}_verify")
+    summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
+                     shlex.join(["cosim", "verify", *argv]), results=args.results)
+    _print_summary(summary, args.junit)
     return 0 if summary.passed else 1
 
 

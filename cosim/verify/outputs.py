@@ -17,11 +17,10 @@ from dataclasses import asdict
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from cosim.output_file import head
+from cosim.base.output_file import head
 from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan
 from cosim.verify.verdicts import UNDECIDED, VERDICTS, Verdict, json_number, shown
-
 
 JUNIT_GENERATOR = b"<!-- generator: cosim verify -->"  # how a JUnit file of ours is known again
 
@@ -109,7 +108,7 @@ def junit_xml(plan: TestPlan, outcomes: list[Outcome]) -> bytes:
 
 def written_junit(path) -> bool:
     """Whether path is a JUnit file cosim verify wrote (its generator comment, after the XML
-    declaration): the file rule's test before --junit replaces a file (cosim.output_file)."""
+    declaration): the file rule's test before --junit replaces a file (cosim.base.output_file)."""
     lines = head(Path(path), 512).split(b"\n")
     return len(lines) > 2 and lines[0].startswith(b"<?xml") and lines[1] == JUNIT_GENERATOR
 

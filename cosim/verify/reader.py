@@ -6,10 +6,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
+
 MAX_TEXT = 1_000  # characters of a name, an id or a requirement's text
 
 
-class PlanError(ValueError):
+class PlanError(Refusal):
     """A plan that cannot run; `problems` lists every finding as 'file: key: why'."""
 
     def __init__(self, problems: list[str]):

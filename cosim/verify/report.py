@@ -1,5 +1,5 @@
 """What a verification leaves for people: report.md and a self-contained report.html, from one
-document (cosim.document): the outcome, the requirements, the requirements-by-cases table, the
+document (cosim.base.document): the outcome, the requirements, the requirements-by-cases table, the
 tightest margin of each requirement, the cases' faults and errors, and the figures."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from cosim.document import Bullets, Document, Figure, Heading, Paragraph, Table
-from cosim.numbers import format_number
+from cosim.base.document import Bullets, Document, Figure, Heading, Paragraph, Table
+from cosim.base.number_text import format_number
 from cosim.verify.outputs import rows
 from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan

@@ -23,11 +23,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from cosim.verify.verdicts import (SATISFIED, UNDECIDED, VIOLATED, Run, Verdict, Violation, combine, judge,
-                                   shown)
+from cosim.base.refusal import Refusal
+from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, Run, Verdict, Violation, combine, judge, shown
 
 
-class RequirementError(ValueError):
+class RequirementError(Refusal):
     """A requirement's values break its kind's rules; `problems` lists every one."""
 
     def __init__(self, problems: list[str]):

@@ -20,15 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from cosim.algorithm import ALGORITHMS, GAUSS_SEIDEL
-from cosim.numbers import format_number
+from cosim.base.budget import size_text
+from cosim.base.number_text import format_number
+from cosim.base.toml_input import read_toml
 from cosim.observers import Recorder
 from cosim.plan import Plan
-from cosim.resources import size_text
 from cosim.results import load_csv
 from cosim.simulation import step_count
 from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port
-from cosim.toml_input import read_toml
 from cosim.verify.cases import Case, applies, matrix_cases, named_case, start_values
 from cosim.verify.reader import PlanError, Reader
 from cosim.verify.requirements import KINDS, Requirement, RequirementError, Tube
@@ -66,7 +66,7 @@ class TestPlan:
         names += [f.variable for c in self.cases for f in c.faults]
         return [n for n in dict.fromkeys(names) if not n.startswith("delivered:")]
 
-    def select(self, patterns: list[str] | None) -> "TestPlan":
+    def select(self, patterns: list[str] | None) -> TestPlan:
         """The plan with only the cases whose names match one of the globs (--cases)."""
         if not patterns:
             return self
@@ -306,7 +306,7 @@ def _check_requirements(r: Reader, system: System, plan: TestPlan, places: list[
     ids = [q.id for q in plan.requirements]
     for rid in sorted({i for i in ids if ids.count(i) > 1}):
         r.problem("requirement", f"two requirements have the id {rid!r}")
-    for where, q in zip(places, plan.requirements):
+    for where, q in zip(places, plan.requirements, strict=True):
         applies = [c for c in plan.cases if plan.applies(q, c)]
         if not applies and plan.cases:
             r.problem(f"{where}.cases", f"{list(q.cases)} matches no case")

@@ -1,7 +1,7 @@
 """A plan run whole: its cases on a runner (cosim.parallel: in this process, a process pool or
 Dask), each case's result CSV and violation figures written as it comes back (and its rows
 dropped), then verdicts.json, junit.xml, report.md, report.html and the OSP scenarios, into a
-folder written whole (cosim.files.written_whole) or not at all."""
+folder written whole (cosim.base.result_folders.written_whole) or not at all."""
 
 from __future__ import annotations
 
@@ -12,11 +12,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.files import written_whole
-from cosim.output_file import FileRefused, OutputFile
+from cosim.base.budget import ResourceError, require_disk, require_memory
+from cosim.base.output_file import FileRefused, OutputFile
+from cosim.base.progress import Progress
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import written_whole
 from cosim.parallel import chunks, cores, make_runner
-from cosim.progress import Progress
-from cosim.resources import ResourceError, require_disk, require_memory
 from cosim.results import csv_size, save_csv
 from cosim.verify import osp
 from cosim.verify.figures import draw, has_figure
@@ -56,10 +57,10 @@ def verify(plan: TestPlan, out: Path, workers: int | None = None, dask: str | No
     todo = jobs(plan)
     junit_file = None if junit is None else junit_output(junit, plan, out)
     if dask and Path(todo[0].settings.system).is_absolute():
-        raise ValueError(f"--dask: the system {plan.system_path} must be inside the plan's folder "
+        raise Refusal(f"--dask: the system {plan.system_path} must be inside the plan's folder "
                          f"{plan.path.parent} (the files travel to the workers by their place there)")
     if dask and plan.system_path.suffix.lower() != ".ssp":
-        raise ValueError("--dask: the system must be an .ssp archive (one file that travels to the workers)")
+        raise Refusal("--dask: the system must be an .ssp archive (one file that travels to the workers)")
     _check_memory(plan, len(todo), workers, dask)
     columns = 1 + len(plan.recorded()) + max(len(c.faults) for c in plan.cases)
     rows = round((plan.stop_time - plan.start_time) / plan.step) + 1
@@ -108,7 +109,7 @@ def _check_memory(plan: TestPlan, n_cases: int, workers: int | None, dask: str |
 
 
 def junit_output(junit: Path, plan: TestPlan, out: Path) -> OutputFile:
-    """--junit under the file rule (cosim.output_file), checked before anything runs: never an
+    """--junit under the file rule (cosim.base.output_file), checked before anything runs: never an
     input of the plan, never a file that is not a JUnit file of ours, never inside --out."""
     output = OutputFile(junit, "--junit", "a JUnit file", written_junit, plan.inputs, WRITER)
     if output.check().is_relative_to(Path(out).resolve()):

@@ -13,7 +13,7 @@
    (-ffp-contract=off, and no FMA target). The difference to the exactly rounded sum is
    bounded by n eps sum |w e| (docs/performance.md; tested over the mission).
 
-   Included by controller.c only: everything here is static. */
+   Included by controller.c and by tests/c/gl_sum_check.c: everything here is static. */
 #ifndef GL_SUM_H
 #define GL_SUM_H
 

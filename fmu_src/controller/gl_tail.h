@@ -18,8 +18,8 @@
 
    Every platform gives the same bits: the states advance element by element (plain C, or SSE2
    or AVX vectors, which do the same operations lane by lane), and the sum over them is gl_sum's
-   order. Included by controller.c only: everything here is
-   static. */
+   order. Included by controller.c and by tests/c/gl_tail_check.c, after gl_sum.h: everything
+   here is static. */
 #ifndef GL_TAIL_H
 #define GL_TAIL_H
 

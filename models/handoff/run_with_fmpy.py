@@ -101,7 +101,7 @@ def run(ssp: Path, stop: float | None = None) -> np.ndarray:
             if k == n:
                 break
             values = [comps[src].get(out) for src, out, _, _ in links]  # every input from the outputs at t
-            for (_, _, dst, inp), value in zip(links, values):
+            for (_, _, dst, inp), value in zip(links, values, strict=True):
                 comps[dst].set(inp, value)
             for c in comps.values():
                 c.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)

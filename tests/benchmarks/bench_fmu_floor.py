@@ -31,7 +31,7 @@ from vdsiflc.fmu.builder import CFLAGS, compile_binary, fmi_headers_dir  # noqa:
 from vdsiflc.fmus import build_all  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-BEFORE = "04a5ef8"  # the last commit before issue 26's controller work
+BEFORE = "04a5ef8"  # the last commit before the GL sum in lanes and its exponential tail
 MODEL_SOURCES = {"vdsiflc_controller": "controller/controller.c", "vdsiflc_plant": "plant/plant.c"}
 FLOOR_C = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -118,7 +118,7 @@ def main() -> int:
         out = subprocess.run([str(exe), "200000", "0.01", str(args.rounds), *runs[:-1]], check=True,
                              capture_output=True, text=True).stdout.split()
         times = {k: [] for k in labels}
-        for index, ns in zip(out[::2], out[1::2]):
+        for index, ns in zip(out[::2], out[1::2], strict=False):
             times[labels[int(index)]].append(float(ns))
         floor = tmp / "floor"
         (tmp / "floor.c").write_text(FLOOR_C)

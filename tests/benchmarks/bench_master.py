@@ -27,8 +27,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from cosim.ssp import write_ssp
-from vdsiflc.fmu.builder import fmi_headers_dir
 from vdsiflc.depth_loop import DepthLoop, default_parameters
+from vdsiflc.fmu.builder import fmi_headers_dir
 from vdsiflc.handoff import handoff_system
 from vdsiflc.scenario import load_scenario
 

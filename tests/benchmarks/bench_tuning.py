@@ -28,7 +28,7 @@ from vdsiflc.tuning.config import load_config
 def candidates(config, n, seed=0):
     rng = np.random.default_rng(seed)
     lo, hi = map(np.array, config.bounds)
-    return [dict(zip(config.names, map(float, lo + rng.random(len(lo)) * (hi - lo)))) for _ in range(n)]
+    return [dict(zip(config.names, map(float, lo + rng.random(len(lo)) * (hi - lo)), strict=True)) for _ in range(n)]
 
 
 _PYTHON_LOOP = {}
@@ -68,8 +68,8 @@ def backend_rates(n: int) -> None:
         config = load_config(name)
         cands = candidates(config, count)
         rates = []
-        for make in (lambda: backends.serial(config), lambda: backends.pool(config, os.cpu_count()),
-                     lambda: backends.make_backend(config, None, "local", backends.DEFAULT_OUT)):
+        for make in (lambda c=config: backends.serial(c), lambda c=config: backends.pool(c, os.cpu_count()),
+                     lambda c=config: backends.make_backend(c, None, "local", backends.DEFAULT_OUT)):
             backend = make()
             try:
                 rates.append(rate(backend, cands))

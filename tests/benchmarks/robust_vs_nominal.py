@@ -39,7 +39,7 @@ def main() -> None:
         p1 = {k: v for k, v in pareto_solution(1).items() if k in names}
         n1, r1 = nominal(p1), seas(p1)
         print("Pareto solution 1 on the tuning scenario:")
-        for k, col in zip(OBJECTIVES, ("t_s", "ITAE", "q_max")):
+        for k, col in zip(OBJECTIVES, ("t_s", "ITAE", "q_max"), strict=True):
             print(f"  {col:6s} nominal sea {n1.metrics[k]:.4g}, mean of 8 seas {r1.metrics[k]:.4g}, worst sea "
                   f"{r1.metrics[k + '_worst']:.4g} (worst / nominal {r1.metrics[k + '_worst'] / n1.metrics[k]:.3f})")
         for label, run in (("nominal front", args.nominal_run), ("robust front", args.robust_run)):
@@ -49,7 +49,8 @@ def main() -> None:
                   f"{hypervolume(objectives(on_nominal), ref):.5g}, of the 8-sea mean "
                   f"{hypervolume(objectives(on_seas), ref):.5g}, of the worst sea "
                   f"{hypervolume(objectives(on_seas, '_worst'), ref):.5g}")
-            ratio = [s.metrics["settling_time_worst"] / n.metrics["settling_time"] for s, n in zip(on_seas, on_nominal)]
+            ratio = [s.metrics["settling_time_worst"] / n.metrics["settling_time"]
+                     for s, n in zip(on_seas, on_nominal, strict=True)]
             print(f"  worst-sea t_s / nominal t_s: median {np.median(ratio):.3f}, max {np.max(ratio):.3f}")
     finally:
         seas.close()

@@ -1,7 +1,9 @@
 """The analysis of the paper against our FMUs: the experiments behind its figures and tables
 (experiments.py), its headline claims judged (claims.py), and the four differences, one module
-each (siflc_a.py, ascent.py, alpha3.py, table7.py) over the shared rules of findings.py.
-Computation only: the report that shows it is vdsiflc.documents."""
+each (siflc_a.py, ascent.py, alpha3.py, table7.py) over the shared rules of findings.py; (a)'s
+readings of the pitch angle (theta_readings.py) with the Python loop model they need
+(loop_model.py), and root-finding without repeated runs (root_runs.py). Computation only: the
+report that shows it is vdsiflc.documents."""
 
 from __future__ import annotations
 

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time, within_log
 from vdsiflc.analysis.experiments import calm_dive, fixed_orders, step_summary
+from vdsiflc.analysis.findings import STRONG_X10, Finding, Hypothesis, Number, extremum_time, within_log
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.objectives import OBJECTIVES, candidate_metrics
@@ -28,8 +28,8 @@ def order_statements(orders: dict[float, dict]) -> list[tuple[str, str]]:
     alphas = sorted(orders)
     itae, ts = [orders[a]["itae"] for a in alphas], [orders[a]["settling_time"] for a in alphas]
     q = {a: abs(orders[a]["q_extremum"]) for a in alphas}
-    rising = all(x < y for x, y in zip(itae, itae[1:]))
-    falling = all(x > y for x, y in zip(ts, ts[1:]))
+    rising = all(x < y for x, y in zip(itae, itae[1:], strict=False))
+    falling = all(x > y for x, y in zip(ts, ts[1:], strict=False))
     smallest = min(q, key=q.get)
     span = lambda xs: f"{min(xs):.4g}-{max(xs):.4g}"
     return [("smaller orders will perform better on ITAE",
@@ -73,7 +73,7 @@ def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list
     short_l = load_config("paper_L20").fixed  # d_range = 20 m
     tuning = load_scenario("tuning")
     t5, t6 = paper["table5"], paper["table6"]
-    row1 = dict(zip(t5["columns"], t5["rows"][0]))
+    row1 = dict(zip(t5["columns"], t5["rows"][0], strict=True))
     numbers = [Number(f"Table 5 solutions that alpha3 = {bound:g} betters (of {len(t5['rows'])})", 0, count=True),
                Number("t_s, solution 1 [s]", row1["t_s"]), Number("ln ITAE, solution 1", row1["log_ITAE"], log=True),
                Number("|q|_max, solution 1 [rad/s]", row1["q_max"])]

@@ -97,7 +97,7 @@ def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
     t6 = paper["table6"]
     numbers = [Number(label, x) for label, x in zip(LABELS, asymmetry(
         t6["settling_time_vdsiflc"], t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"],
-        t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"]))]
+        t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"]), strict=True)]
     rd = _Readings(loop, mission, params, known.k_a, numbers[0].paper)
     literal = (known.results["vdsiflc"], known.results["siflc_a"])
     progress("(b) the ascent's depth root-found to the paper's excess q of step 3")

@@ -25,7 +25,7 @@ def parts_verdict(parts: dict[str, tuple[list[float], list[float]]], about: floa
     misses cancelling, not a match."""
     shown, ok = [], True
     for name, (ours, paper) in parts.items():
-        dev = [abs(o) / abs(p) - 1 for o, p in zip(ours, paper)]
+        dev = [abs(o) / abs(p) - 1 for o, p in zip(ours, paper, strict=True)]
         ok = ok and all(abs(d) <= about for d in dev)
         lo, hi = (f"{x:+.0%}" if round(100 * x) else "0%" for x in (min(dev), max(dev)))
         shown.append(f"{name} {lo}" if lo == hi else f"{name} {lo} to {hi}")
@@ -43,13 +43,14 @@ def claims(data: dict, paper: dict) -> list[list[str]]:
     c, t6, m = paper["claims"], paper["table6"], data["metrics"]
 
     def ratios(ours: str, base: str, key: str) -> list[float]:
-        return [abs(v[key]) / abs(a[key]) for v, a in zip(m[ours]["blocks"], m[base]["blocks"])]
+        return [abs(v[key]) / abs(a[key]) for v, a in zip(m[ours]["blocks"], m[base]["blocks"], strict=True)]
 
     def lower(ours: str, base: str) -> list[bool]:
-        return [v["ise"] < b["ise"] for v, b in zip(m[ours]["ise_q"], m[base]["ise_q"])]
+        return [v["ise"] < b["ise"] for v, b in zip(m[ours]["ise_q"], m[base]["ise_q"], strict=True)]
 
-    paper_q = [abs(a) / abs(b) for a, b in zip(t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"])]
-    paper_th = [abs(a) / abs(b) for a, b in zip(t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"])]
+    paper_q = [abs(a) / abs(b) for a, b in zip(t6["q_extremum_vdsiflc"], t6["q_extremum_siflc_a"], strict=True)]
+    paper_th = [abs(a) / abs(b)
+                for a, b in zip(t6["theta_extremum_deg_vdsiflc"], t6["theta_extremum_deg_siflc_a"], strict=True)]
     q, th = ratios("vdsiflc", "siflc_a", "q_extremum"), ratios("vdsiflc", "siflc_a", "theta_extremum_deg")
 
     def parts(key: str) -> str:  # the ratio's two parts, each against Table 6

@@ -81,7 +81,7 @@ def number_verdict(number: Number, before: float, after: float, about: float) ->
 
 def _lost(finding: Finding, values: list[float], about: float) -> list[str]:
     """The numbers the literal reading matches and these values do not."""
-    return [n.label for n, before, after in zip(finding.numbers, finding.literal, values)
+    return [n.label for n, before, after in zip(finding.numbers, finding.literal, values, strict=True)
             if matches(n, before, about) and not matches(n, after, about)]
 
 
@@ -90,7 +90,7 @@ def hypothesis_verdict(finding: Finding, values: list[float], about: float) -> s
     lost; 'partly' when some move to or toward the paper; 'no' otherwise. Each with its reasons."""
     explained, closer, missed = [], [], []
     lost = _lost(finding, values, about)
-    for n, before, after in zip(finding.numbers, finding.literal, values):
+    for n, before, after in zip(finding.numbers, finding.literal, values, strict=True):
         v = number_verdict(n, before, after, about)
         if matches(n, before, about):
             continue

@@ -1,5 +1,5 @@
 """A Python model of the depth loop, for a reading of the paper that would otherwise add code to
-the shipped controller FMU (issue 27: the Oustaloup derivative, refuted by its numbers). The
+the shipped controller FMU (the Oustaloup derivative, which its numbers refute: docs/paper.md). The
 controller is controller.c's VD-SIFLC written again in Python with the fractional derivative
 pluggable; the plant is the real plant FMU, stepped through fmpy; the mission's signals are
 taken from the FMU loop's own run (the mission is a signal source, the same whatever the
@@ -20,6 +20,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from scipy.signal import cont2discrete
 
+from cosim.base.refusal import Refusal
 from vdsiflc.declarations import CONTROLLER, PLANT
 from vdsiflc.depth_loop import scenario_start_values
 from vdsiflc.fmu.builder import DEFAULT_OUT, fmu_path
@@ -241,7 +242,8 @@ def run_loop(plant: PlantFMU, scenario, mission: dict, params: dict, derivative=
     f.exitInitializationMode()
     f.fmi2GetReal(f.component, vr_out, 3, vals_out)
     out = dict(zip(("plant.z", "plant.q", "plant.theta", "controller.u"),
-                   map(np.array, _closed_loop(f, ctrl, (vr_in, vr_out, vals_out), z_ref, strong, h, preview))))
+                   map(np.array, _closed_loop(f, ctrl, (vr_in, vr_out, vals_out), z_ref, strong, h, preview)),
+                   strict=True))
     return {"time": mission["time"], **{k: mission[k] for k in ("mission.z_ref", "mission.strong")}, **out}
 
 
@@ -261,7 +263,7 @@ def _closed_loop(f: FMU2Slave, ctrl: Controller, refs: tuple, z_ref: list, stron
         vals_in[0], vals_in[1] = u, strong[i]
         if (set_real(c, vr_in, 2, vals_in) > FMI2_WARNING or do_step(c, i * h, h, 1) > FMI2_WARNING
                 or get_real(c, vr_out, 3, vals_out) > FMI2_WARNING):
-            raise RuntimeError(f"the plant FMU failed in the step from t = {i * h:g} s")
+            raise Refusal(f"the plant FMU failed in the step from t = {i * h:g} s")
         z, q, theta = vals_out
         zs.append(z)
         qs.append(q)

@@ -61,7 +61,7 @@ def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: 
     sweep_rows = [[f"{o:g}", f"{k:.4f}", *(f"{x:.4f}" for x in values(m)[:3])] for o, (k, m) in sweep.items()]
     # the order below 1 nearest the paper on SIFLC-A's three numbers (largest relative gap)
     best = min((o for o in SIFLC_ORDERS if o < 1), key=lambda o: max(
-        abs(x - n.paper) / abs(n.paper) for n, x in zip(numbers[:3], values(sweep[o][1]))))
+        abs(x - n.paper) / abs(n.paper) for n, x in zip(numbers[:3], values(sweep[o][1])[:3], strict=True)))
     alpha3 = params["alpha3"]
     progress("(a) SIFLC-A at order alpha3, with one k, and for the paper's q; VD-SIFLC's PWM low phase first")
     k_3, m_3 = siflc_a(loop, mission, params, vd["itae"], alpha3)

@@ -23,7 +23,7 @@ def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: M
     def values(vd: dict, b: dict, over: str = "ise_q") -> list[float]:
         iv, ib = [w["ise"] for w in vd[over]], [w["ise"] for w in b[over]]
         first = vd["blocks"][0]
-        return [float(np.mean(iv)), float(np.mean(ib)), sum(x < y for x, y in zip(iv, ib)),
+        return [float(np.mean(iv)), float(np.mean(ib)), sum(x < y for x, y in zip(iv, ib, strict=True)),
                 first["q_extremum"], first["settling_time"]]
 
     def run(p: dict, plant: dict | None = None) -> dict:

@@ -21,7 +21,8 @@ import hashlib
 import shutil
 from pathlib import Path
 
-from cosim.files import MARKER, check_replaceable, written_whole
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import MARKER, check_replaceable, written_whole
 from cosim.ssp import write_ssp
 from vdsiflc._version import __version__
 from vdsiflc.depth_loop import default_parameters, parameter_values
@@ -38,7 +39,7 @@ SUMS = "SHA256SUMS"
 WRITER = "vdsiflc export"
 
 
-class ExportError(RuntimeError):
+class ExportError(Refusal, RuntimeError):
     """The export cannot be written, or what it wrote failed its own checks."""
 
 
@@ -48,7 +49,7 @@ def _sha256(path: Path) -> str:
 
 def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_files: list[str] = (),
            fmu_dir: Path = DEFAULT_OUT, progress=lambda line: None) -> list[Path]:
-    """Write the handoff folder `out` whole (cosim.files.written_whole: an earlier export there is
+    """Write the handoff folder `out` whole (cosim.base.result_folders.written_whole: an earlier export there is
     replaced only when this one is complete, and a folder holding anything an export did not
     write is refused, untouched); returns the files written."""
     out = Path(out)

@@ -6,8 +6,9 @@ from __future__ import annotations
 import os
 from pathlib import Path, PurePosixPath
 
-from cosim.files import listed, register
-from cosim.output_file import OutputFile
+from cosim.base.output_file import OutputFile
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import listed, register
 from cosim.ssp.ssv import stamped, written_here
 from vdsiflc.tuning.pareto import read_pareto
 from vdsiflc.tuning.selection import choose, parse_pairs
@@ -18,12 +19,12 @@ __all__ = ["parse_pairs", "pick", "write_pick"]
 def pick(run_dir: Path, index: int | None = None, weights: dict | None = None, bounds: dict | None = None) -> dict:
     rows = read_pareto(run_dir)
     if not rows:
-        raise ValueError(f"{run_dir}/pareto.csv holds no solution")
+        raise Refusal(f"{run_dir}/pareto.csv holds no solution")
     return choose(rows, index, weights, bounds)
 
 
 def pick_output(run_dir: Path, out: Path, option: str = "--out") -> OutputFile:
-    """Where the picked .ssv may go (cosim.output_file's rule): never a file of the run itself
+    """Where the picked .ssv may go (cosim.base.output_file's rule): never a file of the run itself
     (pareto.csv, its solutions, its checkpoint: what the run is made of), never a file that is
     not an .ssv of ours. The run's own are every file its marker lists but the picks, which are
     .ssv files at its top."""

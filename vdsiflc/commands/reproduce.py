@@ -11,7 +11,8 @@ import math
 import time
 from pathlib import Path
 
-from cosim.files import written_whole
+from cosim.base.document import Paragraph
+from cosim.base.result_folders import written_whole
 from cosim.results import save_csv
 from vdsiflc.analysis import findings
 from vdsiflc.analysis.claims import claims
@@ -20,10 +21,9 @@ from vdsiflc.analysis.findings import MEASURED
 from vdsiflc.commands.tuning_folder import run_in_folder
 from vdsiflc.depth_loop import DepthLoop, default_parameters
 from vdsiflc.documents.differences import QUICK_TUNING, finding_data, section
-from cosim.document import Paragraph
 from vdsiflc.documents.reproduce_report import report
-from vdsiflc.formats import strict_json
 from vdsiflc.fmus import build_all
+from vdsiflc.formats import strict_json
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import comparison_figure, mission_figure, wave_figure
 from vdsiflc.scenario import load_scenario
@@ -37,7 +37,7 @@ PANELS = [("plant.z", "depth z [m]", 60.0), ("plant.q", "pitch rate q [rad/s]", 
 
 def reproduce(out: Path, quick: bool = False, tune_dir: Path | None = None, progress=print) -> dict:
     """The paper's experiments on the FMUs, Table 5, the claims checked, and the report, written
-    as one folder (cosim.files.written_whole: an earlier report is replaced only when this one
+    as one folder (cosim.base.result_folders.written_whole: an earlier report is replaced only when this one
     is complete; a folder holding anything else is refused before anything runs)."""
     with written_whole(out, WRITER) as stage:
         data = _reproduce(stage, quick, tune_dir, progress)

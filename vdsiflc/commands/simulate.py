@@ -11,18 +11,19 @@ import signal
 import time
 from pathlib import Path
 
-from cosim.files import check_replaceable, written_whole
-from cosim.numbers import format_number
-from cosim.processes import die_with_parent
-from cosim.progress import Progress
-from cosim.resources import ResourceError, require_disk, require_memory
+from cosim.base.budget import ResourceError, require_disk, require_memory
+from cosim.base.number_text import format_number
+from cosim.base.processes import die_with_parent
+from cosim.base.progress import Progress
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import check_replaceable, written_whole
 from cosim.results import csv_size, save_csv
 from cosim.simulation import step_count
 from vdsiflc.declarations.controller import baseline_of  # SIFLC-B, without vdsiflc.baselines' scipy import
 from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
 from vdsiflc.documents.simulate_summary import summary
-from vdsiflc.formats import save_mat, strict_json
 from vdsiflc.fmus import build_all
+from vdsiflc.formats import save_mat, strict_json
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
@@ -47,7 +48,7 @@ def in_background(task):
 
     def child_task():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        die_with_parent(parent)  # a parent killed by SIGKILL takes its child along (cosim.processes)
+        die_with_parent(parent)  # a parent killed by SIGKILL takes its child along (cosim.base.processes)
         task()
 
     child = ctx.Process(target=child_task)
@@ -60,7 +61,7 @@ def in_background(task):
     finally:
         child.join()
     if child.exitcode != 0:
-        raise RuntimeError(f"writing the baseline's results failed in a child process (exit code {child.exitcode})")
+        raise Refusal(f"writing the baseline's results failed in a child process (exit code {child.exitcode})")
 
 
 def _check_room(loop: DepthLoop, stop_time: float, n_steps: int, runs: int, formats: tuple[str, ...],
@@ -89,7 +90,7 @@ def simulate(scenario: str, param_files: list[str], sets: list[str], step: float
     try:
         n_steps = step_count(0.0, sc.stop_time, step)
     except ValueError as exc:
-        raise ValueError(f"--step {format_number(step)}: {exc} (scenario {sc.name}'s stop_time)") from None
+        raise Refusal(f"--step {format_number(step)}: {exc} (scenario {sc.name}'s stop_time)") from None
     runs, metrics = {}, {}
     build_all(fmi_version=fmi_version)
     with DepthLoop(step=step, fmi_version=fmi_version) as loop:

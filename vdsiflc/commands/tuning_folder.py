@@ -1,7 +1,7 @@
 """A tuning run in its folder, as `vdsiflc tune` and `vdsiflc reproduce` make one.
 
 The run folder is written in place (a checkpoint after every generation, the outputs at the
-end), so it carries cosim.files' marker from the start, naming every file the run writes
+end), so it carries cosim.base.result_folders' marker from the start, naming every file the run writes
 before it is written: --force replaces a previous run by removing only those, and a folder
 holding anything else is refused. Nothing is created until every setting has been checked
 and the workers are up; a run interrupted before its first generation leaves no folder.
@@ -17,13 +17,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from cosim.files import check_replaceable, listed, register, remove_written, replaced, write_marker
-from cosim.interrupts import interrupt_signal, interrupt_text, terminate_as_interrupt
+from cosim.base.interrupts import Interrupted, interrupt_signal, interrupt_text, terminate_as_interrupt
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import check_replaceable, listed, register, remove_written, replaced, write_marker
 from cosim.ssp import write_ssv
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.fmus import DEFAULT_OUT, build_all
 from vdsiflc.plots import front_figure, hypervolume_figure
-from vdsiflc.tuning import Interrupted
 from vdsiflc.tuning.backends import make_backend
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.nsga2 import CHECKPOINT, RunState, load_checkpoint, new_run, run, save_checkpoint
@@ -35,17 +35,17 @@ MAX_SEED = 2**32 - 1  # numpy's seeds
 
 def _check_settings(pop: int, gens: int, seed: int) -> None:
     if pop < 4:
-        raise ValueError(f"--pop {pop}: NSGA-II needs a population of at least 4")
+        raise Refusal(f"--pop {pop}: NSGA-II needs a population of at least 4")
     if gens < 1:
-        raise ValueError(f"--gens {gens}: at least one generation is needed")
+        raise Refusal(f"--gens {gens}: at least one generation is needed")
     if not 0 <= seed <= MAX_SEED:
-        raise ValueError(f"--seed {seed}: a seed is a whole number from 0 to {MAX_SEED}")
+        raise Refusal(f"--seed {seed}: a seed is a whole number from 0 to {MAX_SEED}")
 
 
 def _check_run_folder(out: Path, force: bool) -> None:
     """out may take a new run: missing or empty, or (with force) an earlier run and nothing else."""
     if check_replaceable(out, WRITER) and not force:
-        raise ValueError(f"--out {out} holds a tuning run already: go on with it (vdsiflc tune --resume {out}) "
+        raise Refusal(f"--out {out} holds a tuning run already: go on with it (vdsiflc tune --resume {out}) "
                          "or replace it (--force)")
 
 
@@ -58,7 +58,7 @@ def run_in_folder(config: str, pop: int, gens: int, seed: int, workers: int | No
     if resume:
         out = Path(resume)
         if not check_replaceable(out, WRITER, "--resume"):
-            raise FileNotFoundError(f"--resume {out}: no tuning run there")
+            raise Refusal(f"--resume {out}: no tuning run there")
         state = load_checkpoint(out)  # refused here, before any worker starts, if it is not whole
         progress(f"resuming {out}: {len(state.history)} of {state.generations} generations done")
     else:
@@ -113,7 +113,7 @@ def _run(state, backend, out: Path, progress) -> None:
 
 
 def write_outputs(state: RunState, out: Path) -> list[dict]:
-    """The outputs of the run in `out`, each registered in the folder's marker (cosim.files)
+    """The outputs of the run in `out`, each registered in the folder's marker (cosim.base.result_folders)
     before it is written; the .ssv files of an earlier front that are no longer on it are
     removed (only those the marker lists)."""
     rows = pareto_rows(state)

@@ -8,6 +8,7 @@ Table 4 and belongs to the tuner).
 
 import re
 
+from vdsiflc._version import __version__
 from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
 from vdsiflc.paper import pareto_solution
 
@@ -120,7 +121,7 @@ CONTROLLER = ModelDeclaration(
         "Grunwald-Letnikov fractional distance, one-dimensional fuzzy rule table, PWM-driven order "
         "selector, softsign scale-factor selector; SIFLC baseline as mode 1."
     ),
-    version="0.1.0",
+    version=__version__,
     variables=VARIABLES,
     sources=("controller/controller.c",),
     headers=("controller/gl_sum.h", "controller/gl_tail.h"),

@@ -6,6 +6,7 @@ system: a master needs only a stop time and a step (docs/fmus.md, "Mission sourc
 scenario (models/scenarios/) sets the breakpoints; the defaults are the paper mission.
 """
 
+from vdsiflc._version import __version__
 from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
 
 CAPACITY = 16  # breakpoints per signal: ref_time/ref_depth and window_start/window_end
@@ -59,7 +60,7 @@ MISSION = ModelDeclaration(
     model_name="UUV depth mission",
     description=("Piecewise-constant signal source of the UUV depth loop: the depth reference z_ref and the "
                  "internal-wave gate strong, from breakpoints given as parameters."),
-    version="0.1.0",
+    version=__version__,
     variables=VARIABLES,
     sources=("mission/mission.c",),
     headers=(),

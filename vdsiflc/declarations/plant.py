@@ -6,6 +6,7 @@ parameter set. The internal-wave gate `strong` is an input: the mission timeline
 the scenario that drives the master, not to the FMU.
 """
 
+from vdsiflc._version import __version__
 from vdsiflc.fmu.declaration import ModelDeclaration, Variable, log_categories
 
 A_DSRV = ((-0.6529, -2.4522, 0.0855, 0.0),
@@ -81,7 +82,7 @@ PLANT = ModelDeclaration(
         "dx/dt = A x + B u + E d, with conventional and internal waves from Fossen's linear wave "
         "model driven by seeded white noise; integrated exactly (matrix exponential, zero-order hold)."
     ),
-    version="0.1.0",
+    version=__version__,
     variables=VARIABLES,
     sources=("plant/plant.c",),
     headers=(),

@@ -9,10 +9,10 @@ import math
 
 import numpy as np
 
+from cosim.base.document import Bullets, Document, Heading, Paragraph, Table
 from vdsiflc.analysis.findings import Finding, fmt, hypothesis_verdict, matches, unexplained
 from vdsiflc.declarations import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV
-from cosim.document import Bullets, Document, Heading, Paragraph, Table
 from vdsiflc.tuning.config import DEFAULT_GENS, DEFAULT_POP, load_config
 
 QUICK_TUNING = (12, 4)  # `vdsiflc reproduce --quick`'s NSGA-II run (population, generations)
@@ -54,8 +54,8 @@ def _theta_readings(f: Finding) -> str:
     readings = [r for rs in f.facts["theta_readings"].values() for r in rs]
     ratio = [matches(f.numbers[6], r["theta_per_q"], f.facts["about"]) for r in readings]
     q = [matches(f.numbers[4], r["q"], f.facts["about"]) for r in readings]
-    reach = [r["reading"] for r, a, b in zip(readings, ratio, q) if a and not b]
-    both = [r["reading"] for r, a, b in zip(readings, ratio, q) if a and b]
+    reach = [r["reading"] for r, a, b in zip(readings, ratio, q, strict=True) if a and not b]
+    both = [r["reading"] for r, a, b in zip(readings, ratio, q, strict=True) if a and b]
     rev = {True: "reverses", False: "does not reverse"}
     return (f"VD-SIFLC's theta/q [deg per rad/s] under the readings of its first second, against the paper's "
             f"{paper:.1f} at q {f.numbers[4].paper:.3f}: {groups}. "
@@ -184,9 +184,9 @@ def section(doc: Document, found: list[Finding], orders: list[list[str]], about:
         "paper. A reading marked fitted had one of its values chosen to meet a number of the paper's; it shows "
         "what could explain a difference, and a number only it matches stays unexplained."))
     for f in found:
-        rows = [["literal reading (the default)", *(fmt(n, v) for n, v in zip(f.numbers, f.literal)), ""]]
-        rows += [[h.label, *(fmt(n, v) for n, v in zip(f.numbers, h.values)), hypothesis_verdict(f, h.values, about)]
-                 for h in f.hypotheses]
+        rows = [["literal reading (the default)", *(fmt(n, v) for n, v in zip(f.numbers, f.literal, strict=True)), ""]]
+        rows += [[h.label, *(fmt(n, v) for n, v in zip(f.numbers, h.values, strict=True)),
+                  hypothesis_verdict(f, h.values, about)] for h in f.hypotheses]
         rows.append(["the paper", *(fmt(n, n.paper) for n in f.numbers), ""])
         doc.add(Heading(f"({f.key}) {f.title}", 3), Table(["reading", *(n.label for n in f.numbers), "verdict"], rows),
                 Bullets(_whys(f)), Paragraph(" ".join(notes(f))))

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cosim.base.document import Bullets, Code, Document, Heading, Paragraph, Table
 from cosim.system import System
 from vdsiflc._version import __version__
 from vdsiflc.declarations import ALL
-from cosim.document import Bullets, Code, Document, Heading, Paragraph, Table
 from vdsiflc.fmu.builder import fmu_path, fmu_platforms
 from vdsiflc.fmu.cross_check import case_folder
 from vdsiflc.handoff import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP

@@ -8,10 +8,10 @@ import math
 
 import numpy as np
 
+from cosim.base.document import Bullets, Document, Figure, Heading, Paragraph, Table
 from vdsiflc.analysis.experiments import LAG
 from vdsiflc.analysis.findings import STRONG_X10
 from vdsiflc.declarations import CONTROLLER, PLANT
-from cosim.document import Bullets, Document, Figure, Heading, Paragraph, Table
 from vdsiflc.paper import table5_spans
 
 
@@ -26,7 +26,7 @@ def _start(decl, name: str):
 def _mission_words(mission) -> str:
     """'steps to 20/40/20/40 m, internal waves 200-260 s into each block' of the scenario."""
     depths = "/".join(f"{z:g}" for z in mission.depths)
-    into = {(a - t, b - t) for (a, b), t in zip(mission.windows, mission.times)}
+    into = {(a - t, b - t) for (a, b), t in zip(mission.windows, mission.times, strict=True)}
     waves = (f"internal waves {min(into)[0]:g}-{min(into)[1]:g} s into each block" if len(into) == 1 else
              f"{len(mission.windows)} internal-wave windows")
     return f"steps to {depths} m, {waves}"
@@ -71,7 +71,7 @@ def _dive_figures(doc: Document, data: dict, figures: dict) -> None:
 def _table6(doc: Document, data: dict, figures: dict, t6: dict) -> None:
     m_vd, m_a = data["metrics"]["vdsiflc"], data["metrics"]["siflc_a"]
     rows = []
-    for i, (v, a) in enumerate(zip(m_vd["blocks"], m_a["blocks"])):
+    for i, (v, a) in enumerate(zip(m_vd["blocks"], m_a["blocks"], strict=True)):
         rows.append([str(i + 1), *(f4(x) for x in (
             v["settling_time"], a["settling_time"], t6["settling_time_vdsiflc"][i], t6["settling_time_siflc_a"][i],
             v["q_extremum"], a["q_extremum"], t6["q_extremum_vdsiflc"][i], t6["q_extremum_siflc_a"][i],
@@ -81,7 +81,7 @@ def _table6(doc: Document, data: dict, figures: dict, t6: dict) -> None:
                  f4(t6["log_itae_siflc_a"]), "", "", "", "", "", "", "", ""])
     to_end = [[str(i + 1), f4(v["settling_time"]), f4(v["settling_time_to_block_end"]), f4(a["settling_time"]),
                f4(a["settling_time_to_block_end"]), f4(t6["settling_time_vdsiflc"][i])]
-              for i, (v, a) in enumerate(zip(m_vd["blocks"], m_a["blocks"]))]
+              for i, (v, a) in enumerate(zip(m_vd["blocks"], m_a["blocks"], strict=True))]
     doc.add(Heading("Figure 12 and Table 6: VD-SIFLC against SIFLC-A"), Figure(figures["fig12"], "the mission, "
             "VD-SIFLC and SIFLC-A (the layout of the paper's Figure 12, with order and scale factor below)"),
             Table(["step", "t_s VD", "t_s A", "paper VD", "paper A", "q VD", "q A", "paper VD", "paper A",

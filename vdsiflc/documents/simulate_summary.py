@@ -23,7 +23,7 @@ def summary(metrics: dict, calm: dict, base: dict | None, base_calm: dict | None
     note = (" (ours | paper Table 6, whose baseline is SIFLC-A" + ("; ours is SIFLC-B: K_s = b)" if base else ")")
             if paper else "")
     lines = ["", "Per depth step" + note, head]
-    for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"])):
+    for i, (blk, cb) in enumerate(zip(metrics["blocks"], calm["blocks"], strict=True)):
         line = f"{blk['block']:>4} {_fmt(blk['settling_time'], 2):>8} {_fmt(cb['settling_time'], 2):>8}"
         line += f" {_fmt(pick(t6, 'settling_time_vdsiflc', i), 2):>8}" if paper else ""
         line += f" | {blk['q_extremum']:7.3f}" + (f" {pick(t6, 'q_extremum_vdsiflc', i):7.3f}" if paper else "")

@@ -31,8 +31,9 @@ from pathlib import Path
 
 import fmpy
 
-from cosim.files import zip_member
-from cosim.output_file import OutputFile
+from cosim.base.archives import zip_member
+from cosim.base.output_file import OutputFile
+from cosim.base.refusal import Refusal
 from vdsiflc.fmu import c_interface
 from vdsiflc.fmu.declaration import ModelDeclaration
 from vdsiflc.fmu.documentation import index_html
@@ -60,7 +61,7 @@ _KEY_PREFIX = b"vdsiflc-build-key:"
 log = logging.getLogger("vdsiflc.build")  # the commands show it: a first run compiles, and says where
 
 
-class BuildError(RuntimeError):
+class BuildError(Refusal, RuntimeError):
     """The C compiler failed or the sources are incomplete; the message has the details."""
 
 
@@ -84,7 +85,7 @@ def aarch64_compiler() -> str | None:
     return shutil.which(cc) if cc else None
 
 
-@functools.lru_cache(maxsize=None)  # asked once per process, not once per FMU and build
+@functools.cache  # asked once per process, not once per FMU and build
 def _compiler_identity(cc: str) -> str:
     try:
         out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
@@ -141,7 +142,7 @@ def build_key(fmu: Path) -> str | None:
 
 
 def fmu_output(target: Path) -> OutputFile:
-    """Where an FMU is built, under the file rule (cosim.output_file): an FMU there is replaced
+    """Where an FMU is built, under the file rule (cosim.base.output_file): an FMU there is replaced
     only when this builder wrote it (its build key), a file of anyone else's never."""
     return OutputFile(target, "the FMU", "an FMU", lambda path: build_key(path) is not None,
                       writer="the vdsiflc builder")

@@ -128,6 +128,6 @@ def source(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     if fmi.array_variables:
         sizes = decl.fmi3_sizes()
         lines += ["const uint32_t model_fmi3_size[MODEL_N_VARIABLES] = {"]
-        lines += [f"    {n}, /* {v.name} */" for n, v in zip(sizes, decl.variables)]
+        lines += [f"    {n}, /* {v.name} */" for n, v in zip(sizes, decl.variables, strict=True)]
         lines += ["};", ""]
     return "\n".join(lines)

@@ -21,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
-from fmpy.util import read_csv
 
-from cosim.simulation import Simulation
 from cosim.signals import Timeline
+from cosim.simulation import Simulation
 from cosim.system import System
 from vdsiflc.fmu.ls_ref import ReferenceError, read_experiments, resolve
 from vdsiflc.fmu.versions import version
@@ -103,16 +102,6 @@ def write_case(root: Path, fmu: Path, fmi_version: int, tool_version: str) -> Pa
         "cosim (this project); fmpy's simulate_fmu with the same options and inputs gives the same numbers. "
         f"The FMU carries this experiment itself (extra/org.fmi-standard.fmi-ls-ref/, FMI-LS-REF).\n")
     return folder
-
-
-def read_case(folder: Path) -> tuple[Path, np.ndarray, np.ndarray | None, dict]:
-    """(fmu, reference, inputs or None, options) of a case folder."""
-    from fmpy.util import read_ref_opt_file
-
-    model = Path(folder).name
-    inputs = folder / f"{model}_in.csv"
-    return (folder / f"{model}.fmu", read_csv(str(folder / f"{model}_ref.csv")),
-            read_csv(str(inputs)) if inputs.is_file() else None, read_ref_opt_file(str(folder / f"{model}_ref.opt")))
 
 
 def validate(folder: Path) -> list[str]:

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
 
-from cosim.numbers import format_number
+from cosim.base.number_text import format_number
 
 VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]

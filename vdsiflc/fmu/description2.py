@@ -5,8 +5,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from vdsiflc._version import __version__
-from vdsiflc.fmu.xml_common import default_experiment, log_categories, number, serialise, unit_definitions
 from vdsiflc.fmu.declaration import ModelDeclaration, Variable
+from vdsiflc.fmu.xml_common import default_experiment, log_categories, number, serialise, unit_definitions
 
 
 def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:

@@ -13,8 +13,8 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 
 from vdsiflc._version import __version__
-from vdsiflc.fmu.xml_common import default_experiment, log_categories, number, serialise, unit_definitions
 from vdsiflc.fmu.declaration import ModelDeclaration, Variable
+from vdsiflc.fmu.xml_common import default_experiment, log_categories, number, serialise, unit_definitions
 
 FMI3_TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 

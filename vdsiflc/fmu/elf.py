@@ -8,10 +8,12 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
+
 SHT_DYNSYM, SHT_GNU_VERSYM, SHT_GNU_VERNEED = 11, 0x6FFFFFFF, 0x6FFFFFFE
 
 
-class ElfError(ValueError):
+class ElfError(Refusal):
     """Not a 64-bit little-endian ELF file, or one whose dynamic sections cannot be read."""
 
 

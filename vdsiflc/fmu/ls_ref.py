@@ -18,7 +18,9 @@ from pathlib import Path
 
 from lxml import etree
 
-from cosim.files import replaced, zip_member
+from cosim.base.archives import zip_member
+from cosim.base.refusal import Refusal
+from cosim.base.result_folders import replaced
 
 FOLDER = "extra/org.fmi-standard.fmi-ls-ref"
 MANIFEST = f"{FOLDER}/fmi-ls-manifest.xml"
@@ -30,7 +32,7 @@ SCHEMAS = Path(__file__).parent / "schema" / "fmi-ls-ref"
 _COMMENT_PREFIX = b"\nvdsiflc-references-key:"  # after the build key in the FMU's zip comment
 
 
-class ReferenceError(ValueError):
+class ReferenceError(Refusal):
     """A manifest or experiment file that does not validate, or a source that is not in the FMU."""
 
 
@@ -140,7 +142,7 @@ def read_experiments(zf: zipfile.ZipFile, role: str = "experiment/smoke-test") -
         _validated(root, "fmi3LayeredStandardReferenceExperiments.xsd")
         folder = posixpath.dirname(member)
         for e in root.findall("Experiment"):
-            source = lambda tag: e.find(tag).get("source") if e.find(tag) is not None else None
+            source = lambda tag, e=e: e.find(tag).get("source") if e.find(tag) is not None else None
             found.append((folder, Experiment(e.get("name"), e.get("description", ""), float(e.get("startTime")),
                                              float(e.get("stopTime")), float(e.get("stepSize")),
                                              float(e.get("tolerance")), source("References"), source("Stimuli"),

@@ -6,11 +6,12 @@ documentation. Everything else in vdsiflc.fmu is written once, over an FmiVersio
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import fmpy
 
+from cosim.base.refusal import Refusal
 from vdsiflc.fmu import description2, description3
 from vdsiflc.fmu.declaration import ModelDeclaration
 
@@ -71,5 +72,5 @@ FMI_VERSIONS = tuple(VERSIONS)
 
 def version(number: int) -> FmiVersion:
     if number not in VERSIONS:
-        raise ValueError(f"FMI version {number!r} is not one of {FMI_VERSIONS}")
+        raise Refusal(f"FMI version {number!r} is not one of {FMI_VERSIONS}")
     return VERSIONS[number]

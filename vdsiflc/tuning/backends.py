@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import functools
 import multiprocessing.util
-import os
 from pathlib import Path
 
 from cosim.parallel import PoolRunner, SerialRunner, make_runner
@@ -24,19 +23,6 @@ from vdsiflc.tuning.evaluator import CandidateEvaluator, Evaluation
 # One evaluator per worker process (a process pool's or a Dask worker's); keyed so that a
 # worker serving two configurations, FMU sets or kernels keeps them apart.
 _EVALUATORS: dict[str, CandidateEvaluator] = {}
-
-
-def _fault_injection() -> None:
-    """For the tests: VDSIFLC_KILL_WORKER_ONCE=FILE makes the first worker to see the file
-    missing create it and die (os._exit), as a crashed worker would."""
-    marker = os.environ.get("VDSIFLC_KILL_WORKER_ONCE")
-    if marker:
-        try:
-            fd = os.open(marker, os.O_CREAT | os.O_EXCL)
-        except FileExistsError:
-            return
-        os.close(fd)
-        os._exit(17)
 
 
 def _evaluator(config: TuningConfig, fmu_dir: str, kernel: str) -> CandidateEvaluator:
@@ -52,7 +38,6 @@ def _evaluator(config: TuningConfig, fmu_dir: str, kernel: str) -> CandidateEval
 
 def _evaluate_batch(config: TuningConfig, kernel: str, fmu_dir: str, candidates: list[dict]) -> list[Evaluation]:
     """cosim.parallel's task: a chunk of candidates on this worker's evaluator."""
-    _fault_injection()
     evaluator = _evaluator(config, fmu_dir, kernel)
     return [evaluator(c) for c in candidates]
 

@@ -27,6 +27,8 @@ import numpy as np
 from pymoo.core.individual import Individual
 from pymoo.core.population import Population
 
+from cosim.base.refusal import Refusal
+
 FILE = "checkpoint.json"
 OLD_PICKLE = "checkpoint.pkl"  # vdsiflc 0.1.0 before this format: never read (it could run code)
 FORMAT = "vdsiflc tuning checkpoint"
@@ -35,7 +37,7 @@ MAX_BYTES = 2**30
 _ARRAYS = ("X", "F", "G", "H", "CV")
 
 
-class CheckpointError(ValueError):
+class CheckpointError(Refusal):
     """A checkpoint that cannot be used; the message says why and what to do."""
 
 
@@ -221,7 +223,7 @@ def load(folder: Path) -> dict:
         if (folder / OLD_PICKLE).is_file():
             raise CheckpointError(f"{folder / OLD_PICKLE} was written by an older vdsiflc as a Python pickle, which "
                                   "this version does not read (reading one can run code): start a new run")
-        raise FileNotFoundError(f"{folder} holds no tuning checkpoint ({FILE})")
+        raise Refusal(f"{folder} holds no tuning checkpoint ({FILE})")
     if path.stat().st_size > MAX_BYTES:
         raise CheckpointError(f"{path}: {path.stat().st_size} bytes, more than a checkpoint holds ({MAX_BYTES})")
     damaged = f"{path} is damaged or was edited"

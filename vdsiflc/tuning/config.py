@@ -14,12 +14,13 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
+from cosim.base.toml_input import check_keys, read_toml
 from cosim.system import SystemDescriptionError, checked_value
 from vdsiflc.declarations import CONTROLLER, PLANT
 from vdsiflc.objectives import METRIC_KEYS, PENALTIES
 from vdsiflc.paths import MODELS
 from vdsiflc.scenario import load_scenario
-from cosim.toml_input import check_keys, read_toml
 
 TUNING = MODELS / "tuning"
 # NSGA-II's defaults (the paper's 100 x 100), for `vdsiflc tune` and `vdsiflc reproduce`
@@ -116,7 +117,7 @@ class Seas:
             out.append(f"seas.sigma_w: {len(self.sigma_w)} strengths for {len(self.seeds)} seeds")
         bad = [x for x in self.sigma_w if not (_is_number(x) and sigma.in_range(x))]
         out += [f"seas.sigma_w: {_shown(x)} is not a wave strength (a number in {sigma.domain_text()})" for x in bad]
-        if not out and len(set(zip(self.seeds, map(float, self.sigma_w)))) != len(self.seeds):
+        if not out and len(set(zip(self.seeds, map(float, self.sigma_w), strict=True))) != len(self.seeds):
             out.append("seas: a sea (its seed and sigma_w) is listed twice")
         return out
 
@@ -134,7 +135,7 @@ class Seas:
                 "combine": self.combine, "quantile": self.quantile}
 
     @classmethod
-    def from_data(cls, data) -> "Seas | None":
+    def from_data(cls, data) -> Seas | None:
         if data is None:
             return None
         return cls(tuple(data["seeds"]),  # as written: problems() refuses a seed that is not an integer
@@ -159,7 +160,7 @@ class TuningConfig:
         problems = _problems(vars(self))
         if problems:  # built in code or read from a checkpoint: load_config names the file before this
             name = self.name if isinstance(self.name, str) else _shown(self.name)
-            raise ValueError(f"tuning configuration {name}:\n  " + "\n  ".join(problems))
+            raise Refusal(f"tuning configuration {name}:\n  " + "\n  ".join(problems))
 
     @property
     def names(self) -> list[str]:
@@ -181,24 +182,24 @@ class TuningConfig:
                 "seas": None if self.seas is None else self.seas.to_data()}
 
     @classmethod
-    def from_data(cls, data: dict, where: str) -> "TuningConfig":
+    def from_data(cls, data: dict, where: str) -> TuningConfig:
         """to_data's inverse, checked as a configuration file is (ValueError naming `where`)."""
         try:
             data = {"seas": None, **data}  # a checkpoint written before robust tuning has no seas
             if set(data) != set(cls.__dataclass_fields__):
-                raise ValueError(f"keys {sorted(data)}")
+                raise Refusal(f"keys {sorted(data)}")
             pair = lambda x: x if isinstance(x, list) and len(x) in (2, 3) and isinstance(x[0], str) else None
             variables = {v[0]: (_float(v[1]), _float(v[2])) for v in map(pair, data["variables"]) if len(v) == 3}
             constraints = {c[0]: _float(c[1]) for c in map(pair, data["constraints"]) if len(c) == 2}
             if len(variables) != len(data["variables"]) or len(constraints) != len(data["constraints"]):
-                raise ValueError("a variable or constraint is not a list of a name and numbers")
+                raise Refusal("a variable or constraint is not a list of a name and numbers")
             # numbers become floats, anything else stays as it is for __post_init__ to refuse with its key
             return cls(data["name"], data["scenario"], _float(data["step"]), variables, dict(data["fixed"]),
                        constraints, {k: _float(v) for k, v in dict(data["penalty"]).items()},
                        tuple(map(_float, data["hv_reference"])), _float(data["max_depth_error"]),
                        Seas.from_data(data["seas"]))
         except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"{where}: not a tuning configuration ({exc})") from None
+            raise Refusal(f"{where}: not a tuning configuration ({exc})") from None
 
 
 def _problems(c: dict) -> list[str]:
@@ -293,7 +294,7 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         path = TUNING / f"{name_or_path}.toml"
     if not path.is_file():
         known = ", ".join(sorted(p.stem for p in TUNING.glob("*.toml")))
-        raise FileNotFoundError(f"no tuning configuration {str(name_or_path)!r} (known: {known})")
+        raise Refusal(f"no tuning configuration {str(name_or_path)!r} (known: {known})")
     data = read_toml(path)
     problems, tables = _structure(data, str(path))
     fields = dict(
@@ -305,7 +306,7 @@ def load_config(name_or_path: str | Path = "paper") -> TuningConfig:
         seas=_raw_seas(tables["seas"]) if isinstance(data.get("seas"), dict) else None)
     problems += [f"{path}: {p}" for p in _problems(fields) + _file_problems(fields, tables["seas"])]
     if problems:
-        raise ValueError(problems[0] if len(problems) == 1 else
+        raise Refusal(problems[0] if len(problems) == 1 else
                          f"the tuning configuration cannot be used ({len(problems)} problems):\n  " +
                          "\n  ".join(problems))
     return TuningConfig(**_typed(fields))

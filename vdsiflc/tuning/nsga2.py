@@ -18,8 +18,8 @@ from pymoo.core.problem import Problem
 from pymoo.indicators.hv import HV
 from pymoo.problems.static import StaticProblem
 
-from vdsiflc.tuning import checkpoint
 from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES
+from vdsiflc.tuning import checkpoint
 from vdsiflc.tuning.config import TuningConfig
 
 log = logging.getLogger("vdsiflc.tuning")
@@ -121,14 +121,14 @@ def _generation(state: RunState, backend) -> dict:
     algorithm, config = state.algorithm, state.config
     started = time.perf_counter()
     pop = algorithm.ask()
-    candidates = [dict(zip(config.names, map(float, x))) for x in pop.get("X")]
+    candidates = [dict(zip(config.names, map(float, x), strict=True)) for x in pop.get("X")]
     evaluations = backend.evaluate(candidates)
     F = np.array([e.objectives for e in evaluations])
     G = np.array([e.constraints for e in evaluations]) if config.constraints else None
     algorithm.evaluator.eval(StaticProblem(algorithm.problem, F=F, **({"G": G} if G is not None else {})), pop)
     algorithm.tell(infills=pop)
     gen = algorithm.n_gen - 1
-    for cand, e in zip(candidates, evaluations):
+    for cand, e in zip(candidates, evaluations, strict=True):
         state.evaluated.append({"generation": gen, **cand, **e.metrics})
         if e.reason:
             state.failures.append({"generation": gen, "reason": e.reason, **cand})
@@ -139,7 +139,7 @@ def _generation(state: RunState, backend) -> dict:
     return {"generation": gen, "evaluations": algorithm.evaluator.n_eval, "elapsed": state.elapsed,
             "hypervolume": hypervolume(front_F, config.hv_reference), "front_size": len(front_F),
             "penalised": sum(1 for e in evaluations if e.reason),
-            **{f"best_{k}": float(v) for k, v in zip(OBJECTIVES, best)}}
+            **{f"best_{k}": float(v) for k, v in zip(OBJECTIVES, best, strict=True)}}
 
 
 def progress_line(state: RunState, row: dict) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
 from vdsiflc.objectives import PARETO_COLUMNS, pareto_columns, robust_columns, robust_pareto_columns
 from vdsiflc.tuning.nsga2 import RunState, front
 
@@ -27,19 +28,19 @@ def pareto_rows(state: RunState) -> list[dict]:
         m = by_values[tuple(map(float, x))]
         seas = state.config.seas
         metrics = pareto_columns(m) if seas is None else robust_pareto_columns(m, seas.tag)
-        rows.append({"#": i, **{n: float(v) for n, v in zip(names, x)}, **metrics})
+        rows.append({"#": i, **{n: float(v) for n, v in zip(names, x, strict=True)}, **metrics})
     return rows
 
 
 def read_pareto(run_dir: Path) -> list[dict]:
     path = Path(run_dir) / "pareto.csv"
     if not path.is_file():
-        raise FileNotFoundError(f"{run_dir} holds no pareto.csv: is it the folder of a finished vdsiflc tune run?")
+        raise Refusal(f"{run_dir} holds no pareto.csv: is it the folder of a finished vdsiflc tune run?")
     try:
         with open(path, newline="") as f:
             rows = [{k: (int(v) if k == "#" else float(v)) for k, v in r.items()} for r in csv.DictReader(f)]
     except (ValueError, TypeError) as exc:
-        raise ValueError(f"{path} is not a pareto.csv that vdsiflc tune wrote ({exc})") from None
+        raise Refusal(f"{path} is not a pareto.csv that vdsiflc tune wrote ({exc})") from None
     for r in rows:  # a robust run's: its combined values under the plain names
         for c in PARETO_COLUMNS:
             if c not in r:

@@ -13,13 +13,15 @@ import argparse
 import math
 import re
 
+from cosim.base.refusal import Refusal
+
 # ASCII only: [0-9], not \d (which takes every script's digits)
 _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _INTEGER = re.compile(r"[+-]?[0-9]+")
 _BLANK = " \t"  # the only blanks trimmed: no other script's spaces
 
 
-class NumberTextError(ValueError):
+class NumberTextError(Refusal):
     """Text that is not a number of the grammar above, or not a finite one."""
 
 

@@ -10,10 +10,12 @@ import os
 import shutil
 from pathlib import Path
 
+from cosim.base.refusal import Refusal
+
 HEADROOM = 0.9  # of the memory the system reports available: the rest is for everything else
 
 
-class ResourceError(ValueError):
+class ResourceError(Refusal):
     """A run or a file would need more memory or disk than there is."""
 
 

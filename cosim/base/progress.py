@@ -12,12 +12,12 @@ from __future__ import annotations
 import sys
 import time
 
-from cosim.streams import check_open
+from cosim.base.streams import check_open
 
 QUIET = 3.0  # s: a run expected to end sooner is not reported while it runs
 EVERY = 10.0  # s between progress lines when stderr is not a terminal
 SETTLE = 0.5  # s of running before the first estimate is trusted
-CHECK = 0.5  # s between looks at whether stdout and stderr are still read (cosim.streams)
+CHECK = 0.5  # s between looks at whether stdout and stderr are still read (cosim.base.streams)
 
 
 def duration_text(seconds: float) -> str:

@@ -17,13 +17,15 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
+from cosim.base.refusal import Refusal
+
 MAX_MEMBERS = 10_000
 MAX_TOTAL = 4 * 2**30  # bytes unpacked from one archive
 MAX_RATIO = 200  # unpacked / packed; deflate gives at most ~1030 for a run of zeros, XML gives 5-30
 RATIO_FLOOR = 2**24  # members below 16 MiB unpacked are not held to MAX_RATIO
 
 
-class ArchiveError(ValueError):
+class ArchiveError(Refusal):
     """An archive or a path that cannot be used safely; the message names it and the rule."""
 
 
@@ -85,7 +87,8 @@ def checked_members(zf: zipfile.ZipFile, archive: str) -> dict[str, zipfile.ZipI
         name = info.filename
         folder = name.endswith("/")
         bare = name[:-1] if folder else name
-        if confined(bare) is None or confined(bare).as_posix() != bare:
+        plain = confined(bare)
+        if plain is None or plain.as_posix() != bare:
             raise ArchiveError(f"{archive}: member {name!r} cannot be unpacked inside the archive's folder: "
                                f"{why_not_confined(bare) if confined(bare) is None else 'it is not a plain path'}")
         if bare in members:
@@ -161,3 +164,16 @@ def unpack_all(archive: Path, folder: Path, what: str = "archive") -> Path:
     except (OSError, zipfile.BadZipFile) as exc:
         raise ArchiveError(f"{archive}: not a readable {what} ({exc})") from exc
     return folder
+
+
+# ------------------------------------------------------------------ writing: reproducible archives
+
+ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # one fixed date for every member, so the same inputs give the same bytes
+
+
+def zip_member(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
+    """A deflated member with the fixed date and plain permissions (a reproducible archive)."""
+    info = zipfile.ZipInfo(name, ZIP_TIME)
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = 0o644 << 16
+    zf.writestr(info, data)

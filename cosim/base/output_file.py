@@ -8,7 +8,7 @@
   so that a symbolic or a hard link to the input is caught;
 - never a folder, a device or anything else that is not a regular file, and never through a
   link to nothing;
-- written whole: a held temporary file beside it, renamed over it (cosim.scratch).
+- written whole: a held temporary file beside it, renamed over it (cosim.base.scratch).
 
 A refusal is FileRefused, naming the option, the path and why, raised by check() before
 anything runs and by write() again at the end (the file may have changed meanwhile).
@@ -22,10 +22,11 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.scratch import partial_file
+from cosim.base.refusal import Refusal
+from cosim.base.scratch import PLACED, partial_file
 
 
-class FileRefused(ValueError):
+class FileRefused(Refusal):
     """A file that an option names and that the program must not write; the message says why."""
 
 
@@ -77,6 +78,7 @@ class OutputFile:
         with partial_file(target, sweep_stale=True) as tmp:
             yield tmp
             self.check()
+        PLACED.append(self.path)
 
 
 def _same(a: Path, b: Path) -> bool:

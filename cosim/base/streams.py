@@ -19,10 +19,11 @@ import select
 import signal
 import stat
 import sys
+from typing import NoReturn
 
 
 class OutputClosed(KeyboardInterrupt):
-    """The reader of stdout or stderr went away; args[0] is SIGPIPE (cosim.interrupts)."""
+    """The reader of stdout or stderr went away; args[0] is SIGPIPE (cosim.base.interrupts)."""
 
     def __init__(self, stream: str):
         super().__init__(int(signal.SIGPIPE))
@@ -46,7 +47,7 @@ class _Guarded:
         poll.register(self._pipe, select.POLLOUT)
         return any(events & (select.POLLERR | select.POLLHUP) for _, events in poll.poll(0))
 
-    def _closed(self) -> None:
+    def _closed(self) -> NoReturn:
         self.closed_by_reader = True
         with contextlib.suppress(OSError, ValueError, AttributeError):
             null = os.open(os.devnull, os.O_WRONLY)
@@ -94,7 +95,7 @@ def guarded():
 
 def check_open() -> None:
     """OutputClosed if the reader of a guarded stdout or stderr went away, though nothing was
-    written since: called while a long run waits (cosim.progress, cosim.pool), so that a cut pipe
+    written since: called while a long run waits (cosim.base.progress, cosim.pool), so that a cut pipe
     ends it within a second, not at its next line of output."""
     for stream in (sys.stdout, sys.stderr):
         if isinstance(stream, _Guarded) and stream.reader_gone():

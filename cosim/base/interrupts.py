@@ -39,8 +39,17 @@ def interrupt_signal(exc: KeyboardInterrupt) -> signal.Signals:
 
 
 def interrupt_text(exc: KeyboardInterrupt) -> str:
-    """'interrupted (SIGINT)', '... (SIGTERM)', or for a closed output (cosim.streams) '... (SIGPIPE:
+    """'interrupted (SIGINT)', '... (SIGTERM)', or for a closed output (cosim.base.streams) '... (SIGPIPE:
     stdout or stderr was closed)'."""
     sig = interrupt_signal(exc)
     why = ": stdout or stderr was closed" if sig == signal.SIGPIPE else ""
     return f"interrupted ({sig.name}{why})"
+
+
+class Interrupted(KeyboardInterrupt):
+    """An interrupt that a command has dealt with and described: `message` says what it stopped
+    and what was kept (a tuning run's checkpoint and how to resume); args[0] is the signal."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(int(signum))
+        self.message = message

@@ -14,21 +14,21 @@ import contextlib
 import json
 import os
 import shutil
-import zipfile
 from pathlib import Path
 
-from cosim.archives import confined
-from cosim.scratch import MARKER, partial_file, release, remove_folder, sweep, temporary_folder
+from cosim.base.archives import confined
+from cosim.base.refusal import Refusal
+from cosim.base.scratch import MARKER, PLACED, partial_file, release, remove_folder, sweep, temporary_folder
 
 
-class FolderRefused(ValueError):
+class FolderRefused(Refusal):
     """A folder that the program must not write into or replace; the message says why."""
 
 
 def replaced(path: str | Path):
     """A temporary path beside `path` (same suffix, so writers that go by it still do); when the
     body succeeds it replaces `path` in one rename, when it fails it is removed. A reader never
-    sees a half-written file under the final name (cosim.scratch.partial_file)."""
+    sees a half-written file under the final name (cosim.base.scratch.partial_file)."""
     return partial_file(path)
 
 
@@ -51,7 +51,8 @@ def _marker(folder: Path) -> dict | None:
 def _contents(folder: Path) -> tuple[set[str], set[str]]:
     """(files, folders) under folder, relative, '/'-separated; a symbolic link counts as a file
     (it is removed, never followed)."""
-    files, folders = set(), set()
+    files: set[str] = set()
+    folders: set[str] = set()
     for root, dirs, names in os.walk(folder):
         rel = Path(root).relative_to(folder)
         for d in list(dirs):
@@ -109,7 +110,7 @@ def remove_written(folder: str | Path, writer: str, option: str = "--out") -> No
         if folder.is_dir():
             folder.rmdir()  # empty
         return
-    marker = _marker(folder)
+    marker = _marker(folder) or {"files": []}  # (check_replaceable found a readable one)
     for name in [*marker["files"], MARKER]:
         (folder / name).unlink(missing_ok=True)
     _, folders = _contents(folder)
@@ -164,7 +165,7 @@ def written_whole(folder: str | Path, writer: str, option: str = "--out"):
     result of writer there is then removed (only its files). When the body fails or is
     interrupted, the stage is removed and folder is as it was. A folder that is not empty and
     not a previous result of writer alone is refused before the body runs. The stages and
-    set-aside results that killed runs left beside folder are swept first (cosim.scratch): a
+    set-aside results that killed runs left beside folder are swept first (cosim.base.scratch): a
     result set aside for a swap that never finished goes back into its place."""
     folder = Path(folder).resolve()  # a link to a folder: the folder it leads to
     if folder.parent.is_dir():
@@ -179,6 +180,7 @@ def written_whole(folder: str | Path, writer: str, option: str = "--out"):
         yield stage
         write_marker(stage, writer)
         _put_in_place(stage, folder, writer, option)
+        PLACED.append(folder)
         done = True
     finally:
         if not done:
@@ -224,16 +226,3 @@ def _put_in_place(stage: Path, folder: Path, writer: str, option: str) -> None:
         raise
     remove_written(aside / "run", writer, option)
     remove_folder(aside)
-
-
-# ------------------------------------------------------------------ zip archives
-
-ZIP_TIME = (2022, 10, 10, 0, 0, 0)  # one fixed date for every member, so the same inputs give the same bytes
-
-
-def zip_member(zf: zipfile.ZipFile, name: str, data: bytes) -> None:
-    """A deflated member with the fixed date and plain permissions (a reproducible archive)."""
-    info = zipfile.ZipInfo(name, ZIP_TIME)
-    info.compress_type = zipfile.ZIP_DEFLATED
-    info.external_attr = 0o644 << 16
-    zf.writestr(info, data)

@@ -2,7 +2,7 @@
 
 A run killed with SIGKILL (a CI job past its time) runs no `finally`: its staging folders, its
 temporary root and its half-written files stay. So each of them is *held* while its process
-lives: a folder carries a marker (cosim.files' MARKER, with "temporary": true) and an exclusive
+lives: a folder carries a marker (cosim.base.result_folders' MARKER, with "temporary": true) and an exclusive
 flock on its descriptor, a file an flock on its own. The kernel drops a lock when the last
 process holding it ends (worker processes forked from the holder keep it until they end too),
 however it ends. The next run of the program sweeps what is its own (a folder by its marker, a
@@ -21,15 +21,19 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
+from typing import Any
 
+fcntl: Any
 try:
     import fcntl
 except ImportError:  # Windows
     fcntl = None
-
-MARKER = ".written-by.json"  # cosim.files' marker: one file names who wrote a folder
+MARKER = ".written-by.json"  # cosim.base.result_folders' marker: one file names who wrote a folder
 PROGRAMS = ("cosim", "vdsiflc")  # the writers whose leftovers a run may sweep
 _HELD: dict[str, int] = {}  # path -> the descriptor that holds its lock, in this process
+# what this process put in place whole (result folders, the files options name), in order: what an
+# interrupt that comes afterwards (a cut pipe at the summary) leaves complete
+PLACED: list[Path] = []
 
 
 def umask() -> int:
