@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 
 _HOMES = {"CosimError": "cosim.errors", "Errc": "cosim.errors", "Simulation": "cosim.simulation",
-          "simulate": "cosim.simulation", "Timeline": "cosim.signals", "Experiment": "cosim.system",
+          "simulate": "cosim.simulation", "Timeline": "cosim.timeline", "Experiment": "cosim.system",
           "System": "cosim.system", "SystemDescriptionError": "cosim.system",
           **dict.fromkeys(("read_ssd", "read_ssp", "read_ssv", "read_system", "write_ssd", "write_ssp", "write_ssv"),
                           "cosim.ssp")}

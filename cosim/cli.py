@@ -19,10 +19,10 @@ from cosim.base.output_file import OutputFile, inputs_of
 from cosim.base.progress import Progress
 from cosim.base.refusal import Refusal
 from cosim.results import csv_size, load_csv, save_csv, written_as_results
-from cosim.signals import Timeline
 from cosim.simulation import Simulation, step_count
 from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port, value_from_text, with_article
+from cosim.timeline import Timeline
 
 
 class UsageError(Refusal):

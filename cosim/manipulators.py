@@ -27,7 +27,7 @@ import numpy as np
 
 from cosim import kernel as native
 from cosim.base.refusal import Refusal
-from cosim.signals import time_tolerance
+from cosim.timeline import time_tolerance
 
 KINDS = ("override", "stuck", "bias", "gain", "noise", "delay", "dropout", "nan")
 OVERRIDE, STUCK, BIAS, GAIN, NOISE, DELAY, DROPOUT, NAN = range(len(KINDS))  # _kernel.c's FAULT_*

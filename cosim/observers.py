@@ -10,8 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from cosim.plan import Plan
-from cosim.signals import Timeline
 from cosim.system import Port
+from cosim.timeline import Timeline
 
 
 class Recorder:

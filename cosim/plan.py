@@ -23,8 +23,8 @@ import numpy as np
 from cosim import kernel as native
 from cosim.algorithm import Algorithm
 from cosim.manipulators import Armed, Fault
-from cosim.signals import Timeline
 from cosim.system import Port, System, SystemDescriptionError, parse_port
+from cosim.timeline import Timeline
 
 
 @dataclass(frozen=True)

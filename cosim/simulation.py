@@ -31,17 +31,17 @@ from cosim.errors import CosimError
 from cosim.manipulators import Fault
 from cosim.observers import Recorder
 from cosim.plan import Plan
-from cosim.signals import Timeline, time_tolerance
 from cosim.slave import Slave
 from cosim.stepping import Loop
 from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port
+from cosim.timeline import Timeline, time_tolerance
 
 NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the Python reference loop
 
 
 def step_count(start_time: float, stop_time: float, step: float) -> int:
     """The number of communication steps of `step` from start_time to stop_time; ValueError if
-    that is not a whole number (within cosim.signals.time_tolerance) or not at least one."""
+    that is not a whole number (within cosim.timeline.time_tolerance) or not at least one."""
     n = (stop_time - start_time) / step
     n_steps = int(round(n)) if math.isfinite(n) else 0
     if n_steps < 1 or abs(n_steps * step - (stop_time - start_time)) > time_tolerance(stop_time):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fmpy import extract, read_model_description
 
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 
 
 @pytest.fixture(scope="session")
@@ -48,3 +48,40 @@ def plant_md(plant_dir):
 
 def have(tool: str) -> bool:
     return shutil.which(tool) is not None
+
+
+# ---------------------------------------------------------------- runs the command tests share (tests/cli_runs.py)
+
+
+@pytest.fixture
+def short_scenario(tmp_path) -> Path:
+    """tmp_path/short.toml: a 10 s dive to 20 m (cli_runs.SHORT)."""
+    from cli_runs import SHORT
+
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    return path
+
+
+@pytest.fixture(scope="session")
+def loop_ssp(tmp_path_factory) -> Path:
+    """The depth loop as an .ssp of the tuning scenario (what `vdsiflc export` ships); tests that
+    spoil it spoil a copy."""
+    from cosim.ssp import write_ssp
+    from vdsiflc.depth_loop import default_parameters
+    from vdsiflc.export_contents import exported_system
+    from vdsiflc.scenario import load_scenario
+
+    path = tmp_path_factory.mktemp("ssp") / "loop.ssp"
+    return write_ssp(exported_system(load_scenario("tuning"), default_parameters()), path)
+
+
+@pytest.fixture(scope="session")
+def tuning_run(tmp_path_factory) -> Path:
+    """A small finished `vdsiflc tune` run folder; tests that change it change a copy."""
+    from cli_runs import vdsiflc
+
+    out = tmp_path_factory.mktemp("tune") / "run"
+    done = vdsiflc("tune", "--pop", "4", "--gens", "2", "--seed", "3", "--workers", "1", "--out", out)
+    assert done.returncode == 0, done.stderr
+    return out

@@ -16,10 +16,10 @@ from fmu_driver import cli_refused
 
 from cosim.cli import main
 from cosim.results import load_csv
-from cosim.signals import Timeline
 from cosim.simulation import simulate
 from cosim.ssp import read_ssd, read_ssp, write_ssd, write_ssp
 from cosim.system import Experiment, System, SystemDescriptionError
+from cosim.timeline import Timeline
 
 RECORD = ["plant.z", "plant.q", "controller.u"]
 

@@ -98,7 +98,8 @@ RULE_CASES = {  # parameter sets on each side of each declared rule (the others 
 @pytest.mark.parametrize("model", ["controller", "mission"])
 def test_the_declared_rules_are_the_fmus_rules(model, controller_dir, controller_md, fmus, tmp_path):
     """Each rule between parameters declared in vdsiflc/declarations (checked before anything is
-    instantiated) refuses exactly what the FMU refuses, in the FMU's words."""
+    instantiated) refuses exactly what the built FMU refuses, in the FMU's words: the C checks
+    generated from the same data (tests/test_rules.py) are the ones compiled in."""
     from fmpy import extract, read_model_description
 
     from vdsiflc.declarations import CONTROLLER, MISSION
@@ -125,6 +126,7 @@ def test_the_declared_rules_are_the_fmus_rules(model, controller_dir, controller
         finally:
             s.free()
         assert bool(declared) == bool(refused), (values, declared, refused)
-        assert all(why in refused for why in declared) if refused else True, (values, declared, refused)
+        # the FMU stops at the first broken rule; Python lists every one, in the same order
+        assert declared[0] in refused if refused else True, (values, declared, refused)
         outcomes.add(bool(declared))
     assert outcomes == {True, False}

@@ -16,7 +16,7 @@ from fmpy import extract, read_model_description
 
 from vdsiflc import __version__
 from vdsiflc.fmu.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 
 MODELS = ["vdsiflc_controller", "vdsiflc_plant"]
 HAVE_WINE = shutil.which("wine") is not None

@@ -1,4 +1,4 @@
-"""`vdsiflc export`: the handoff folder runs unmodified in libcosim (a peer master) with the
+"""`vdsiflc export`: the export folder runs unmodified in libcosim (a peer master) with the
 results of cosim's Jacobi mode; cosim on it gives `vdsiflc simulate`'s results; its
 cross-check files pass fmpy's validation and fmpy recomputes every _ref.csv; the same
 inputs give the same bytes."""
@@ -24,9 +24,9 @@ from cosim.results import load_csv
 from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
 from vdsiflc.commands.export import export
-from vdsiflc.documents.handoff_readme import fmpy_ssp_call
+from vdsiflc.documents.export_readme import fmpy_ssp_call
+from vdsiflc.export_contents import FMPY_SCRIPT, SSP2_NAME, SSP_NAME
 from vdsiflc.fmu.cross_check import validate
-from vdsiflc.handoff import FMPY_SCRIPT, SSP2_NAME, SSP_NAME
 
 SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
 
@@ -44,14 +44,14 @@ def read_case(folder: Path) -> tuple[Path, np.ndarray, np.ndarray | None, dict]:
 
 @pytest.fixture(scope="module")
 def tuning_export(tmp_path_factory):
-    out = tmp_path_factory.mktemp("handoff") / "tuning"
+    out = tmp_path_factory.mktemp("export") / "tuning"
     export(out, "tuning")
     return out
 
 
 @pytest.fixture(scope="module")
 def mission_export(tmp_path_factory):
-    out = tmp_path_factory.mktemp("handoff") / "mission"
+    out = tmp_path_factory.mktemp("export") / "mission"
     assert vdsiflc_main(["export", "--out", str(out)]) == 0  # the default scenario: the paper mission
     return out
 
@@ -243,3 +243,15 @@ def test_the_readmes_fmpy_ssp_call_differs_as_it_says(mission_export, tmp_path, 
         assert np.all(late == 0) if name == "plant.z" else late.max() <= 1e-15 * scale, (name, late.max())
     assert 100.0 < last < 300.1 and round(biggest["controller.u"], 1) == 6.1
     assert round(biggest["plant.z"], 2) == 0.04
+
+
+def test_two_exports_of_the_same_inputs_hash_alike(tmp_path):
+    """What the export's README promises: the same inputs give the same bytes (also its marker),
+    two fresh exports compared path by path, folders included."""
+    from cli_runs import tree
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    export(a, "tuning")
+    export(b, "tuning")
+    digest = lambda d: {k: hashlib.sha256(v).hexdigest() for k, v in tree(d).items()}
+    assert digest(a) == digest(b)

@@ -117,7 +117,7 @@ def test_a_ratio_claim_judges_its_two_parts():
 
 
 def test_the_papers_statements_on_the_order_are_judged_on_the_numbers():
-    from vdsiflc.analysis.alpha3 import order_statements
+    from vdsiflc.analysis.order_bound import order_statements
 
     trade_off = {0.5: dict(itae=900.0, settling_time=40.0, q_extremum=-1.4), 1.1: dict(itae=1000.0, settling_time=35.0,
                  q_extremum=-1.2), 1.6: dict(itae=1200.0, settling_time=30.0, q_extremum=-1.3)}
@@ -134,7 +134,7 @@ def test_the_papers_statements_on_the_order_are_judged_on_the_numbers():
 
 def test_difference_a_carries_vdsiflcs_theta_per_q():
     """(a)'s last column: |theta| / |q| of VD-SIFLC's step 1, the paper's 10.6345 / 0.6452 = 16.48."""
-    from vdsiflc.analysis.siflc_a import _numbers, _values
+    from vdsiflc.analysis.baseline_pitch import _numbers, _values
     from vdsiflc.paper import paper_tables
 
     numbers = _numbers(paper_tables()["table6"])

@@ -17,7 +17,7 @@ from vdsiflc.declarations.controller import CONTROLLER
 from vdsiflc.declarations.plant import A_DSRV, B_DSRV, PLANT
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.fmu.builder import fmu_platforms, win64_compiler
-from vdsiflc.fmus import build_all, fmu_path
+from vdsiflc.product_fmus import build_all, fmu_path
 from vdsiflc.scenario import load_scenario
 
 MODELS = ("vdsiflc_controller", "vdsiflc_plant", "vdsiflc_mission")

@@ -26,7 +26,8 @@ SYSROOT = "/usr/aarch64-linux-gnu"
 
 def _check(cc: str, tmp_path, run_prefix: list[str], program: str = "gl_sum_check") -> str:
     exe = tmp_path / f"{program}_{os.path.basename(cc)}"
-    subprocess.run([cc, *FLAGS, f"-I{FMU_SRC / 'controller'}", str(C_DIR / f"{program}.c"), "-lm", "-o", str(exe)],
+    includes = [f"-I{FMU_SRC / 'controller'}", f"-I{FMU_SRC / 'fmi'}"]  # gl_tail.h: model_constants.h
+    subprocess.run([cc, *FLAGS, *includes, str(C_DIR / f"{program}.c"), "-lm", "-o", str(exe)],
                    check=True, capture_output=True, text=True)
     done = subprocess.run([*run_prefix, str(exe)], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr

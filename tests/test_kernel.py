@@ -10,11 +10,11 @@ import pytest
 
 from cosim import kernel
 from cosim.errors import CosimError
-from cosim.signals import Timeline
 from cosim.simulation import Simulation
 from cosim.system import System
+from cosim.timeline import Timeline
 from vdsiflc.depth_loop import RECORD, default_parameters, depth_loop_system, scenario_start_values
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 from vdsiflc.scenario import load_scenario
 
 KERNELS = ("python", "native")

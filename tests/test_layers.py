@@ -9,12 +9,13 @@
                                     documents, interrupts, streams, progress, budgets, the runner),
                                     with vdsiflc.paths and vdsiflc._version: they use neither
 
-Arrows run down only. And the sizes the code keeps to: no function over 60 lines, no module over
+Arrows run down only. And the sizes the code keeps to: no function over 60 lines (Python or C), no module over
 400 (generated code is not in the tree: it is written at build time)."""
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -127,3 +128,58 @@ def test_no_module_over_400_lines_and_no_function_over_60(module):
     for node in ast.walk(ast.parse(text)):
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             assert node.end_lineno - node.lineno + 1 <= 60, f"{module}.{node.name}: {node.end_lineno - node.lineno + 1}"
+
+
+FMU_SRC = Path(__file__).resolve().parent.parent / "fmu_src"
+C_SOURCES = sorted(FMU_SRC.rglob("*.[ch]"))
+
+
+def _c_code(line: str, in_comment: bool) -> tuple[str, bool]:
+    """A C line without its comments and the contents of its string and character literals."""
+    code = ""
+    while line:
+        if in_comment:
+            end = line.find("*/")
+            in_comment, line = end < 0, "" if end < 0 else line[end + 2:]
+            continue
+        head, _, tail = line.partition("/*")
+        code += re.sub(r"//.*", "", re.sub(r"'(\\.|[^'\\])*'|\"(\\.|[^\"\\])*\"", '""', head))
+        in_comment, line = bool(_), tail
+    return code, in_comment
+
+
+def c_functions(text: str) -> dict[str, int]:
+    """Each function defined in a C source, by name, with its length in lines from the first line
+    of its signature to its closing brace (a macro's body, a struct or an initialiser is none)."""
+    lines, found, depth, start, in_comment, current = text.splitlines(), {}, 0, 0, False, None
+    for i, line in enumerate(lines):
+        code, in_comment = _c_code(line, in_comment)
+        if code.lstrip().startswith("#") or lines[i - 1].rstrip().endswith("\\"):
+            continue
+        if depth == 0 and code.strip() and not code[0].isspace() and code.strip() not in "{}":
+            start = i  # a declaration starts at the left margin
+        opened = depth == 0 and "{" in code
+        depth += code.count("{") - code.count("}")
+        if opened:
+            signature = " ".join(lines[start:i + 1]).split("{")[0]
+            match = re.search(r"(\w+)\s*\([^()]*(\([^()]*\)[^()]*)*\)\s*$", signature)
+            current = match[1] if match and "=" not in signature.split("(")[0] else None
+            if current and depth == 0:  # a one-line function
+                found[current], current = 1, None
+        elif depth == 0 and current:
+            found[current], current = i - start + 1, None
+    return found
+
+
+def test_the_c_function_finder_finds_the_functions():
+    controller = c_functions((FMU_SRC / "controller" / "controller.c").read_text())
+    assert {"take_sample", "model_do_step", "larger", "fuzzy_output", "allocate_buffers"} <= set(controller)
+    assert controller["larger"] == 1 and 10 < controller["take_sample"] < 60
+    assert c_functions("static int f(int a,\n          int b) {\n    return a;\n}\n") == {"f": 4}
+    assert c_functions("static const int t[2] = {\n 1, 2 };\nstruct s {\n int a;\n};\n") == {}
+
+
+@pytest.mark.parametrize("path", C_SOURCES, ids=lambda p: p.name)
+def test_no_c_function_over_60_lines(path):
+    for name, length in c_functions(path.read_text()).items():
+        assert length <= 60, f"{path.name}: {name} is {length} lines"

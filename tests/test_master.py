@@ -11,10 +11,10 @@ from fmu_driver import run_controller
 
 from cosim.algorithm import derive_order
 from cosim.errors import CosimError, Errc
-from cosim.signals import Timeline
 from cosim.simulation import Simulation, simulate
 from cosim.ssp import read_ssd, read_ssv, write_ssv
 from cosim.system import System, SystemDescriptionError
+from cosim.timeline import Timeline
 from vdsiflc.depth_loop import SSD
 
 REF = Timeline.of([(0.0, 20.0), (30.0, 35.0)])

@@ -44,3 +44,17 @@ def test_a_run_without_parameters_is_a_run_of_solution_1():
     for name in bare.dtype.names:
         np.testing.assert_array_equal(bare[name], explicit[name], err_msg=name)
     assert not np.array_equal(bare["plant.z"], other["plant.z"])
+
+
+def test_the_master_and_the_fmus_take_two_times_as_one_by_the_same_tolerance():
+    """cosim's timeline and the FMUs' C code (fmu_src/fmi/model_constants.h, the one C definition)."""
+    import re
+
+    from cosim.timeline import TIME_TOLERANCE
+    from vdsiflc.paths import FMU_SRC
+
+    header = (FMU_SRC / "fmi" / "model_constants.h").read_text()
+    assert float(re.search(r"#define MODEL_TIME_TOLERANCE (\S+)", header)[1]) == TIME_TOLERANCE
+    c_text = "\n".join(p.read_text() for p in FMU_SRC.rglob("*.[ch]") if p.name != "model_constants.h")
+    code = re.sub(r"/\*.*?\*/", "", c_text, flags=re.S)
+    assert "1e-9" not in code and "3.14159" not in code  # each spelled once, in model_constants.h

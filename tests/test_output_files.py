@@ -1,6 +1,6 @@
 """The file rule (cosim.base.output_file; docs/running.md) on every option that names a FILE, as a user
 meets it: `cosim verify --junit`, `cosim --output-file`, `vdsiflc pick --out`, the builder's FMUs
-and the handoff's run_with_fmpy.py --output. An existing path is replaced only when it is a file
+and the export's run_with_fmpy.py --output. An existing path is replaced only when it is a file
 the program wrote (known by its content), never when it is an input of the same run (by path,
 symbolic link or hard link), never a folder or a device; a refusal exits 2 before anything runs
 and leaves every byte as it was; what is written is written whole, under the umask."""

@@ -37,7 +37,7 @@ needs_aarch64 = pytest.mark.skipif(not (aarch64_compiler() and shutil.which("qem
 
 @pytest.fixture(scope="module")
 def fmus3(fmus):
-    from vdsiflc.fmus import build_all
+    from vdsiflc.product_fmus import build_all
 
     return build_all(fmi_version=3)
 

@@ -16,7 +16,7 @@ from fmpy.util import read_csv
 from lxml import etree
 
 from vdsiflc.fmu.ls_ref import FOLDER, MANIFEST, ReferenceError, Related, attach, references_key
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 
 SCHEMAS = Path(__file__).resolve().parents[1] / "vdsiflc" / "fmu" / "schema" / "fmi-ls-ref"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"

@@ -29,7 +29,7 @@ def fmu_file(fmus, ident: str, fmi_version: int) -> Path:
 
 @pytest.fixture(scope="module")
 def fmi3_built(fmus):
-    from vdsiflc.fmus import build_all
+    from vdsiflc.product_fmus import build_all
 
     return build_all(fmi_version=3)
 

@@ -22,19 +22,19 @@ from cosim.results import load_csv
 from cosim.simulation import simulate
 from cosim.ssp import write_ssp
 from vdsiflc.depth_loop import default_parameters
-from vdsiflc.fmus import build_all
-from vdsiflc.handoff import handoff_system
+from vdsiflc.export_contents import exported_system
+from vdsiflc.product_fmus import build_all
 from vdsiflc.scenario import load_scenario
 
 SSD = "SystemStructure.ssd"
-VERSIONS = {"1.0": 2, "2.0": 3}  # SSP version -> the FMI version of its FMUs, as the handoff ships them
+VERSIONS = {"1.0": 2, "2.0": 3}  # SSP version -> the FMI version of its FMUs, as the export ships them
 REAL = {"1.0": "Real", "2.0": "Float64"}  # the type write_ssp gives the loop's connectors, and their variables'
 INTEGER = {"1.0": "Integer", "2.0": "Int32"}  # the type of the FMUs' Integer parameters, by their SSP version
 Z = '<ssd:Connector name="z" kind="output">'  # the plant's depth: connected to the controller's z
 
 
 def _system(fmi: int):
-    return handoff_system(load_scenario("tuning"), default_parameters(), fmi_version=fmi)
+    return exported_system(load_scenario("tuning"), default_parameters(), fmi_version=fmi)
 
 
 @pytest.fixture(scope="module")

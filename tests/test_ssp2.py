@@ -19,7 +19,7 @@ from cosim.ssp import read_ssd, read_ssp, read_ssv, ssv_xml, write_ssd, write_ss
 from cosim.ssp.common import SCHEMA_DIR
 from cosim.system import Connection, Experiment, SystemDescriptionError
 from vdsiflc.depth_loop import RECORD, depth_loop_system, scenario_start_values
-from vdsiflc.fmus import DEFAULT_OUT, build_all
+from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]

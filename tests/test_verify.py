@@ -15,7 +15,7 @@ from peers import libcosim_run
 
 from cosim.cli import main
 from cosim.results import load_csv
-from vdsiflc.handoff import ACCEPTANCE_PLAN
+from vdsiflc.export_contents import ACCEPTANCE_PLAN
 
 PLAN = """
 description = "two seas, a biased sensor, an overridden depth"
@@ -217,7 +217,7 @@ def test_the_acceptance_plan_from_a_fresh_export_runs_as_expected(export, tmp_pa
     """The plan `vdsiflc export` ships, as its README says to run it, in an empty folder: the
     cross-check case and the fault cases (the 24 seas are the plan's own; all of it takes about
     25 s on two cores)."""
-    folder = tmp_path / "handoff"
+    folder = tmp_path / "export"
     shutil.copytree(export, folder)
     plan = folder / ACCEPTANCE_PLAN
     out = tmp_path / "verdicts"

@@ -7,8 +7,8 @@
 
 from vdsiflc._version import __version__
 from vdsiflc.depth_loop import DepthLoop, default_parameters
-from vdsiflc.fmus import build_all
 from vdsiflc.metrics import mission_metrics
+from vdsiflc.product_fmus import build_all
 from vdsiflc.scenario import Scenario, load_scenario
 
 __all__ = ["DepthLoop", "Scenario", "__version__", "build_all", "default_parameters", "load_scenario",

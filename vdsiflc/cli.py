@@ -12,8 +12,8 @@ from cosim.base.refusal import Refusal
 from vdsiflc._version import __version__
 from vdsiflc.fmu.builder import WIN64_CC, fmu_platforms, win64_compiler
 from vdsiflc.fmu.versions import FMI_VERSIONS
-from vdsiflc.fmus import DEFAULT_OUT, build_all
 from vdsiflc.paths import OUTPUT_ROOT
+from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.tuning.config import DEFAULT_CONFIG, DEFAULT_GENS, DEFAULT_POP, DEFAULT_SEED
 
 integer = option_number("Integer")
@@ -116,7 +116,7 @@ def _simulate_parser(sub) -> None:
 
 
 def _export_parser(sub) -> None:
-    p = sub.add_parser("export", help="write the supplier handoff: the FMUs, uuv_depth_loop.ssp, cross-check "
+    p = sub.add_parser("export", help="write what a supplier hands over: the FMUs, uuv_depth_loop.ssp, cross-check "
                        "results, SHA256SUMS and a README")
     p.add_argument("--out", default=str(OUTPUT_ROOT / "export"), help="output folder (default: build/export; "
                    "an earlier export there is replaced)")

@@ -36,7 +36,7 @@ FmiVersions = int | dict[str, int]  # one FMI version for every FMU, or {"contro
 
 def depth_loop_system(fmu_dir: Path = DEFAULT_OUT, fmi_version: FmiVersions = 2) -> System:
     """The system of models/uuv_depth_loop.ssd with each component's FMU in the FMI version
-    asked for, as built in fmu_dir (vdsiflc.fmus.build_all builds them; the commands do)."""
+    asked for, as built in fmu_dir (vdsiflc.product_fmus.build_all builds them; the commands do)."""
     system = read_ssd(SSD, fmu_dir=fmu_dir)
     versions = fmi_version if isinstance(fmi_version, dict) else dict.fromkeys(system.components, fmi_version)
     unknown = sorted(set(versions) - set(system.components))
@@ -124,7 +124,7 @@ def qualified(values: dict) -> dict:
 
 
 class ParameterRuleError(Refusal):
-    """Start values that break a declared rule between parameters (vdsiflc.fmu_declaration.Rule)."""
+    """Start values that break a declared rule between parameters (vdsiflc.fmu.rules.Rule)."""
 
 
 def scenario_start_values(scenario: Scenario, parameters: dict | None = None, plant: dict | None = None) -> dict:

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.base.refusal import Refusal
-from cosim.signals import TIME_TOLERANCE, time_tolerance
+from cosim.timeline import TIME_TOLERANCE, time_tolerance
 
 TIME_DIGITS = round(-math.log10(TIME_TOLERANCE))  # a duration is rounded to the time tolerance
 

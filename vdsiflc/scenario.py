@@ -15,8 +15,8 @@ from pathlib import Path
 from cosim.base.number_text import format_number
 from cosim.base.refusal import Refusal
 from cosim.base.toml_input import check_keys, check_tables, read_toml
-from cosim.signals import Timeline
 from cosim.system import checked_value
+from cosim.timeline import Timeline
 from vdsiflc.declarations.mission import CAPACITY
 from vdsiflc.declarations.plant import PLANT
 from vdsiflc.paths import MODELS

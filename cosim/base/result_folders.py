@@ -173,7 +173,7 @@ def written_whole(folder: str | Path, writer: str, option: str = "--out"):
               restore=lambda stale: stale.name.startswith(f".{folder.name}.old-") and _restore(stale, folder))
     check_replaceable(folder, writer, option)
     made = _made_parents(folder)
-    # the permissions mkdir would give (mkdtemp's are 0700): a handoff is read by others
+    # the permissions mkdir would give (mkdtemp's are 0700): an export is read by others
     stage = temporary_folder(f".{folder.name}.partial-", folder.parent, writer, mode=0o777)
     done = False
     try:

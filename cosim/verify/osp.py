@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.signals import time_tolerance
+from cosim.timeline import time_tolerance
 from cosim.verify.outputs import file_stem
 
 ACTIONS = ("override", "bias")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.signals import time_tolerance
+from cosim.timeline import time_tolerance
 
 SATISFIED, VIOLATED, UNDECIDED = "satisfied", "violated", "undecided"
 VERDICTS = (SATISFIED, VIOLATED, UNDECIDED)

@@ -23,7 +23,8 @@
 #include "gl_sum.h"
 #include "gl_tail.h"
 
-#define N_ORDERS 3
+#define N_ORDERS GL_TAIL_ORDERS /* alpha1, alpha2, alpha3 (SIFLC: alpha_siflc alone) */
+#define CACHE_LINE 64 /* bytes */
 #define MAX_HISTORY 10000000u /* samples: 3 weight arrays of 80 MB and a history of 160 MB at most */
 #define MAX_SAMPLES_PER_STEP 1e8 /* a step longer than this many samples is refused, not a hang */
 #define SIGMOID_SLOPE 27.6    /* end sets: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1 */
@@ -130,85 +131,103 @@ static double gl_derivative(const ModelState *m, int idx, double tail_sum) {
     return m->h_pow[idx] * m->gl_sum(m->weights[idx], x, gl_blocks(terms)); /* at most n_sum */
 }
 
-/* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
-   the sample becomes history; without, the state stays as it was (the preview of the first
-   command that exitInitializationMode shows). */
-static void take_sample(ModelState *m, ModelVariables *v, int commit) {
-    Bookkeeping b = m->bk;
-    const uint64_t n = m->n;
-    const int siflc = v->mode == 1;
-    const Plan *p = &m->plan;
-    const double t = (double)n * v->h; /* relative to the start time */
+/* 2.1: a new reference is an event: t_c = now. */
+static void follow_reference(const ModelState *m, const ModelVariables *v, Bookkeeping *b, uint64_t n, int commit) {
+    if (v->z_ref == b->ref_now) return;
+    if (commit)
+        m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents, "sample %llu (t - t0 = %g s): reference %g -> %g m",
+                    (unsigned long long)n, (double)n * v->h, b->ref_now, v->z_ref);
+    b->ref_before = b->ref_now;
+    b->ref_now = v->z_ref;
+    b->have_event = 1;
+    b->n_c = n;
+}
 
-    /* 2.1 reference bookkeeping */
-    if (v->z_ref != b.ref_now) {
-        if (commit)
-            m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
-                        "sample %llu (t - t0 = %g s): reference %g -> %g m",
-                        (unsigned long long)n, t, b.ref_now, v->z_ref);
-        b.ref_before = b.ref_now;
-        b.ref_now = v->z_ref;
-        b.have_event = 1;
-        b.n_c = n;
-    }
-    const double e = b.ref_now - v->z;
-    double x_head = 0.0, x_out = 0.0;
-    if (m->tail.n > 0) { /* x_{n-J} and x_{n-N-1}: read before sample n takes x_{n-N-1}'s slot */
-        if (n >= GL_HEAD) x_head = m->hist_fd[slot(m, n - GL_HEAD)];
-        if (n > p->n_mem) x_out = m->hist_fd[slot(m, n - p->n_mem - 1)];
+/* Sample n's error (and -z, for fd_input = 1) into the history. The tail needs x_{n-J} and
+   x_{n-N-1}: read first, since sample n takes x_{n-N-1}'s slot (both 0 before the start). */
+static void record(ModelState *m, const ModelVariables *v, uint64_t n, double e, double *x_head, double *x_out) {
+    *x_head = *x_out = 0.0;
+    if (m->tail.n > 0) {
+        if (n >= GL_HEAD) *x_head = m->hist_fd[slot(m, n - GL_HEAD)];
+        if (n > m->plan.n_mem) *x_out = m->hist_fd[slot(m, n - m->plan.n_mem - 1)];
     }
     remember(m->hist, m, n, e);
     if (m->hist_fd != m->hist) remember(m->hist_fd, m, n, -v->z);
-    const double dz = fabs(b.ref_now - b.ref_before);
+}
 
-    double alpha, pwm = 0.0, frac, scale;
-    int idx = 0;
-    if (siflc) {
-        alpha = v->alpha_siflc;
-        scale = v->K_s;
-    } else {
-        /* 2.4: a rising edge of r > r_min more than tau after t_c is a large disturbance */
-        double e_tau = n >= p->n_tau ? m->hist[slot(m, n - p->n_tau)] : 0.0;
-        double r = dz > 0.0 ? fabs(fabs(e) - fabs(e_tau)) / dz : 0.0;
-        uint64_t above = r > v->r_min;
-        if (above && !b.r_above && (!b.have_event || n - b.n_c > p->n_tau)) {
-            if (commit)
-                m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
-                            "sample %llu (t - t0 = %g s): r = %g rose above r_min: new t_c",
-                            (unsigned long long)n, t, r);
-            b.have_event = 1;
-            b.n_c = n;
-        }
-        b.r_above = above;
-        uint64_t k = n - b.n_c; /* samples since t_c (since the start if none) */
-        pwm = fmod((double)k * v->h, v->T_PWM) < v->D_PWM / 100.0 * v->T_PWM ? 1.0 : 0.0;
-        idx = (b.have_event && k <= p->n_tau) ? (pwm > 0.0 ? 0 : 1) : 2;
-        alpha = m->order[idx];
-
-        /* 2.5 */
-        double x = dz > 0.0 ? fabs(e) / dz : 0.0;
-        double rc = scale_factor(v, x);
-        if (v->scale_tau > 0.0) {
-            b.rc_lag += (1.0 - exp(-v->h / v->scale_tau)) * (rc - b.rc_lag);
-            rc = b.rc_lag;
-        }
-        scale = rc;
+/* 2.4: a rising edge of r > r_min more than tau after t_c is a large disturbance (a new t_c);
+   for tau after t_c the PWM wave picks alpha1 (high) or alpha2 (low), then alpha3. Returns
+   the order's index and sets the wave's value. */
+static int choose_order(const ModelState *m, const ModelVariables *v, Bookkeeping *b, uint64_t n, double e,
+                        double dz, int commit, double *pwm) {
+    const size_t n_tau = m->plan.n_tau;
+    const double e_tau = n >= n_tau ? m->hist[slot(m, n - n_tau)] : 0.0;
+    const double r = dz > 0.0 ? fabs(fabs(e) - fabs(e_tau)) / dz : 0.0;
+    const uint64_t above = r > v->r_min;
+    if (above && !b->r_above && (!b->have_event || n - b->n_c > n_tau)) {
+        if (commit)
+            m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
+                        "sample %llu (t - t0 = %g s): r = %g rose above r_min: new t_c", (unsigned long long)n,
+                        (double)n * v->h, r);
+        b->have_event = 1;
+        b->n_c = n;
     }
-    /* the states advance every sample, whichever order is in force (the untailed ones' c are 0) */
-    GlTail *tl = &m->tail; /* into the spare buffer: taken over on commit, not copied */
-    double tail_sum = tl->n > 0 ? tl->step(tl, tl->s[tl->cur], x_head, x_out, tl->c[idx], tl->s[1 - tl->cur]) : 0.0;
-    frac = gl_derivative(m, idx, tail_sum);
+    b->r_above = above;
+    const uint64_t k = n - b->n_c; /* samples since t_c (since the start if none) */
+    *pwm = fmod((double)k * v->h, v->T_PWM) < v->D_PWM / 100.0 * v->T_PWM ? 1.0 : 0.0;
+    return (b->have_event && k <= n_tau) ? (*pwm > 0.0 ? 0 : 1) : 2;
+}
+
+/* 2.5, and the scale factor's first-order lag when scale_tau > 0. */
+static double choose_scale(const ModelVariables *v, Bookkeeping *b, double e, double dz) {
+    double rc = scale_factor(v, dz > 0.0 ? fabs(e) / dz : 0.0);
+    if (v->scale_tau > 0.0) {
+        b->rc_lag += (1.0 - exp(-v->h / v->scale_tau)) * (rc - b->rc_lag);
+        rc = b->rc_lag;
+    }
+    return rc;
+}
+
+/* 2.2-2.3: the fractional distance (frac + k e) / sqrt(1 + k^2) with the derivative of order
+   index idx. The tail's states advance every sample, whichever order is in force (the untailed
+   orders' c are 0), into the spare buffer, which a committed sample takes over. */
+static double fractional_distance(ModelState *m, const ModelVariables *v, int idx, double e, double x_head,
+                                  double x_out, double *frac) {
+    GlTail *tl = &m->tail;
+    const double tail_sum = tl->n > 0 ? tl->step(tl, tl->s[tl->cur], x_head, x_out, tl->c[idx], tl->s[1 - tl->cur]) : 0.0;
+    *frac = gl_derivative(m, idx, tail_sum);
     if (v->k != m->k_seen) {
         m->k_seen = v->k;
         m->k_norm = sqrt(1.0 + v->k * v->k);
     }
-    double d_fd = (frac + v->k * e) / m->k_norm;
-    double y = fuzzy_output(d_fd / v->d_range);
+    return (*frac + v->k * e) / m->k_norm;
+}
+
+/* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
+   the sample becomes history; without, the state stays as it was (the preview of the first
+   command that exitInitializationMode shows). SIFLC (mode 1) has one order, order[0] =
+   alpha_siflc, and the fixed gain K_s. */
+static void take_sample(ModelState *m, ModelVariables *v, int commit) {
+    Bookkeeping b = m->bk;
+    const uint64_t n = m->n;
+    follow_reference(m, v, &b, n, commit);
+    const double e = b.ref_now - v->z;
+    double x_head, x_out;
+    record(m, v, n, e, &x_head, &x_out);
+    const double dz = fabs(b.ref_now - b.ref_before);
+    double pwm = 0.0, scale = v->K_s, frac;
+    int idx = 0;
+    if (v->mode != 1) {
+        idx = choose_order(m, v, &b, n, e, dz, commit, &pwm);
+        scale = choose_scale(v, &b, e, dz);
+    }
+    const double d_fd = fractional_distance(m, v, idx, e, x_head, x_out, &frac);
+    const double y = fuzzy_output(d_fd / v->d_range);
 
     v->e = e;
     v->frac_derivative = frac;
     v->d_fd = d_fd;
-    v->alpha = alpha;
+    v->alpha = v->mode == 1 ? v->alpha_siflc : m->order[idx];
     v->pwm = pwm;
     v->scale = scale;
     v->y_flc = y;
@@ -222,28 +241,29 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
 
 /* ---------------------------------------------------------------- set-up */
 
-/* The cross-parameter rules among the tunable parameters: checked at initialisation and
-   again before every step, since a tunable parameter may change between steps. */
-static ModelStatus check_tunables(const ModelState *m, const ModelVariables *v) {
-    const Host *H = &m->host;
-    if (!(v->x_e < v->x_p)) MODEL_FAIL(H, "x_e = %g must be smaller than x_p = %g", v->x_e, v->x_p);
-    if (v->a1 > v->b) MODEL_FAIL(H, "a1 = %g must not exceed b = %g (a1 is the lower bound)", v->a1, v->b);
-    if (v->a2 > v->b) MODEL_FAIL(H, "a2 = %g must not exceed b = %g (a2 is the lower bound)", v->a2, v->b);
-    return MODEL_OK;
+/* The number of samples due before `end`: those n with t0 + n h < end. A master that
+   accumulates t += H, or shortens its last step to land on the stop time, ends a step a few
+   ulps before or after a sample instant; the tolerance (MODEL_TIME_TOLERANCE of the time, at
+   most a thousandth of a sample) keeps such a sample for the step that starts there, so that no
+   instant is taken twice or lost. */
+static double samples_before(double t0, double h, double end) {
+    double tol = smaller(1e-3, MODEL_TIME_TOLERANCE * larger(1.0, fabs(end)) / h);
+    return larger(0.0, ceil((end - t0) / h - tol));
 }
 
+/* The history a run needs, once the declared rules between parameters hold (generated into
+   model_interface.h from vdsiflc/declarations/controller.py: x_e < x_p, a1 <= b, a2 <= b,
+   tau >= h, memory = 0 or memory >= h). */
 static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const Experiment *x, Plan *p) {
     const Host *H = &m->host;
-    if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
-    if (v->tau < v->h) MODEL_FAIL(H, "tau = %g must be at least one sample period h = %g", v->tau, v->h);
+    MODEL_CHECK_RULES(H, v);
     double n_mem;
     if (v->memory == 0.0) {
         if (!x->stop_time_defined)
             MODEL_FAIL(H, "memory = 0 (full memory) needs a stop time: give one in fmi2SetupExperiment "
                    "(fmi3EnterInitializationMode) or set memory > 0");
-        n_mem = ceil((x->stop_time - x->start_time) / v->h - 1e-9);
+        n_mem = samples_before(x->start_time, v->h, x->stop_time); /* every sample a step may take */
     } else {
-        if (v->memory < v->h) MODEL_FAIL(H, "memory = %g s is shorter than one sample period h = %g s", v->memory, v->h);
         n_mem = floor(v->memory / v->h + 0.5);
     }
     p->n_tau = (size_t)floor(v->tau / v->h + 0.5);
@@ -281,15 +301,47 @@ static int tail_wanted(const ModelVariables *v) {
     return order_has_tail(v->alpha1) || order_has_tail(v->alpha2) || order_has_tail(v->alpha3);
 }
 
+/* The orders of a run: VD-SIFLC's three, or SIFLC's one (mode 1). Returns how many. */
+static int run_orders(const ModelVariables *v, double order[N_ORDERS]) {
+    order[0] = v->alpha1, order[1] = v->alpha2, order[2] = v->alpha3;
+    if (v->mode != 1) return N_ORDERS;
+    order[0] = v->alpha_siflc;
+    return 1;
+}
+
+/* w_j(alpha) for j = 0..n_mem by the recurrence, zeros up to n_sum; returns the last j with
+   w_j != 0 (n_live). */
+static size_t fill_weights(double *w, double alpha, const Plan *p) {
+    memset(w, 0, p->n_sum * sizeof(double));
+    w[0] = 1.0;
+    for (size_t j = 1; j <= p->n_mem; j++) w[j] = w[j - 1] * (1.0 - (alpha + 1.0) / (double)j);
+    size_t live = p->n_mem;
+    while (live > 0 && w[live] == 0.0) live--;
+    return live;
+}
+
+/* The tail's set-up for these orders and window: the kept one if it was made for the same
+   (the same bits, and an initialisation's ~80 us saved), else a new one, then kept. */
+static void set_up_tail(ModelState *m, const double order[N_ORDERS], int n_orders, const Plan *p,
+                        double *const w[N_ORDERS]) {
+    TailKey key; /* the orders, and which of them have a tail (order_has_tail, as a saved state's check) */
+    memset(&key, 0, sizeof key);
+    key.valid = 1, key.n_orders = n_orders, key.n_mem = p->n_mem;
+    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = order_has_tail(order[i]);
+    if (memcmp(&key, &m->made_for, sizeof key) == 0) {
+        m->tail = m->made; /* copied as set up: its states are still 0 */
+        return;
+    }
+    gl_tail_setup(&m->tail, order, key.tailed, n_orders, p->n_mem, (const double *const *)w);
+    m->made = m->tail;
+    m->made_for = key;
+}
+
 /* Allocate the buffers of plan p and fill the weights; on failure m is unchanged. */
 static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, const Plan *p) {
-    double order[N_ORDERS] = { v->alpha1, v->alpha2, v->alpha3 };
-    int n_orders = N_ORDERS;
-    if (v->mode == 1) {
-        order[0] = v->alpha_siflc;
-        n_orders = 1;
-    }
-    double *w[N_ORDERS] = { NULL, NULL, NULL }, *block[N_ORDERS] = { NULL, NULL, NULL };
+    double order[N_ORDERS];
+    const int n_orders = run_orders(v, order);
+    double *w[N_ORDERS] = { NULL }, *block[N_ORDERS] = { NULL };
     /* the window of a sum may reach GL_LANES - 1 values past the mirror: zeros, never written */
     const size_t hist_len = 2 * p->ring_len + GL_LANES;
     double *hist = (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double));
@@ -299,9 +351,9 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
        (an importer's allocator gives 16 bytes; a straddling half of the loads made the sum 25 %
        slower) */
     for (int i = 0; ok && i < n_orders; i++) {
-        block[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum + 8, sizeof(double));
+        block[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum + CACHE_LINE / sizeof(double), sizeof(double));
         ok = block[i] != NULL;
-        if (ok) w[i] = (double *)(((uintptr_t)block[i] + 63) & ~(uintptr_t)63);
+        if (ok) w[i] = (double *)(((uintptr_t)block[i] + CACHE_LINE - 1) & ~(uintptr_t)(CACHE_LINE - 1));
     }
     if (!ok) {
         for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, block[i]);
@@ -313,31 +365,15 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
     memset(hist, 0, hist_len * sizeof(double));
     if (hist_fd != hist) memset(hist_fd, 0, hist_len * sizeof(double));
     for (int i = 0; i < n_orders; i++) {
-        memset(w[i], 0, p->n_sum * sizeof(double));
-        w[i][0] = 1.0;
-        for (size_t j = 1; j <= p->n_mem; j++) w[i][j] = w[i][j - 1] * (1.0 - (order[i] + 1.0) / (double)j);
+        m->n_live[i] = fill_weights(w[i], order[i], p);
         m->h_pow[i] = pow(v->h, -order[i]);
-        size_t live = p->n_mem;
-        while (live > 0 && w[i][live] == 0.0) live--;
-        m->n_live[i] = live;
     }
     for (int i = 0; i < N_ORDERS; i++) {
-        m->weights[i] = w[i];
+        m->weights[i] = w[i]; /* NULL past n_orders */
         m->weight_blocks[i] = block[i];
         m->order[i] = order[i];
     }
-    if (n_orders == 1) m->weights[1] = m->weights[2] = NULL;
-    TailKey key; /* the orders, and which of them have a tail (order_has_tail, as a saved state's check) */
-    memset(&key, 0, sizeof key);
-    key.valid = 1, key.n_orders = n_orders, key.n_mem = p->n_mem;
-    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = order_has_tail(order[i]);
-    if (memcmp(&key, &m->made_for, sizeof key) == 0) { /* the same set-up again: the same bits, taken over */
-        m->tail = m->made; /* copied as set up: its states are still 0 */
-    } else {
-        gl_tail_setup(&m->tail, order, key.tailed, n_orders, p->n_mem, (const double *const *)w);
-        m->made = m->tail;
-        m->made_for = key;
-    }
+    set_up_tail(m, order, n_orders, p, w);
     m->hist = hist;
     m->hist_fd = hist_fd;
     m->plan = *p;
@@ -393,20 +429,10 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     return MODEL_OK;
 }
 
-/* The number of samples due before `end`: those n with t0 + n h < end. A master that
-   accumulates t += H, or shortens its last step to land on the stop time, ends a step a few
-   ulps before or after a sample instant; the tolerance (a billionth of the time, at most a
-   thousandth of a sample) keeps such a sample for the step that starts there, so that no
-   instant is taken twice or lost. */
-static double samples_due(const ModelState *m, const ModelVariables *v, double end) {
-    double tol = smaller(1e-3, 1e-9 * larger(1.0, fabs(end)) / v->h);
-    return larger(0.0, ceil((end - m->t0) / v->h - tol));
-}
-
 ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) {
-    /* the wrapper has checked t against its clock and H > 0 */
-    if (check_tunables(m, v) != MODEL_OK) return MODEL_ERROR;
-    double due = samples_due(m, v, t + H);
+    /* the wrapper has checked t against its clock and H > 0; a tunable may have changed since */
+    MODEL_CHECK_TUNABLE_RULES(&m->host, v);
+    double due = samples_before(m->t0, v->h, t + H);
     if (due - (double)m->n > MAX_SAMPLES_PER_STEP) { /* also keeps the count inside uint64_t */
         MODEL_FAIL(&m->host, "a step of %g s holds %.3g samples of h = %g s: more than the %.0f one step may take",
                    H, due - (double)m->n, v->h, MAX_SAMPLES_PER_STEP);

@@ -93,12 +93,16 @@ __attribute__((target("avx"))) static double gl_sum_avx(const double *w, const d
     return gl_finish_avx(a0, a1, a2, a3);
 }
 
-/* AVX where the CPU (and the OS, which must save its registers: GCC's check includes that)
-   has it, else SSE2. */
+/* The one CPU decision, for the sum and the tail's step (gl_tail.h) alike: AVX where the CPU
+   (and the OS, which must save its registers: GCC's check includes that) has it, else SSE2. */
+static int gl_cpu_has_avx(void) {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx");
+}
+
 static GlSum gl_sum_choose(void) {
     (void)gl_sum_c; /* the definition of the order, which the tests hold the vector sums to */
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx") ? gl_sum_avx : gl_sum_sse2;
+    return gl_cpu_has_avx() ? gl_sum_avx : gl_sum_sse2;
 }
 #else
 static GlSum gl_sum_choose(void) { return gl_sum_c; }

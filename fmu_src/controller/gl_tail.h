@@ -18,8 +18,7 @@
 
    Every platform gives the same bits: the states advance element by element (plain C, or SSE2
    or AVX vectors, which do the same operations lane by lane), and the sum over them is gl_sum's
-   order. Included by controller.c and by tests/c/gl_tail_check.c, after gl_sum.h: everything
-   here is static. */
+   order. Included by controller.c and by tests/c/gl_tail_check.c: everything here is static. */
 #ifndef GL_TAIL_H
 #define GL_TAIL_H
 
@@ -27,6 +26,10 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "gl_sum.h"
+#include "model_constants.h"
+
+#define GL_TAIL_ORDERS 3        /* orders that share the states: the controller's alpha1..alpha3 */
 #define GL_HEAD 32              /* terms summed directly: two blocks of GL_LANES */
 #define GL_TAIL_MAX 96          /* states at most (a multiple of GL_LANES): N = 1e7 needs 81 */
 #define GL_TAIL_MIN_WINDOW 256  /* a shorter window N is summed directly */
@@ -48,25 +51,35 @@ typedef double (*GlTailStep)(const GlTail *t, const double *s, double x_head, do
 struct GlTail {
     size_t n;                     /* states in use, padded to whole blocks; 0 = the direct sum */
     GlTailStep step;              /* for this CPU: the same bits on every one */
-    int used[3];                  /* the order's sum takes its tail from the states */
+    int used[GL_TAIL_ORDERS];     /* the order's sum takes its tail from the states */
     double u[GL_TAIL_MAX];        /* r_k = e^(-u_k) */
     double r[GL_TAIL_MAX], r_head[GL_TAIL_MAX], r_out[GL_TAIL_MAX]; /* r_k, r_k^J, r_k^(N+1); 0 padding */
-    double c[3][GL_TAIL_MAX];     /* c_k(alpha_i); 0 padding */
+    double c[GL_TAIL_ORDERS][GL_TAIL_MAX]; /* c_k(alpha_i); 0 padding */
     double s[2][GL_TAIL_MAX];     /* S_k after the last sample taken: s[cur]; a sample writes the other */
     int cur;
 };
 
 /* Each state is r s + (r^J x_head - r^(N+1) x_out), element by element, so vectors of any width
-   give the scalar loop's bits; the sum's lanes are gl_sum's. */
+   give the scalar loop's bits; the sum's lanes are gl_sum's. The scalar step is aarch64's (and
+   any other CPU's) production path: its accumulators are named, as gl_sum_c's are, since GCC
+   keeps an array of them in memory. */
+#define GL_TAIL_C(l)                                                                                    \
+    do {                                                                                                \
+        const double v = t->r[k + l] * s[k + l] + (t->r_head[k + l] * x_head - t->r_out[k + l] * x_out); \
+        out[k + l] = v;                                                                                 \
+        a##l += c[k + l] * v;                                                                           \
+    } while (0)
+
 static double gl_tail_step_c(const GlTail *t, const double *s, double x_head, double x_out, const double *c,
                              double *out) {
-    double acc[GL_LANES] = { 0 };
-    for (size_t k = 0; k < t->n; k += GL_LANES)
-        for (size_t l = 0; l < GL_LANES; l++) {
-            const double v = t->r[k + l] * s[k + l] + (t->r_head[k + l] * x_head - t->r_out[k + l] * x_out);
-            out[k + l] = v;
-            acc[l] += c[k + l] * v;
-        }
+    double a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
+    double a8 = 0, a9 = 0, a10 = 0, a11 = 0, a12 = 0, a13 = 0, a14 = 0, a15 = 0;
+    for (size_t k = 0; k < t->n; k += GL_LANES) {
+        GL_TAIL_C(0); GL_TAIL_C(1); GL_TAIL_C(2); GL_TAIL_C(3); GL_TAIL_C(4); GL_TAIL_C(5); GL_TAIL_C(6);
+        GL_TAIL_C(7); GL_TAIL_C(8); GL_TAIL_C(9); GL_TAIL_C(10); GL_TAIL_C(11); GL_TAIL_C(12); GL_TAIL_C(13);
+        GL_TAIL_C(14); GL_TAIL_C(15);
+    }
+    double acc[GL_LANES] = { a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15 };
     return gl_finish(acc);
 }
 
@@ -114,8 +127,7 @@ __attribute__((target("avx"))) static double gl_tail_step_avx(const GlTail *t, c
 
 static GlTailStep gl_tail_step_choose(void) {
     (void)gl_tail_step_c; /* the definition, which tests/c/gl_tail_check.c holds the vector ones to */
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx") ? gl_tail_step_avx : gl_tail_step_sse2;
+    return gl_cpu_has_avx() ? gl_tail_step_avx : gl_tail_step_sse2;
 }
 #else
 static GlTailStep gl_tail_step_choose(void) { return gl_tail_step_c; }
@@ -166,7 +178,7 @@ static double gl_tail_node(double alpha, double u) {
 
 /* c_k for one order: the kept nodes directly, the merged ones by their moments. */
 static void gl_tail_coefficients(GlTail *t, double alpha, size_t kept, double u_c, double *c) {
-    const double pre = -sin(3.14159265358979323846 * alpha) / 3.14159265358979323846;
+    const double pre = -sin(MODEL_PI * alpha) / MODEL_PI;
     double moments[GL_TAIL_MERGED] = { 0 }, v[GL_TAIL_MERGED][GL_TAIL_MERGED];
     for (double x = GL_TAIL_X_LOW; exp(x) < u_c; x += GL_TAIL_DX) {
         double u = exp(x), w = gl_tail_node(alpha, u), power = 1.0;
@@ -212,7 +224,7 @@ static size_t gl_tail_nodes(size_t n_mem, double *u, size_t *n_states) {
         if (exp(x) >= u_c && kept < GL_TAIL_MAX) u[kept++] = exp(x);
     if (kept + GL_TAIL_MERGED > GL_TAIL_MAX) return 0;
     for (int i = 0; i < GL_TAIL_MERGED; i++) /* Chebyshev points of [0, u_c] */
-        u[kept + i] = u_c * 0.5 * (1.0 - cos(3.14159265358979323846 * (i + 0.5) / GL_TAIL_MERGED));
+        u[kept + i] = u_c * 0.5 * (1.0 - cos(MODEL_PI * (i + 0.5) / GL_TAIL_MERGED));
     *n_states = kept + GL_TAIL_MERGED;
     return kept;
 }

@@ -9,6 +9,7 @@
 
 #include <stddef.h>
 #include "glibc_floor.h"
+#include "model_constants.h"
 #include "model_interface.h"
 #include "fmu_state.h"
 

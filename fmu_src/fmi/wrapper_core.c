@@ -7,7 +7,13 @@
 #define BLOB_MAGIC 0x53464456u /* "VDFS" */
 #define BLOB_VERSION 1u
 #define BLOB_GUID_LEN 40
-#define BLOB_HEADER_LEN (4 + 4 + BLOB_GUID_LEN + 8 + 8)
+/* where each header field starts (the layout is in wrapper_core.h) */
+#define BLOB_AT_VERSION 4
+#define BLOB_AT_GUID 8
+#define BLOB_AT_LENGTH (BLOB_AT_GUID + BLOB_GUID_LEN)
+#define BLOB_AT_CHECKSUM (BLOB_AT_LENGTH + 8)
+#define BLOB_HEADER_LEN (BLOB_AT_CHECKSUM + 8)
+#define BLOB_WRAPPER_FIELDS 6 /* the payload's u64/f64 fields before ModelVariables */
 
 /* ---------------------------------------------------------------- logging */
 
@@ -165,7 +171,7 @@ int core_set_log_categories(Core *c, int on, size_t n, const char *const categor
 }
 
 int core_time_matches(double a, double b) {
-    return fabs(a - b) <= 1e-9 * fmax(1.0, fabs(b));
+    return fabs(a - b) <= MODEL_TIME_TOLERANCE * fmax(1.0, fabs(b));
 }
 
 double core_value(const ModelVariables *v, size_t i) {
@@ -180,7 +186,7 @@ double core_value(const ModelVariables *v, size_t i) {
 static size_t payload_size(const Core *c) {
     BlobWriter count = { NULL, 0 };
     model_state_write(c->model, &count);
-    return 6 * 8 + sizeof(ModelVariables) + count.pos;
+    return BLOB_WRAPPER_FIELDS * 8 + sizeof(ModelVariables) + count.pos;
 }
 
 static size_t core_blob_size(const Core *c) { return BLOB_HEADER_LEN + payload_size(c); }
@@ -205,7 +211,7 @@ static void core_blob_write(const Core *c, unsigned char *out) {
     blob_put(&w, &c->v, sizeof(ModelVariables));
     model_state_write(c->model, &w);
     uint64_t sum = blob_checksum(out + BLOB_HEADER_LEN, payload_len);
-    memcpy(out + BLOB_HEADER_LEN - 8, &sum, 8);
+    memcpy(out + BLOB_AT_CHECKSUM, &sum, 8);
 }
 
 static int core_is_blob(const void *p) {
@@ -216,65 +222,85 @@ static int core_is_blob(const void *p) {
 
 static size_t core_blob_len(const void *p) {
     uint64_t n;
-    memcpy(&n, (const unsigned char *)p + 4 + 4 + BLOB_GUID_LEN, 8);
+    memcpy(&n, (const unsigned char *)p + BLOB_AT_LENGTH, 8);
     return BLOB_HEADER_LEN + (size_t)n;
 }
 
 #define REFUSE(...) do { snprintf(why, n, __VA_ARGS__); return 0; } while (0)
 
-static int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
-                          char *why, size_t n) {
+/* The header: this project's magic number and format, this FMU's GUID, the length, the checksum. */
+static int blob_header_ok(const unsigned char *p, size_t len, char *why, size_t n) {
     uint32_t magic, version;
     uint64_t payload_len, sum;
     if (len < BLOB_HEADER_LEN) REFUSE("FMU state of %zu bytes is too short", len);
     memcpy(&magic, p, 4);
-    memcpy(&version, p + 4, 4);
+    memcpy(&version, p + BLOB_AT_VERSION, 4);
     if (magic != BLOB_MAGIC) REFUSE("not an FMU state of this project (bad magic number)");
     if (version != BLOB_VERSION)
         REFUSE("FMU state format version %u, this FMU reads version %u", version, BLOB_VERSION);
     char guid[BLOB_GUID_LEN] = { 0 };
     strncpy(guid, MODEL_GUID, BLOB_GUID_LEN - 1);
-    if (memcmp(p + 8, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */
-        REFUSE("FMU state belongs to another FMU (GUID %.40s, expected %s)", (const char *)p + 8, MODEL_GUID);
-    memcpy(&payload_len, p + 4 + 4 + BLOB_GUID_LEN, 8);
+    if (memcmp(p + BLOB_AT_GUID, guid, BLOB_GUID_LEN) != 0) /* all 40 bytes, padding included */
+        REFUSE("FMU state belongs to another FMU (GUID %.40s, expected %s)", (const char *)p + BLOB_AT_GUID,
+               MODEL_GUID);
+    memcpy(&payload_len, p + BLOB_AT_LENGTH, 8);
     if (payload_len != len - BLOB_HEADER_LEN)
         REFUSE("FMU state is %zu bytes but its header says %llu", len,
                (unsigned long long)(payload_len + BLOB_HEADER_LEN));
-    memcpy(&sum, p + BLOB_HEADER_LEN - 8, 8);
+    memcpy(&sum, p + BLOB_AT_CHECKSUM, 8);
     if (sum != blob_checksum(p + BLOB_HEADER_LEN, payload_len)) REFUSE("FMU state is corrupt (checksum mismatch)");
+    return 1;
+}
 
-    BlobReader r = { p + BLOB_HEADER_LEN, payload_len, 0, 0 };
-    uint64_t state = blob_get_u64(&r);
-    double time = blob_get_f64(&r);
+/* The wrapper's share of a payload. */
+typedef struct {
+    uint64_t state;
+    double time;
     Experiment x;
-    x.start_time = blob_get_f64(&r);
-    x.stop_time = blob_get_f64(&r);
-    x.stop_time_defined = (int)blob_get_u64(&r);
-    uint64_t vsize = blob_get_u64(&r);
     ModelVariables v;
-    blob_get(&r, &v, sizeof v);
-    if (r.failed || vsize != sizeof(ModelVariables)) REFUSE("FMU state is truncated or from a different build");
-    if (!(state & valid_states) || (state & (state - 1)) || !isfinite(time) || !isfinite(x.start_time))
+} WrapperShare;
+
+/* The wrapper's share from r, each value checked: a state among valid_states, finite times,
+   every variable in its domain (an output finite, a Boolean 0 or 1). */
+static int blob_wrapper_share(BlobReader *r, uint64_t valid_states, WrapperShare *s, char *why, size_t n) {
+    s->state = blob_get_u64(r);
+    s->time = blob_get_f64(r);
+    s->x.start_time = blob_get_f64(r);
+    s->x.stop_time = blob_get_f64(r);
+    s->x.stop_time_defined = (int)blob_get_u64(r);
+    uint64_t vsize = blob_get_u64(r);
+    blob_get(r, &s->v, sizeof s->v);
+    if (r->failed || vsize != sizeof(ModelVariables)) REFUSE("FMU state is truncated or from a different build");
+    if (!(s->state & valid_states) || (s->state & (s->state - 1)) || !isfinite(s->time) || !isfinite(s->x.start_time))
         REFUSE("FMU state holds an invalid instance state");
     for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
         const VariableInfo *info = &model_variables[i];
-        double val = core_value(&v, i);
+        double val = core_value(&s->v, i);
         int ok = info->causality == CAUS_OUTPUT ? isfinite(val) : core_in_domain(info, val);
         if (info->type == VT_BOOLEAN) ok = val == 0.0 || val == 1.0;
         if (!ok) REFUSE("FMU state holds an invalid value %g for '%s'", val, info->name);
     }
+    return 1;
+}
+
+static int core_blob_read(Core *c, const unsigned char *p, size_t len, uint64_t valid_states, int apply,
+                          char *why, size_t n) {
+    if (!blob_header_ok(p, len, why, n)) return 0;
+    BlobReader r = { p + BLOB_HEADER_LEN, len - BLOB_HEADER_LEN, 0, 0 };
+    WrapperShare s;
+    if (!blob_wrapper_share(&r, valid_states, &s, why, n)) return 0;
     BlobReader check = r;
-    if (model_state_read(c->model, &v, &x, &check, 0) != MODEL_OK)
+    if (model_state_read(c->model, &s.v, &s.x, &check, 0) != MODEL_OK)
         REFUSE("FMU state rejected by the model (see the message before this one)");
     if (check.failed || check.pos != check.len)
         REFUSE("FMU state has %zu bytes the model did not expect", check.len - check.pos);
     if (!apply) return 1;
-    if (model_state_read(c->model, &v, &x, &r, 1) != MODEL_OK)
+    if (model_state_read(c->model, &s.v, &s.x, &r, 1) != MODEL_OK)
         REFUSE("could not restore the model's state (out of memory?)");
-    c->v = v;
-    c->x = x;
-    c->time = time;
-    c->state = state;
+    c->v = s.v;
+    c->x = s.x;
+    c->time = s.time;
+    c->state = s.state;
     c->outputs_stale = 0;
     return 1;
 }

@@ -93,7 +93,7 @@ int core_check_write(const VariableInfo *info, double x, int fixed_settable, con
    ask. Returns 1; or 0, the unknown name in why, and nothing changed. */
 int core_set_log_categories(Core *c, int on, size_t n, const char *const categories[], char *why, size_t len);
 
-/* Two times equal within 1e-9, relative above 1 s. */
+/* Two times that are one instant (MODEL_TIME_TOLERANCE, relative above 1 s). */
 int core_time_matches(double a, double b);
 
 /* The value of row i of the variable table in v, as a double (Integer and Boolean widened). */

@@ -3,7 +3,7 @@
    z_ref(T) = ref_depth[k] for the last k <= n_ref with ref_time[k] <= T (ref_depth[1] before
    ref_time[1]); strong(T) = 1 inside a window [window_start[k], window_end[k]), else 0. The
    outputs are the signals at the FMU's current time T. A breakpoint counts as reached at T
-   when it lies at most tol(T) = 1e-9 max(1, |T|) after it: a master that accumulates t += H
+   when it lies at most tol(T) = MODEL_TIME_TOLERANCE max(1, |T|) = 1e-9 max(1, |T|) after it: a master that accumulates t += H
    drifts by far less than that over a mission, and a breakpoint on a communication point is
    then taken there however the time was computed. */
 
@@ -18,7 +18,7 @@ struct ModelState {
     double t; /* the time the outputs belong to */
 };
 
-static double tolerance(double t) { return 1e-9 * fmax(1.0, fabs(t)); }
+static double tolerance(double t) { return MODEL_TIME_TOLERANCE * fmax(1.0, fabs(t)); }
 
 static void set_outputs(const ModelState *m, ModelVariables *v) {
     double reached = m->t + tolerance(m->t);
@@ -31,31 +31,23 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->strong = strong;
 }
 
-/* NULL if the breakpoints in use are consistent, else why not. */
-static const char *check(const ModelVariables *v, int *at) {
-    for (int k = 0; k < v->n_ref; k++) {
-        *at = k + 1;
-        if (!isfinite(v->ref_time[k]) || !isfinite(v->ref_depth[k])) return "ref_time or ref_depth is not finite";
-        if (k > 0 && !(v->ref_time[k] > v->ref_time[k - 1])) return "ref_time does not increase";
-    }
-    for (int k = 0; k < v->n_windows; k++) {
-        *at = k + 1;
-        if (!isfinite(v->window_start[k]) || !isfinite(v->window_end[k])) return "a window bound is not finite";
-        if (!(v->window_start[k] < v->window_end[k])) return "window_start is not before window_end";
-        if (k > 0 && !(v->window_end[k - 1] <= v->window_start[k]))
-            return "the window overlaps or precedes the one before it";
-    }
-    return NULL;
+/* The values in use are finite; the declared rules (increasing breakpoints, ordered windows)
+   are checked after this, by MODEL_CHECK_RULES (generated into model_interface.h). */
+static ModelStatus check_finite(const ModelState *m, const ModelVariables *v) {
+    for (int k = 0; k < v->n_ref; k++)
+        if (!isfinite(v->ref_time[k]) || !isfinite(v->ref_depth[k]))
+            MODEL_FAIL(&m->host, "breakpoint %d: ref_time or ref_depth is not finite", k + 1);
+    for (int k = 0; k < v->n_windows; k++)
+        if (!isfinite(v->window_start[k]) || !isfinite(v->window_end[k]))
+            MODEL_FAIL(&m->host, "breakpoint %d: a window bound is not finite", k + 1);
+    return MODEL_OK;
 }
 
 MODEL_SINGLE_BLOCK_LIFECYCLE
 
 ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
-    int at = 0;
-    const char *why = check(v, &at);
-    if (why) {
-        MODEL_FAIL(&m->host, "breakpoint %d: %s", at, why);
-    }
+    if (check_finite(m, v) != MODEL_OK) return MODEL_ERROR;
+    MODEL_CHECK_RULES(&m->host, v);
     m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents, "%d reference breakpoints, %d internal-wave windows",
                 (int)v->n_ref, (int)v->n_windows);
     m->t = x->start_time;

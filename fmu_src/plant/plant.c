@@ -38,10 +38,13 @@
 
 #include "model.h"
 
-#define NX 9
-#define DELTA 8 /* the stern-plane angle's index in X */
-#define NV 4
-#define NA (NX + NV)
+/* X's entries: the vehicle's four, the two wave filters', the stern-plane angle */
+enum { X_W, X_Q, X_THETA, X_Z, X_WAVE1, X_WAVE2, X_STRONG1, X_STRONG2, X_DELTA, NX };
+#define N_VEHICLE 4 /* w, q, theta, z: A is N_VEHICLE x N_VEHICLE */
+/* The columns of the augmented matrix past X's: the held inputs V = [u, n_wave, n_strong, 1] */
+enum { V_U = NX, V_NOISE_WAVE, V_NOISE_STRONG, V_ONE, NA };
+#define NV (NA - NX)
+#define RNG_WORDS 4 /* xoshiro256**'s state */
 #define N_CACHE 4
 #define TAYLOR_DEGREE 18
 #define MAX_INTERNAL_STEPS 100000000.0
@@ -55,8 +58,8 @@ typedef struct {
        step below gives the dense product's bits with a third of its work (the vehicle's,
        the two wave filters' blocks and the disturbance's column are all that is not zero). */
     int nonzero[NX];
-    unsigned char column[NX][NX + NV - 1];
-    double value[NX][NX + NV - 1];
+    unsigned char column[NX][V_ONE];
+    double value[NX][V_ONE];
     double current[NX]; /* Gamma's last column: the current's input is 1 */
 } Transition;
 
@@ -64,7 +67,7 @@ struct ModelState {
     Host host;
     int initialised;
     double x[NX];
-    uint64_t rng[4];
+    uint64_t rng[RNG_WORDS];
     double gate;      /* strong, as used over the last step */
     double u_applied; /* u after the limit, as used over the last step */
     double cell_pos;  /* how far into its noise cell the instance stands, in [0, h_int) */
@@ -85,7 +88,7 @@ static uint64_t splitmix64(uint64_t *s) {
 
 static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
 
-static uint64_t xoshiro256ss(uint64_t s[4]) {
+static uint64_t xoshiro256ss(uint64_t s[RNG_WORDS]) {
     uint64_t result = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
     s[2] ^= s[0];
     s[3] ^= s[1];
@@ -96,12 +99,12 @@ static uint64_t xoshiro256ss(uint64_t s[4]) {
     return result;
 }
 
-static void seed_rng(uint64_t s[4], uint64_t seed) {
-    for (int i = 0; i < 4; i++) s[i] = splitmix64(&seed);
+static void seed_rng(uint64_t s[RNG_WORDS], uint64_t seed) {
+    for (int i = 0; i < RNG_WORDS; i++) s[i] = splitmix64(&seed);
 }
 
 /* Two independent standard normals (Box-Muller); u1 in (0, 1] keeps the log finite. */
-static void normal_pair(uint64_t s[4], double *a, double *b) {
+static void normal_pair(uint64_t s[RNG_WORDS], double *a, double *b) {
     const double two_pi = 6.283185307179586476925286766559;
     double u1 = ((xoshiro256ss(s) >> 11) + 1) * 0x1.0p-53;
     double u2 = (xoshiro256ss(s) >> 11) * 0x1.0p-53;
@@ -162,24 +165,24 @@ static double wave_gain(const ModelVariables *v, double sigma) {
 static void augmented_matrix(const ModelVariables *v, double gate, double m[NA][NA]) {
     memset(m, 0, sizeof(double) * NA * NA);
     const int servo = v->servo_tau > 0.0;
-    for (int i = 0; i < 4; i++) {
-        for (int j = 0; j < 4; j++) m[i][j] = v->A[i][j];
-        m[i][servo ? DELTA : NX + 0] = v->B[i];
+    for (int i = 0; i < N_VEHICLE; i++) {
+        for (int j = 0; j < N_VEHICLE; j++) m[i][j] = v->A[i][j];
+        m[i][servo ? X_DELTA : V_U] = v->B[i];
     }
     if (servo) {
-        m[DELTA][DELTA] = -1.0 / v->servo_tau;
-        m[DELTA][NX + 0] = 1.0 / v->servo_tau;
+        m[X_DELTA][X_DELTA] = -1.0 / v->servo_tau;
+        m[X_DELTA][V_U] = 1.0 / v->servo_tau;
     }
-    m[3][5] = wave_gain(v, v->sigma_w);
-    m[3][7] = gate * wave_gain(v, v->sigma_w_strong);
-    for (int f = 4; f <= 6; f += 2) { /* the two wave filters */
+    m[X_Z][X_WAVE2] = wave_gain(v, v->sigma_w);
+    m[X_Z][X_STRONG2] = gate * wave_gain(v, v->sigma_w_strong);
+    for (int f = X_WAVE1; f <= X_STRONG1; f += 2) { /* the two wave filters */
         m[f][f + 1] = 1.0;
         m[f + 1][f] = -v->w0 * v->w0;
         m[f + 1][f + 1] = -2.0 * v->zeta * v->w0;
     }
-    m[5][NX + 1] = 1.0;
-    m[7][NX + 2] = 1.0;
-    m[3][NX + 3] = v->current; /* with current = 0 the column is zero, and so is its Gamma column */
+    m[X_WAVE2][V_NOISE_WAVE] = 1.0;
+    m[X_STRONG2][V_NOISE_STRONG] = 1.0;
+    m[X_Z][V_ONE] = v->current; /* with current = 0 the column is zero, and so is its Gamma column */
 }
 
 static const Transition *transition(ModelState *m, const ModelVariables *v, double gate, double dt) {
@@ -198,9 +201,9 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
         for (int j = 0; j < NA; j++) mat[i][j] *= dt;
     expm(mat, e);
     for (int i = 0; i < NX; i++) {
-        slot->current[i] = e[i][NX + NV - 1];
+        slot->current[i] = e[i][V_ONE];
         slot->nonzero[i] = 0;
-        for (int j = 0; j < NX + NV - 1; j++) { /* e's columns: Phi's, then Gamma's */
+        for (int j = 0; j < V_ONE; j++) { /* e's columns: Phi's, then Gamma's */
             double a = e[i][j];
             if (a != 0.0) {
                 slot->column[i][slot->nonzero[i]] = (unsigned char)j;
@@ -232,16 +235,16 @@ static void draw_cell(ModelState *m, const ModelVariables *v) {
 /* dt of the current cell, its samples and u held. */
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double in[NX + NV - 1], next[NX]; /* the state, then the held inputs u and the two noise samples */
+    double in[V_ONE], next[NX]; /* the state, then the held inputs u and the two noise samples */
     memcpy(in, m->x, sizeof m->x);
-    in[NX] = m->u_applied, in[NX + 1] = m->noise[0], in[NX + 2] = m->noise[1];
+    in[V_U] = m->u_applied, in[V_NOISE_WAVE] = m->noise[0], in[V_NOISE_STRONG] = m->noise[1];
     const int current = v->current != 0.0; /* its input is 1: Gamma's last column, added as it is */
     for (int i = 0; i < NX; i++) {
         double sum = 0.0;
         for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->value[i][k] * in[tr->column[i][k]];
         next[i] = current ? sum + tr->current[i] : sum;
     }
-    if (v->servo_tau == 0.0) next[DELTA] = m->u_applied; /* no servo: the plane is where commanded */
+    if (v->servo_tau == 0.0) next[X_DELTA] = m->u_applied; /* no servo: the plane is where commanded */
     memcpy(m->x, next, sizeof next);
 }
 
@@ -250,16 +253,16 @@ static double limited(const ModelVariables *v) {
 }
 
 static void set_outputs(const ModelState *m, ModelVariables *v) {
-    v->w = m->x[0];
-    v->q = m->x[1];
-    v->theta = m->x[2];
-    v->theta_deg = m->x[2] * (180.0 / 3.14159265358979323846);
-    v->z = m->x[3];
-    v->d_wave = wave_gain(v, v->sigma_w) * m->x[5];
-    v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[7];
+    v->w = m->x[X_W];
+    v->q = m->x[X_Q];
+    v->theta = m->x[X_THETA];
+    v->theta_deg = m->x[X_THETA] * (180.0 / MODEL_PI);
+    v->z = m->x[X_Z];
+    v->d_wave = wave_gain(v, v->sigma_w) * m->x[X_WAVE2];
+    v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[X_STRONG2];
     v->d = v->d_wave + m->gate * v->d_strong + v->current;
     v->u_applied = m->u_applied;
-    v->delta = m->x[DELTA];
+    v->delta = m->x[X_DELTA];
 }
 
 /* ---------------------------------------------------------------- model API */
@@ -270,11 +273,11 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     (void)x;
     model_reset(m); /* parameters may have changed: no cached transition survives */
     memset(m->x, 0, sizeof m->x);
-    for (int i = 0; i < 4; i++) m->x[i] = v->x0[i];
+    for (int i = 0; i < N_VEHICLE; i++) m->x[i] = v->x0[i];
     seed_rng(m->rng, (uint64_t)v->seed);
     m->gate = v->strong;
     m->u_applied = limited(v);
-    if (v->servo_tau == 0.0) m->x[DELTA] = m->u_applied; /* a servo starts at neutral (0) */
+    if (v->servo_tau == 0.0) m->x[X_DELTA] = m->u_applied; /* a servo starts at neutral (0) */
     m->cell_pos = 0.0;
     m->have_noise = 0;
     m->initialised = 1;
@@ -288,7 +291,7 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     if (ratio > MAX_INTERNAL_STEPS) {
         MODEL_FAIL(&m->host, "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
     }
-    const double tol = 1e-9 * v->h_int; /* the round-off of the master's times (header) */
+    const double tol = MODEL_TIME_TOLERANCE * v->h_int; /* the round-off of the master's times (header) */
     m->gate = v->strong;
     m->u_applied = limited(v);
     for (double left = h; left > tol;) {
@@ -309,13 +312,13 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     return MODEL_OK;
 }
 
-/* Blob share: u64 initialised; f64 x[NX]; u64 rng[4]; f64 gate; f64 u_applied; f64 cell_pos;
+/* Blob share: u64 initialised; f64 x[NX]; u64 rng[RNG_WORDS]; f64 gate; f64 u_applied; f64 cell_pos;
    u64 have_noise; f64 noise[2]. The cache is not part of the state: it is rebuilt on demand. */
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->initialised);
     for (int i = 0; i < NX; i++) blob_put_f64(w, m->x[i]);
-    for (int i = 0; i < 4; i++) blob_put_u64(w, m->rng[i]);
+    for (int i = 0; i < RNG_WORDS; i++) blob_put_u64(w, m->rng[i]);
     blob_put_f64(w, m->gate);
     blob_put_f64(w, m->u_applied);
     blob_put_f64(w, m->cell_pos);
@@ -328,9 +331,9 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     (void)x;
     uint64_t initialised = blob_get_u64(r);
     double state[NX], gate, u_applied, cell_pos, noise[2];
-    uint64_t rng[4], have_noise;
+    uint64_t rng[RNG_WORDS], have_noise;
     for (int i = 0; i < NX; i++) state[i] = blob_get_f64(r);
-    for (int i = 0; i < 4; i++) rng[i] = blob_get_u64(r);
+    for (int i = 0; i < RNG_WORDS; i++) rng[i] = blob_get_u64(r);
     gate = blob_get_f64(r);
     u_applied = blob_get_f64(r);
     cell_pos = blob_get_f64(r);

@@ -15,7 +15,7 @@ import time
 from cosim.manipulators import Fault
 from cosim.simulation import Simulation
 from vdsiflc.depth_loop import depth_loop_system
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 
 RECORD = ["plant.z", "plant.theta_deg", "plant.q", "plant.theta", "plant.w", "mission.z_ref", "mission.strong",
           "controller.u", "controller.alpha", "controller.z"]

@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from c_harness import C_DIR  # noqa: E402
 
 from vdsiflc.fmu.builder import CFLAGS, compile_binary, fmi_headers_dir  # noqa: E402
-from vdsiflc.fmus import build_all  # noqa: E402
+from vdsiflc.product_fmus import build_all  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 BEFORE = "04a5ef8"  # the last commit before the GL sum in lanes and its exponential tail

@@ -9,7 +9,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from c_harness import compile_with_fmu, fmu_sources  # noqa: E402
 
-from vdsiflc.fmus import build_all  # noqa: E402
+from vdsiflc.product_fmus import build_all  # noqa: E402
 
 with tempfile.TemporaryDirectory() as tmp:
     for ident, fmu in build_all().items():

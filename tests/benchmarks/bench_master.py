@@ -28,8 +28,8 @@ from fmpy.fmi2 import FMU2Slave
 
 from cosim.ssp import write_ssp
 from vdsiflc.depth_loop import DepthLoop, default_parameters
+from vdsiflc.export_contents import exported_system
 from vdsiflc.fmu.builder import fmi_headers_dir
-from vdsiflc.handoff import handoff_system
 from vdsiflc.scenario import load_scenario
 
 RECORD = ["plant.z", "plant.w", "plant.q", "plant.theta", "plant.d", "controller.u", "controller.alpha",
@@ -143,7 +143,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         fmus = {name: c.fmu for name, c in loops["native"].sim.system.components.items()}
         floor = Floor(fmus, Path(tmp))
-        ssp = write_ssp(handoff_system(sc, default_parameters()), Path(tmp) / "loop.ssp")
+        ssp = write_ssp(exported_system(sc, default_parameters()), Path(tmp) / "loop.ssp")
         try:
             for _ in range(args.repeat):  # interleaved, so that a noisy moment hits every master
                 for label, loop in loops.items():

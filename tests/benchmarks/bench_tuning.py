@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from vdsiflc.fmus import build_all
+from vdsiflc.product_fmus import build_all
 from vdsiflc.tuning import backends
 from vdsiflc.tuning.config import load_config
 

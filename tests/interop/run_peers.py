@@ -4,7 +4,7 @@ masters that are not part of the test run, and compare each with cosim's Jacobi 
 
     python tests/interop/run_peers.py [EXPORT_DIR] [--omsimulator PATH/TO/OMSimulator]
 
-- OMSimulator (built from source, docs/handoff.md): its command-line tool with only the stop
+- OMSimulator (built from source, docs/export.md): its command-line tool with only the stop
   time given (it does not take it from the file), results as .mat (full precision), compared at
   the exact times it writes (each is written twice: the later row). Where it refuses the SSP
   2.0 archive, the same archive with the SSP 1.0 type names is tried, to tell the cause.

@@ -1,17 +1,18 @@
 """The analysis of the paper against our FMUs: the experiments behind its figures and tables
 (experiments.py), its headline claims judged (claims.py), and the four differences, one module
-each (siflc_a.py, ascent.py, alpha3.py, table7.py) over the shared rules of findings.py; (a)'s
-readings of the pitch angle (theta_readings.py) with the Python loop model they need
-(loop_model.py), and root-finding without repeated runs (root_runs.py). Computation only: the
-report that shows it is vdsiflc.documents."""
+each, named by its subject: (a) SIFLC-A's pitch (baseline_pitch.py), (b) the ascent's settling
+(ascent_settling.py), (c) alpha3 at its lower bound (order_bound.py), (d) Table 7's ISE of q per
+window (window_ise.py), over the shared rules of findings.py; (a)'s readings of the pitch angle
+(theta_readings.py) with the Python loop model they need (loop_model.py), and root-finding without
+repeated runs (root_runs.py). Computation only: the report that shows it is vdsiflc.documents."""
 
 from __future__ import annotations
 
-from vdsiflc.analysis.alpha3 import alpha3_finding
-from vdsiflc.analysis.ascent import ascent_finding
+from vdsiflc.analysis.ascent_settling import ascent_settling_finding
+from vdsiflc.analysis.baseline_pitch import baseline_pitch_finding
 from vdsiflc.analysis.findings import Finding, MissionRuns
-from vdsiflc.analysis.siflc_a import siflc_a_finding
-from vdsiflc.analysis.table7 import table7_finding
+from vdsiflc.analysis.order_bound import order_bound_finding
+from vdsiflc.analysis.window_ise import window_ise_finding
 from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.scenario import load_scenario
 
@@ -22,10 +23,10 @@ def findings(loop: DepthLoop, params: dict, paper: dict, fronts: dict[str, list[
     over its order."""
     mission = load_scenario("paper_mission")
     progress("differences from the paper: (a) SIFLC-A")
-    a, sweep = siflc_a_finding(loop, mission, params, paper, known, progress)
+    a, sweep = baseline_pitch_finding(loop, mission, params, paper, known, progress)
     progress("differences from the paper: (b) the ascent")
-    b = ascent_finding(loop, mission, params, paper, known, progress)
+    b = ascent_settling_finding(loop, mission, params, paper, known, progress)
     progress("differences from the paper: (c) alpha3")
-    c = alpha3_finding(loop, mission, paper, fronts)
+    c = order_bound_finding(loop, mission, paper, fronts)
     progress("differences from the paper: (d) Table 7")
-    return [a, b, c, table7_finding(loop, mission, params, paper, known)], sweep
+    return [a, b, c, window_ise_finding(loop, mission, params, paper, known)], sweep

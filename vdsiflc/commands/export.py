@@ -3,12 +3,12 @@
     README.md, README.html    what each file is, the FMUs' interfaces and timing, how to run
     uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (SSP 1.0, FMI 2.0 FMUs)
     uuv_depth_loop_fmi3.ssp   the same loop in SSP 2.0 with the FMI 3.0 FMUs (the same results)
-    run_with_fmpy.py          the .ssp in fmpy alone, as the Jacobi masters run it (models/handoff/)
+    run_with_fmpy.py          the .ssp in fmpy alone, as the Jacobi masters run it (models/export/)
     uuv_depth_acceptance.toml the loop's acceptance plan (cosim verify), with the paper mission
                               and the controller's defaults only: its requirements and cases are theirs
     fmus/...                  every FMU that was built (FMI 2.0 and 3.0), each with its
                               cross-check results (vdsiflc.fmu.cross_check: the smoke test
-                              each FMU carries, vdsiflc.references)
+                              each FMU carries, vdsiflc.fmu_attachments)
     SHA256SUMS                a checksum of every other file (sha256sum -c SHA256SUMS)
 
 The same inputs (FMUs, scenario, parameter files) give the same bytes: nothing in the folder
@@ -26,12 +26,12 @@ from cosim.base.result_folders import MARKER, check_replaceable, written_whole
 from cosim.ssp import write_ssp
 from vdsiflc._version import __version__
 from vdsiflc.depth_loop import default_parameters, parameter_values
-from vdsiflc.documents.handoff_readme import readme
+from vdsiflc.documents.export_readme import readme
+from vdsiflc.export_contents import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP, exported_system
 from vdsiflc.fmu import cross_check
 from vdsiflc.fmu.builder import fmu_platforms
-from vdsiflc.fmus import DEFAULT_OUT, build_all
-from vdsiflc.handoff import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP, handoff_system
 from vdsiflc.paths import MODELS, OUTPUT_ROOT
+from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.scenario import load_scenario
 
 EXPORT_DIR = OUTPUT_ROOT / "export"
@@ -49,7 +49,7 @@ def _sha256(path: Path) -> str:
 
 def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_files: list[str] = (),
            fmu_dir: Path = DEFAULT_OUT, progress=lambda line: None) -> list[Path]:
-    """Write the handoff folder `out` whole (cosim.base.result_folders.written_whole: an earlier export there is
+    """Write the export folder `out` whole (cosim.base.result_folders.written_whole: an earlier export there is
     replaced only when this one is complete, and a folder holding anything an export did not
     write is refused, untouched); returns the files written."""
     out = Path(out)
@@ -58,15 +58,15 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
     parameters = {**default_parameters(), **parameter_values(list(param_files))}
     fmus = {version: build_all(fmu_dir, fmi_version=version) for version in (2, 3)}
     with written_whole(out, WRITER) as stage:
-        system = handoff_system(scenario, parameters, fmu_dir)
+        system = exported_system(scenario, parameters, fmu_dir)
         write_ssp(system, stage / SSP_NAME)
-        write_ssp(handoff_system(scenario, parameters, fmu_dir, 3), stage / SSP2_NAME, ssp_version="2.0")
+        write_ssp(exported_system(scenario, parameters, fmu_dir, 3), stage / SSP2_NAME, ssp_version="2.0")
         progress(f"{SSP_NAME}, {SSP2_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
         files = {SSP_NAME: "the depth loop as an SSP 1.0 archive: SystemStructure.ssd, resources/ with the three "
                            "FMI 2.0 FMUs and one .ssv parameter set per component (libcosim reads this one)",
                  SSP2_NAME: "the same loop as an SSP 2.0 archive of the three FMI 3.0 FMUs (Float64, Int32 and "
                             "Boolean connectors and parameters); it gives the results of the first bit for bit"}
-        shutil.copyfile(MODELS / "handoff" / FMPY_SCRIPT, stage / FMPY_SCRIPT)
+        shutil.copyfile(MODELS / "export" / FMPY_SCRIPT, stage / FMPY_SCRIPT)
         files[FMPY_SCRIPT] = (f"runs {SSP_NAME} with fmpy alone as the Jacobi masters do, bit for bit (fmpy's own "
                               "SSP master cannot: see below)")
         plan = scenario.name == "paper_mission" and not param_files

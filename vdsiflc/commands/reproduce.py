@@ -22,10 +22,10 @@ from vdsiflc.commands.tuning_folder import run_in_folder
 from vdsiflc.depth_loop import DepthLoop, default_parameters
 from vdsiflc.documents.differences import QUICK_TUNING, finding_data, section
 from vdsiflc.documents.reproduce_report import report
-from vdsiflc.fmus import build_all
 from vdsiflc.formats import strict_json
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import comparison_figure, mission_figure, wave_figure
+from vdsiflc.product_fmus import build_all
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import DEFAULT_CONFIG, DEFAULT_GENS, DEFAULT_POP, DEFAULT_SEED, load_config
 from vdsiflc.tuning.pareto import read_pareto

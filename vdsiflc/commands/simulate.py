@@ -22,11 +22,11 @@ from cosim.simulation import step_count
 from vdsiflc.declarations.controller import baseline_of  # SIFLC-B, without vdsiflc.baselines' scipy import
 from vdsiflc.depth_loop import DepthLoop, parameter_values, scenario_start_values
 from vdsiflc.documents.simulate_summary import summary
-from vdsiflc.fmus import build_all
 from vdsiflc.formats import save_mat, strict_json
 from vdsiflc.metrics import mission_metrics
 from vdsiflc.paper import paper_tables
 from vdsiflc.plots import mission_figure
+from vdsiflc.product_fmus import build_all
 from vdsiflc.scenario import load_scenario
 
 WRITER = "vdsiflc simulate"

@@ -22,8 +22,8 @@ from cosim.base.refusal import Refusal
 from cosim.base.result_folders import check_replaceable, listed, register, remove_written, replaced, write_marker
 from cosim.ssp import write_ssv
 from vdsiflc.depth_loop import default_parameters
-from vdsiflc.fmus import DEFAULT_OUT, build_all
 from vdsiflc.plots import front_figure, hypervolume_figure
+from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.tuning.backends import make_backend
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.nsga2 import CHECKPOINT, RunState, load_checkpoint, new_run, run, save_checkpoint

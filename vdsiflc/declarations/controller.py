@@ -6,10 +6,9 @@ of the paper's Table 5, read from models/paper/tables.toml (their one home), and
 Table 4 and belongs to the tuner).
 """
 
-import re
-
 from vdsiflc._version import __version__
-from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
+from vdsiflc.fmu.declaration import ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu.rules import Rule
 from vdsiflc.paper import pareto_solution
 
 P1 = pareto_solution(1)
@@ -92,25 +91,15 @@ VARIABLES = (
 )
 
 
-def _rule(text: str, kept, message: str) -> Rule:
-    """A rule kept(v) over the parameters v, whose message (the C model's, controller.c) is
-    formatted with them as C's %g formats."""
-    return Rule(text, lambda v: None if kept(v) else message % tuple(v[n] for n in _names(message)))
-
-
-def _names(message: str) -> list[str]:
-    """The parameters a rule's message shows, in order: each 'name = %g'."""
-    return re.findall(r"(\w+) = %g", message)
-
-
-# controller.c's check_tunables and plan_run, in the same words
+# The rules between parameters, in the FMU's words (the C checks are generated from these):
+# the first three among tunables, checked before every step too; tau and memory size the history.
 RULES = (
-    _rule("x_e < x_p", lambda v: v["x_e"] < v["x_p"], "x_e = %g must be smaller than x_p = %g"),
-    _rule("a1 <= b", lambda v: v["a1"] <= v["b"], "a1 = %g must not exceed b = %g (a1 is the lower bound)"),
-    _rule("a2 <= b", lambda v: v["a2"] <= v["b"], "a2 = %g must not exceed b = %g (a2 is the lower bound)"),
-    _rule("tau >= h", lambda v: v["tau"] >= v["h"], "tau = %g must be at least one sample period h = %g"),
-    _rule("memory = 0 or memory >= h", lambda v: v["memory"] == 0 or v["memory"] >= v["h"],
-          "memory = %g s is shorter than one sample period h = %g s"),
+    Rule("x_e", "<", "x_p", "x_e = {x_e} must be smaller than x_p = {x_p}"),
+    Rule("a1", "<=", "b", "a1 = {a1} must not exceed b = {b} (a1 is the lower bound)"),
+    Rule("a2", "<=", "b", "a2 = {a2} must not exceed b = {b} (a2 is the lower bound)"),
+    Rule("tau", ">=", "h", "tau = {tau} must be at least one sample period h = {h}"),
+    Rule("memory", ">=", "h", "memory = {memory} s is shorter than one sample period h = {h} s",
+         unless=("memory", "==", "0")),
 )
 
 CONTROLLER = ModelDeclaration(

@@ -7,7 +7,8 @@ scenario (models/scenarios/) sets the breakpoints; the defaults are the paper mi
 """
 
 from vdsiflc._version import __version__
-from vdsiflc.fmu.declaration import ModelDeclaration, Rule, Variable, log_categories
+from vdsiflc.fmu.declaration import ModelDeclaration, Variable, log_categories
+from vdsiflc.fmu.rules import Rule
 
 CAPACITY = 16  # breakpoints per signal: ref_time/ref_depth and window_start/window_end
 PAPER_REFERENCE = ((0.0, 20.0), (360.0, 40.0), (720.0, 20.0), (1080.0, 40.0))
@@ -42,17 +43,15 @@ VARIABLES = (
 )
 
 
-def _breakpoints(v: dict) -> str | None:
-    """mission.c's check(), in its words: the breakpoints in use increase and do not overlap."""
-    for k in range(2, v["n_ref"] + 1):
-        if not v[f"ref_time[{k}]"] > v[f"ref_time[{k - 1}]"]:
-            return f"breakpoint {k}: ref_time does not increase"
-    for k in range(1, v["n_windows"] + 1):
-        if not v[f"window_start[{k}]"] < v[f"window_end[{k}]"]:
-            return f"breakpoint {k}: window_start is not before window_end"
-        if k > 1 and not v[f"window_end[{k - 1}]"] <= v[f"window_start[{k}]"]:
-            return f"breakpoint {k}: the window overlaps or precedes the one before it"
-    return None
+# The breakpoints in use increase and the windows do not overlap (the C checks are generated
+# from these; mission.c checks before them that every value in use is finite).
+RULES = (
+    Rule("ref_time[k]", ">", "ref_time[k-1]", "breakpoint {k}: ref_time does not increase", over=(2, "n_ref")),
+    Rule("window_start[k]", "<", "window_end[k]", "breakpoint {k}: window_start is not before window_end",
+         over=(1, "n_windows")),
+    Rule("window_end[k-1]", "<=", "window_start[k]", "breakpoint {k}: the window overlaps or precedes the one "
+         "before it", over=(2, "n_windows")),
+)
 
 
 MISSION = ModelDeclaration(
@@ -68,7 +67,7 @@ MISSION = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=1440.0,
-    rules=(Rule("ref_time increasing over 1..n_ref; windows ordered, each start before its end", _breakpoints),),
+    rules=RULES,
     documentation=(
         "Timing: the outputs are the signals at the FMU's current time: after fmi2ExitInitializationMode at "
         "the start time, after fmi2DoStep(t, H) at t + H. z_ref(T) is ref_depth[k] for the last k <= n_ref "

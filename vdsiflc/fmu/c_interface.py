@@ -72,6 +72,25 @@ def _banner(decl: ModelDeclaration) -> str:
             f"   Do not edit: change the declaration in vdsiflc/declarations/ instead. */\n")
 
 
+def _macro(name: str, checks: list[str]) -> list[str]:
+    checks = checks or ["(void)(host); (void)(v); /* no rule */"]
+    body = ["do {", *(f"    {c}" for c in checks), "} while (0)"]
+    lines = [f"#define {name}(host, v)", *(f"    {b}" for b in body)]
+    width = max(len(line) for line in lines) + 1
+    return [line.ljust(width) + "\\" for line in lines[:-1]] + [lines[-1]]
+
+
+def _rule_checks(decl: ModelDeclaration) -> list[str]:
+    """The declared rules between parameters as two statements for the model's C code (which
+    includes model.h, where MODEL_FAIL is): each broken rule logs its message and returns
+    MODEL_ERROR from the function that runs the check."""
+    return ["/* The rules between parameters (vdsiflc.fmu.rules): MODEL_CHECK_RULES at initialisation,",
+            "   MODEL_CHECK_TUNABLE_RULES before every step (the rules among tunable parameters, which",
+            "   may change between steps). Each broken rule fails as MODEL_FAIL does. */",
+            *_macro("MODEL_CHECK_RULES", [r.c_check("v", "host") for r in decl.rules]),
+            *_macro("MODEL_CHECK_TUNABLE_RULES", [r.c_check("v", "host") for r in decl.tunable_rules()]), ""]
+
+
 def header(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     lines = [_banner(decl), "#ifndef MODEL_INTERFACE_H", "#define MODEL_INTERFACE_H", "",
              "/* the FMU's own external names carry it (fmu_names.h) */",
@@ -91,8 +110,9 @@ def header(decl: ModelDeclaration, fmi: FmiVersion) -> str:
     lines += ["", "/* Every parameter, input and output of the model, in declaration order. */",
               "typedef struct {"]
     lines += _struct_fields(decl)
-    lines += ["} ModelVariables;", "",
-              "extern const VariableInfo model_variables[MODEL_N_VARIABLES];",
+    lines += ["} ModelVariables;", ""]
+    lines += _rule_checks(decl)
+    lines += ["extern const VariableInfo model_variables[MODEL_N_VARIABLES];",
               "extern const char *const model_log_categories[MODEL_N_LOG_CATEGORIES];", ""]
     if fmi.array_variables:
         lines += ["/* FMI 3.0: how many scalars (consecutive rows of model_variables) value reference i",

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from fmpy.cross_check.validate_vendor_repo import validate_test_fmu
 
-from cosim.signals import Timeline
 from cosim.simulation import Simulation
 from cosim.system import System
+from cosim.timeline import Timeline
 from vdsiflc.fmu.ls_ref import ReferenceError, read_experiments, resolve
 from vdsiflc.fmu.versions import version
 

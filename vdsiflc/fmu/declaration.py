@@ -16,11 +16,11 @@ import json
 import math
 import re
 import uuid
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Literal
 
 from cosim.base.number_text import format_number
+from vdsiflc.fmu.rules import Rule
 
 VarType = Literal["Real", "Integer", "Boolean"]
 Causality = Literal["parameter", "input", "output", "local"]
@@ -118,18 +118,6 @@ class Variable:
 
 
 @dataclass(frozen=True)
-class Rule:
-    """A rule between parameters that the FMU enforces (it refuses to initialise, or to step,
-    when the rule is broken), declared beside the variables so that a tool can check a parameter
-    set before it instantiates anything. `broken(values)` gets every parameter by name (the
-    declared starts under the values given) and returns why the values break the rule, in the
-    FMU's own words, or None. tests/test_declared_bounds.py holds each rule to the FMU."""
-
-    text: str  # the rule, for documentation: "x_e < x_p"
-    broken: Callable[[dict], str | None]
-
-
-@dataclass(frozen=True)
 class ModelDeclaration:
     """The interface of one FMU and what the builder needs to compile it."""
 
@@ -149,7 +137,9 @@ class ModelDeclaration:
     # description: ("A", "state matrix ..."). Their elements must agree on everything but the
     # description. In FMI 2.0, and for every group not listed, the elements stay scalars.
     arrays: tuple[tuple[str, str], ...] = ()
-    rules: tuple[Rule, ...] = ()  # between parameters; not part of the GUID (the C code enforces them)
+    # Between parameters (vdsiflc.fmu.rules): checked by the generated C and before instantiation
+    # in Python. Not part of the GUID: they constrain values, not the interface.
+    rules: tuple[Rule, ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]
@@ -162,6 +152,37 @@ class ModelDeclaration:
         if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", self.model_identifier):
             raise ValueError(f"model identifier {self.model_identifier!r} is not a C identifier")
         self.array_layout()  # raises if a declared array is not a uniform, row-major block
+        for rule in self.rules:
+            self._check_rule(rule)
+
+    def _check_rule(self, rule: Rule) -> None:
+        """A rule reads only declared parameters, and its tables' elements exist for every k the
+        range can take, so the generated C indexes inside its arrays."""
+        params = {v.name: v for v in self.variables if v.causality == "parameter" and not v.indexed}
+        blocks = self.blocks()
+        if rule.over is not None and (rule.over[1] not in params or params[rule.over[1]].type != "Integer"):
+            raise ValueError(f"{self.model_identifier}: rule {rule.text!r}: its range ends at "
+                             f"{rule.over[1]!r}, not an Integer parameter")
+        for operand in rule.operands():
+            if operand.number is not None:
+                continue
+            name, back = operand.parsed
+            if back is None and name not in params:
+                raise ValueError(f"{self.model_identifier}: rule {rule.text!r} reads {name!r}, not a parameter")
+            if back is not None:
+                assert rule.over is not None  # Rule checks this
+                shape = blocks[name][0] if name in blocks else ()
+                last = params[rule.over[1]].max
+                if (len(shape) != 1 or blocks[name][1][0][1].causality != "parameter" or last is None
+                        or rule.over[0] - back < 1 or last > shape[0]):
+                    raise ValueError(f"{self.model_identifier}: rule {rule.text!r}: {operand.text} is not an "
+                                     "element of a parameter table for every k of its range")
+
+    def tunable_rules(self) -> list[Rule]:
+        """The rules among tunable parameters only: a master may change those between steps, so
+        the FMU checks these before every step too (the others at initialisation)."""
+        tunable = {v.name for v in self.variables if v.variability == "tunable"}
+        return [r for r in self.rules if r.parameters() <= tunable]
 
     def blocks(self) -> dict[str, tuple[tuple[int, ...], list[tuple[int, Variable]]]]:
         """Every structured name's elements: base -> (shape, [(position in variables, variable)]).
@@ -222,11 +243,9 @@ class ModelDeclaration:
         problems = []
         for rule in self.rules:
             try:
-                why = rule.broken(merged)
-            except (TypeError, KeyError):  # a value of the wrong type: the type check says so
+                problems += rule.broken(merged)
+            except (TypeError, KeyError, ValueError):  # a value of the wrong type: the type check says so
                 continue
-            if why:
-                problems.append(why)
         return problems
 
     def value_reference(self, name: str) -> int:

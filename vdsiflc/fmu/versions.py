@@ -18,7 +18,7 @@ from vdsiflc.fmu.declaration import ModelDeclaration
 # The FMI wrappers (fmu_src/fmi/) every model is compiled with, one per FMI version, over what they share.
 SHARED_SOURCES = ("fmi/wrapper_core.c", "fmi/fmu_state.c")
 WRAPPER_HEADERS = ("fmi/model.h", "fmi/wrapper_core.h", "fmi/fmu_state.h", "fmi/variable_info.h", "fmi/fmu_names.h",
-                   "fmi/glibc_floor.h")
+                   "fmi/glibc_floor.h", "fmi/model_constants.h")
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from cosim.parallel import PoolRunner, SerialRunner, make_runner
 from cosim.simulation import NATIVE
-from vdsiflc.fmus import DEFAULT_OUT
+from vdsiflc.product_fmus import DEFAULT_OUT
 from vdsiflc.tuning.config import TuningConfig
 from vdsiflc.tuning.evaluator import CandidateEvaluator, Evaluation
 

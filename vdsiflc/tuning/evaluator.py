@@ -19,8 +19,8 @@ import numpy as np
 from cosim.errors import CosimError
 from cosim.simulation import NATIVE
 from vdsiflc.depth_loop import DepthLoop, ParameterRuleError
-from vdsiflc.fmus import DEFAULT_OUT
 from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, candidate_metrics, combined, worst_key
+from vdsiflc.product_fmus import DEFAULT_OUT
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import TuningConfig
 

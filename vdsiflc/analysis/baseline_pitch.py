@@ -47,7 +47,7 @@ def _low_first(loop: DepthLoop, mission, params: dict) -> tuple[dict, dict]:
     return a_low, vd_low
 
 
-def siflc_a_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
+def baseline_pitch_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
                     progress=lambda line: None) -> tuple[Finding, list[list[str]]]:
     """(a), and the sweep of SIFLC-A over its fixed order as table rows; progress(line) hears of
     each group of runs as it starts."""

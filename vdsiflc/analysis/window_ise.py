@@ -11,7 +11,7 @@ from vdsiflc.depth_loop import DepthLoop
 from vdsiflc.metrics import mission_metrics
 
 
-def table7_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
+def window_ise_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns) -> Finding:
     """(d): Table 7's ISE of q, VD-SIFLC below SIFLC-B in every window, at the paper's magnitude."""
     t6, t7 = paper["table6"], paper["table7"]
     numbers = [Number("ISE of q, VD-SIFLC (mean of 4)", float(np.mean(t7["ise_q_vdsiflc"]))),

@@ -1,6 +1,7 @@
-"""What each product FMU carries beside its model (FMI-LS-REF, vdsiflc.fmu.ls_ref): its
-cross-check experiment as a smoke test, the reference results, the controller's parameter sets,
-and the pointers to its sources and documentation. build_all attaches them after building.
+"""What each product FMU carries beside its model, its attachments (FMI-LS-REF's related files,
+vdsiflc.fmu.ls_ref): its cross-check experiment as a smoke test, the reference results, the
+controller's parameter sets, and the pointers to its sources and documentation.
+product_fmus.build_all attaches them after building.
 
 The experiments are the FMI cross-check cases that `vdsiflc export` also writes in the layout of
 modelica/fmi-cross-check (vdsiflc.fmu.cross_check): the FMU alone with its default start values
@@ -30,7 +31,7 @@ from vdsiflc.fmu.builder import build_key
 from vdsiflc.fmu.ls_ref import EXPERIMENTS_TYPE, FOLDER, Experiment, Related, attach, experiments_xml, references_key
 from vdsiflc.paper import pareto_solution
 
-STEP = 0.01  # the controller's sample period: the loop's communication step, as in the handoff
+STEP = 0.01  # the controller's sample period: the loop's communication step, as in the export
 CHECK_STOP = 30.0  # the controller's and the plant's experiments (their references stay under 1 MB)
 MISSION_STEP = 0.1  # the mission source's experiment step, over the whole paper mission
 GATE_WINDOW = (10.0, 20.0)  # the internal-wave gate of the plant's inputs
@@ -167,9 +168,9 @@ def _code() -> list[str]:
     return [hashlib.sha256(Path(m).read_bytes()).hexdigest() for m in modules]
 
 
-def attach_references(out_dir: Path, fmi_version: int, fmus: dict[str, Path]) -> None:
+def attach_all(out_dir: Path, fmi_version: int, fmus: dict[str, Path]) -> None:
     """Give every FMU of `fmus` (the three product FMUs of one FMI version, as built in out_dir)
-    its related files, unless each has those of the FMUs as they are."""
+    its attachments, unless each has those of the FMUs as they are."""
     key = hashlib.sha256("\0".join([*(f"{m}:{build_key(fmus[m])}" for m in sorted(fmus)), *_code()]).encode()
                          ).hexdigest()
     if all(references_key(fmu) == key for fmu in fmus.values()):

@@ -91,7 +91,7 @@ class _Readings:
         return brentq(q_excess, 5.0, self.mission.depths[2], xtol=1e-4)
 
 
-def ascent_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
+def ascent_settling_finding(loop: DepthLoop, mission, params: dict, paper: dict, known: MissionRuns,
                    progress=lambda line: None) -> Finding:
     """(b); progress(line) hears of each group of runs as it starts."""
     t6 = paper["table6"]

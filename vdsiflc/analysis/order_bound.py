@@ -64,7 +64,7 @@ def _calm_facts(loop: DepthLoop, bound: float) -> dict:
             "calm_own": dive(p1)}
 
 
-def alpha3_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list[dict]]) -> Finding:
+def order_bound_finding(loop: DepthLoop, mission, paper: dict, fronts: dict[str, list[dict]]) -> Finding:
     """(c): does alpha3 at its lower bound better the paper's Pareto solutions under each reading
     (no objective worse by more than SLACK, one better)? Where it does, a front collapses onto the
     bound. `fronts`: label -> the Pareto set (pareto.csv rows) of an NSGA-II run, for the notes."""

@@ -1,4 +1,4 @@
-"""The README of the supplier handoff (README.md and README.html of `vdsiflc export`): what each
+"""The README of the export (README.md and README.html of `vdsiflc export`): what each
 file is, the system, each FMU's interface and timing (from its declaration), how to run the
 archive in each master, and how to check the cross-check results."""
 
@@ -10,9 +10,9 @@ from cosim.base.document import Bullets, Code, Document, Heading, Paragraph, Tab
 from cosim.system import System
 from vdsiflc._version import __version__
 from vdsiflc.declarations import ALL
+from vdsiflc.export_contents import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP
 from vdsiflc.fmu.builder import fmu_path, fmu_platforms
 from vdsiflc.fmu.cross_check import case_folder
-from vdsiflc.handoff import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP
 from vdsiflc.scenario import Scenario
 
 
@@ -193,9 +193,9 @@ def _cross_check(doc: Document, sums: str) -> None:
 
 def readme(system: System, scenario: Scenario, param_names: list[str], files: dict[str, str], sums: str,
            plan: bool) -> Document:
-    """The handoff's README: `files` names each file of the folder, `sums` the checksum file,
+    """The export's README: `files` names each file of the folder, `sums` the checksum file,
     `plan` whether the acceptance plan is in it."""
-    doc = Document(f"UUV depth loop: supplier handoff (vdsiflc {__version__})")
+    doc = Document(f"UUV depth loop, exported by vdsiflc {__version__}")
     _overview(doc, files)
     _system(doc, system, scenario, param_names)
     _fmus(doc, system)

@@ -1,6 +1,6 @@
-"""What the supplier handoff holds, computed: the depth loop as an SSP system for a scenario and
+"""What the export holds, computed: the depth loop as an SSP system for a scenario and
 a parameter set (FMI 2.0 FMUs, every start value bound). `vdsiflc export` writes it, beside the
-cross-check experiment each FMU carries (vdsiflc.references)."""
+cross-check experiment each FMU carries (vdsiflc.fmu_attachments)."""
 
 from __future__ import annotations
 
@@ -8,17 +8,17 @@ from pathlib import Path
 
 from cosim.system import Experiment, System
 from vdsiflc.depth_loop import depth_loop_system, scenario_start_values
-from vdsiflc.fmus import DEFAULT_OUT
-from vdsiflc.references import STEP  # the exported system's step: the controller's sample period
+from vdsiflc.fmu_attachments import STEP  # the exported system's step: the controller's sample period
+from vdsiflc.product_fmus import DEFAULT_OUT
 from vdsiflc.scenario import Scenario
 
 SSP_NAME = "uuv_depth_loop.ssp"  # SSP 1.0 with the FMI 2.0 FMUs: what libcosim reads
 SSP2_NAME = "uuv_depth_loop_fmi3.ssp"  # SSP 2.0 with the FMI 3.0 FMUs
-FMPY_SCRIPT = "run_with_fmpy.py"  # models/handoff/ -> the export's root: the archive in fmpy, bit for bit
+FMPY_SCRIPT = "run_with_fmpy.py"  # models/export/ -> the export's root: the archive in fmpy, bit for bit
 ACCEPTANCE_PLAN = "uuv_depth_acceptance.toml"  # models/ -> the export's root (cosim verify; docs/acceptance.md)
 
 
-def handoff_system(scenario: Scenario, parameters: dict, fmu_dir: Path = DEFAULT_OUT, fmi_version: int = 2) -> System:
+def exported_system(scenario: Scenario, parameters: dict, fmu_dir: Path = DEFAULT_OUT, fmi_version: int = 2) -> System:
     """The depth loop of models/uuv_depth_loop.ssd (its FMUs in FMI `fmi_version`) with the
     scenario's and the parameter set's start values bound to its components."""
     system = depth_loop_system(fmu_dir, fmi_version)  # the .ssd binds no start values: all of them come below

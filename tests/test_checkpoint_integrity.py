@@ -1,0 +1,131 @@
+"""A tuning checkpoint is data, checked whole before anything runs: a pickle is never unpickled,
+every bit flip and every edit is refused (its SHA-256), one written with other library versions
+is refused, and a run resumed from it continues exactly as the run it was saved from."""
+
+from __future__ import annotations
+
+import json
+import random
+import shutil
+
+import numpy as np
+import pytest
+from cli_runs import tree, vdsiflc
+from fmu_driver import cli_refused
+
+from cosim.base.result_folders import MARKER
+
+
+def test_a_crafted_pickle_checkpoint_is_never_unpickled(tmp_path):
+    import pickle
+
+    marker = tmp_path / "code-ran"
+
+    class Crafted:
+        def __reduce__(self):
+            return (exec, (f"open({str(marker)!r}, 'w').write('x')",))
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "checkpoint.pkl").write_bytes(pickle.dumps(Crafted()))
+    (run / MARKER).write_text(json.dumps({"written_by": "vdsiflc tune", "files": ["checkpoint.pkl"]}))
+    cli_refused(vdsiflc("tune", "--resume", run), "checkpoint.pkl", "pickle", "does not read")
+    assert not marker.exists()
+
+
+def test_every_single_bit_flip_of_a_checkpoint_is_refused_before_anything_runs(tuning_run):
+    from vdsiflc.tuning.checkpoint import CheckpointError
+    from vdsiflc.tuning.nsga2 import load_checkpoint
+
+    raw = (tuning_run / "checkpoint.json").read_bytes()
+    rng = random.Random(300)
+    with_copy = tuning_run.parent / "flipped"
+    shutil.copytree(tuning_run, with_copy, dirs_exist_ok=True)
+    refused = 0
+    for _ in range(300):
+        bit = rng.randrange(8 * len(raw))
+        flipped = bytearray(raw)
+        flipped[bit // 8] ^= 1 << (bit % 8)
+        (with_copy / "checkpoint.json").write_bytes(bytes(flipped))
+        try:
+            load_checkpoint(with_copy)
+        except CheckpointError as exc:
+            assert "checkpoint.json" in str(exc)
+            refused += 1
+    assert refused == 300
+    (with_copy / "checkpoint.json").write_bytes(raw)
+    load_checkpoint(with_copy)  # the intact file loads
+
+
+def test_an_edited_settling_time_is_refused_by_the_command_and_changes_nothing(tuning_run, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(tuning_run, run)
+    text = (run / "checkpoint.json").read_text()
+    data = json.loads(text)
+    ts = data["content"]["evaluated"][0]["settling_time"]
+    data["content"]["evaluated"][0]["settling_time"] = ts + 1.0  # an edit that stays valid JSON
+    (run / "checkpoint.json").write_text(json.dumps(data, indent=1))
+    before = tree(run)
+    cli_refused(vdsiflc("tune", "--resume", run, "--workers", "1"), "does not match its SHA-256 checksum")
+    assert tree(run) == before
+
+
+def test_resuming_from_the_checkpoint_continues_exactly(tmp_path):
+    """An NSGA-II run rebuilt from its checkpoint asks for the same generations as the run it was
+    saved from, kept in memory (the reference), to its end."""
+    from pymoo.problems.static import StaticProblem
+
+    from vdsiflc.tuning.config import load_config
+    from vdsiflc.tuning.nsga2 import load_checkpoint, new_run, save_checkpoint
+
+    def generation(state) -> np.ndarray:  # a cheap stand-in for the FMU runs: three smooth objectives
+        pop = state.algorithm.ask()
+        X = pop.get("X")
+        F = np.column_stack([X[:, 0] ** 2 + X[:, 1], (X[:, 0] - 2) ** 2 + X[:, 2], np.sin(X[:, 3]) + X[:, 4]])
+        state.algorithm.evaluator.eval(StaticProblem(state.algorithm.problem, F=F), pop)
+        state.algorithm.tell(infills=pop)
+        state.history.append({"generation": state.algorithm.n_gen - 1})
+        return X
+
+    original = new_run(load_config("paper"), 12, 8, 3)
+    for _ in range(3):
+        generation(original)
+    save_checkpoint(original, tmp_path)
+    resumed = load_checkpoint(tmp_path)
+    while original.algorithm.has_next():
+        np.testing.assert_array_equal(generation(original), generation(resumed))
+    assert not resumed.algorithm.has_next()
+    np.testing.assert_array_equal(original.algorithm.opt.get("F"), resumed.algorithm.opt.get("F"))
+
+
+def test_the_incremental_evaluations_text_writes_what_json_dumps_writes(tmp_path):
+    """RowsText (the evaluations' JSON made once per row) gives what a whole json.dumps
+    of them gives, over appends, with a non-finite value, and for a list that is not its own."""
+    from vdsiflc.tuning import checkpoint
+
+    rows, text = [{"generation": 1, "t_s": 12.5, "itae": 3.0}], checkpoint.RowsText()
+    content = {"config": {"name": "x"}, "n": 3}
+    whole, spliced = tmp_path / "whole", tmp_path / "spliced"
+    whole.mkdir(), spliced.mkdir()
+    for extra in ([], [{"generation": 2, "t_s": float("inf"), "itae": 1e300}], [{"generation": 3, "t_s": -0.0}]):
+        rows += extra
+        checkpoint.save({**content, "evaluated": rows}, whole)
+        checkpoint.save(content, spliced, texts={"evaluated": text.text(rows)})
+        assert checkpoint.load(whole) == checkpoint.load(spliced)
+        assert checkpoint.load(spliced)["evaluated"][1:2] == [{"generation": 2, "t_s": float("inf"), "itae": 1e300}][
+            :len(rows) - 1]
+    assert text.text(rows[:1]) == json.dumps([checkpoint._plain(rows[0])], separators=checkpoint.SEPARATORS)
+
+
+def test_a_checkpoint_of_other_library_versions_is_refused(tuning_run, tmp_path, monkeypatch):
+    from vdsiflc.tuning import checkpoint
+    from vdsiflc.tuning.nsga2 import load_checkpoint
+
+    run = tmp_path / "run"
+    shutil.copytree(tuning_run, run)
+    content = json.loads((run / "checkpoint.json").read_text())["content"]
+    monkeypatch.setattr(checkpoint, "library_versions", lambda: {**content["libraries"], "pymoo": "0.0.1"})
+    checkpoint.save({k: v for k, v in content.items() if k != "libraries"}, run)  # a whole, honest file
+    monkeypatch.undo()
+    with pytest.raises(checkpoint.CheckpointError, match=r"written with pymoo 0\.0\.1; this is pymoo .*new run"):
+        load_checkpoint(run)
