@@ -1,7 +1,8 @@
 """`cosim`: run any SSP system (.ssd or .ssp) of FMI 2.0 / 3.0 co-simulation FMUs, in the
 style of `fmpy simulate`. Start, stop and step default to the file's DefaultExperiment and
 fixed-step annotation; results go to a CSV file (fmpy's format: 'time', then one column per
-recorded variable). `cosim verify PLAN.toml` runs a test plan instead (cosim verify --help)."""
+recorded variable). `cosim verify PLAN.toml` runs a test plan instead (cosim verify --help), and
+`cosim falsify PLAN.toml --requirement ID` searches its [search] ranges for a violation (cosim falsify --help)."""
 
 from __future__ import annotations
 
@@ -179,6 +180,10 @@ def main(argv: list[str] | None = None) -> int:
         from cosim.verify.cli import main as verify_main
 
         return verify_main(argv[1:])
+    if argv[:1] == ["falsify"]:  # `cosim falsify PLAN --requirement ID`: the worst case of a requirement
+        from cosim.verify.falsify_cli import main as falsify_main
+
+        return falsify_main(argv[1:])
     return command_line.run("cosim", parser(), argv, _simulate, lambda args: "cosim")
 
 

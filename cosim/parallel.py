@@ -4,9 +4,10 @@ them and however many workers there were.
 
 A job is a picklable callable `task(folder, chunk) -> [result, ...]`: `folder` holds the files the
 jobs need (FMUs, an .ssp, reference CSVs) on the worker that runs them, `chunk` a run of
-consecutive items. `map(task, items, done)` calls done(results of a chunk) as each chunk
+consecutive items. `map(task, items, done, most)` calls done(results of a chunk) as each chunk
 comes back (progress, and results written and dropped as they come), in the order they
-finish. Jobs go out in a few chunks per worker: that balances the load and bounds
+finish. Jobs go out in a few chunks per worker (with `most`, chunks of at most that many, the
+first ones of one job each): that balances the load and bounds what a chunk carries and
 what a dying worker loses, which is submitted again (at most MAX_RESUBMISSIONS times). Workers
 keep what they build between chunks (their FMU instances) in the task's own module.
 
@@ -49,7 +50,7 @@ class SerialRunner:
     def __init__(self, folder: Path):
         self.folder = str(folder)
 
-    def map(self, task: Task, items: list, done: Done = None) -> list:
+    def map(self, task: Task, items: list, done: Done = None, most: int | None = None) -> list:
         if done is None:
             return task(self.folder, list(items))
         results = []
@@ -125,10 +126,10 @@ class DaskRunner:
         self.digest = files_digest(self._data)
         self.files = self.client.scatter(self._data, broadcast=True)
 
-    def map(self, task: Task, items: list, done: Done = None) -> list:
+    def map(self, task: Task, items: list, done: Done = None, most: int | None = None) -> list:
         from distributed import as_completed
 
-        jobs = dict(enumerate(chunk for _, chunk in chunks(list(items), 4 * self.workers)))
+        jobs = dict(enumerate(chunk for _, chunk in chunks(list(items), 4 * self.workers, most, self.workers)))
         results: dict[int, list] = {}
         for attempt in range(MAX_RESUBMISSIONS + 1):
             # retries: a chunk whose worker dies is run again elsewhere (the scheduler notices the loss)
@@ -138,6 +139,7 @@ class DaskRunner:
             try:
                 for future in as_completed(futures):
                     results[futures[future]] = future.result()
+                    future.release()  # the cluster forgets it now, not at the end of the map
                     if done:
                         done(results[futures[future]])
                 break

@@ -43,10 +43,22 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
-def chunks(items: list, n: int) -> list[tuple[int, list]]:
-    """items in at most n runs of consecutive ones: [(index of the first, run)]."""
+def chunks(items: list, n: int, most: int | None = None, workers: int = 1) -> list[tuple[int, list]]:
+    """items in runs of consecutive ones: [(index of the first, run)]. Without `most`, at most n
+    runs of one size. With it, no run is longer than `most`, and the runs start small: one item
+    for each of the workers, then twice as many, and so on, so that the first results (and an
+    estimate from them) come after one item's time, whatever the size of the plan."""
     size = max(1, -(-len(items) // n))
-    return [(i, items[i:i + size]) for i in range(0, len(items), size)]
+    if most is None:
+        return [(i, items[i:i + size]) for i in range(0, len(items), size)]
+    out, i, length = [], 0, 1
+    while i < len(items):
+        for _ in range(workers):
+            if i < len(items):
+                out.append((i, items[i:i + length]))
+                i += length
+        length = min(2 * length, max(1, min(size, most)))
+    return out
 
 
 class RemoteTraceback(Exception):
@@ -122,10 +134,10 @@ class PoolRunner:
         self._pool: list[_Worker] = []
         self._checked = time.monotonic()
 
-    def map(self, task, items: list, done=None) -> list:
+    def map(self, task, items: list, done=None, most: int | None = None) -> list:
         """The task over items in chunks (cosim.parallel's contract): results in the order of the
-        items; done(results of a chunk) as each chunk comes back."""
-        pending = deque(chunks(list(items), 4 * self.workers))
+        items; done(results of a chunk) as each chunk comes back; chunks of at most `most`."""
+        pending = deque(chunks(list(items), 4 * self.workers, most, self.workers))
         results: dict[int, list] = {}
         try:
             while len(self._pool) < min(self.workers, len(pending)):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 import time
 from pathlib import Path
 
@@ -54,3 +55,27 @@ def until(condition, timeout: float, every: float = 0.05) -> bool:
             return False
         time.sleep(every)
     return True
+
+
+def tree_rss(pid: int) -> int:
+    """Bytes resident in the process pid and all its descendants now (VmRSS from /proc; a page
+    shared after fork counts once per process, so this bounds the tree's memory from above)."""
+    total = 0
+    for p in {pid, *descendants(pid)}:
+        try:
+            with open(f"/proc/{p}/status") as f:
+                total += next(int(line.split()[1]) * 1024 for line in f if line.startswith("VmRSS:"))
+        except (OSError, StopIteration):
+            pass  # ended meanwhile, or a zombie
+    return total
+
+
+def peak_tree_rss(cmd: list[str], every: float = 0.1, **kwargs) -> tuple[int, subprocess.CompletedProcess]:
+    """Run cmd, sampling its process tree's resident memory every `every` s: (the peak, the run)."""
+    peak = 0
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs) as proc:
+        while proc.poll() is None:
+            peak = max(peak, tree_rss(proc.pid))
+            time.sleep(every)
+        out, err = proc.communicate()
+    return peak, subprocess.CompletedProcess(cmd, proc.returncode, out, err)

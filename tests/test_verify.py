@@ -15,7 +15,7 @@ from peers import libcosim_run
 
 from cosim.cli import main
 from cosim.results import load_csv
-from vdsiflc.export_contents import ACCEPTANCE_PLAN
+from vdsiflc.export_contents import ACCEPTANCE_PLAN, CAMPAIGN_PLAN, FALSIFY_PLAN
 
 PLAN = """
 description = "two seas, a biased sensor, an overridden depth"
@@ -227,6 +227,37 @@ def test_the_acceptance_plan_from_a_fresh_export_runs_as_expected(export, tmp_pa
     assert len(data["cases"]) == 6
     verdicts = {r["verdict"] for r in data["results"]}
     assert verdicts == {"satisfied", "violated", "undecided"}  # the faults show all three
+
+
+def test_the_shipped_falsification_finds_the_envelope_breach_it_expects(export, tmp_path):
+    """The search the export ships, as its README runs it: a bias beyond ~20.5 m lifts the vehicle
+    out of the water, and the search finds one (within a short budget here)."""
+    folder = tmp_path / "export"
+    shutil.copytree(export, folder)
+    out = tmp_path / "falsify"
+    code = main(["falsify", str(folder / FALSIFY_PLAN), "--requirement", "DEPTH-ENVELOPE", "--expect", "falsified",
+                 "--budget", "60", "--out", str(out)])
+    data = json.loads((out / "falsify.json").read_text())
+    assert code == 0 and data["violation_found"], data["best"]
+    assert data["best"]["values"]["fault[0].value"] > 20.0 and data["best"]["margin"] < 0
+
+
+def test_the_shipped_campaign_draws_its_seas_and_samples_its_statistical_requirement(export, tmp_path):
+    """The campaign the export ships, cut to its first 20 seas: every sea settles, and 20 runs are
+    too few to decide P >= 0.95 (its sequential test needs 160 when all settle: docs/acceptance.md)."""
+    folder = tmp_path / "export"
+    shutil.copytree(export, folder)
+    plan = folder / CAMPAIGN_PLAN
+    plan.write_text(plan.read_text().replace("count = 1000", "count = 20"))
+    out = tmp_path / "campaign"
+    code = main(["verify", str(plan), "--out", str(out)])
+    data = json.loads((out / "verdicts.json").read_text())
+    stat = data["statistics"][0]
+    assert (stat["requirement"], stat["runs"], stat["satisfied"]) == ("SETTLE-P95", 20, 20)
+    assert stat["verdict"] == "undecided"
+    assert code == 1 and not stat["passed"]  # expected satisfied: not yet
+    sigma = [c["start"]["plant.sigma_w"] for c in data["cases"]]
+    assert len(set(sigma)) == 20 and all(0.5 <= s <= 1.0 for s in sigma)
 
 
 def test_the_report_says_an_expected_violation_is_one_and_verdicts_json_is_the_same_anywhere(verified, export,

@@ -16,6 +16,8 @@ SSP_NAME = "uuv_depth_loop.ssp"  # SSP 1.0 with the FMI 2.0 FMUs: what libcosim 
 SSP2_NAME = "uuv_depth_loop_fmi3.ssp"  # SSP 2.0 with the FMI 3.0 FMUs
 FMPY_SCRIPT = "run_with_fmpy.py"  # models/export/ -> the export's root: the archive in fmpy, bit for bit
 ACCEPTANCE_PLAN = "uuv_depth_acceptance.toml"  # models/ -> the export's root (cosim verify; docs/acceptance.md)
+CAMPAIGN_PLAN = "uuv_depth_campaign.toml"  # models/ -> the export's root: the random-sea campaign (cosim verify)
+FALSIFY_PLAN = "uuv_depth_falsify.toml"  # models/ -> the export's root: the depth envelope's search (cosim falsify)
 
 
 def exported_system(scenario: Scenario, parameters: dict, fmu_dir: Path = DEFAULT_OUT, fmi_version: int = 2) -> System:

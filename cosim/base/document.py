@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,14 @@ class Table:
 class Figure:
     path: Path  # a PNG in the report folder
     caption: str
+
+
+_NUMBER = re.compile(r"^[-+]?(\d[\d,]*\.?\d*|\.\d+)([eE][-+]?\d+)?( ?%| s| ms| MB)?$")
+
+
+def _cell(text: str) -> str:
+    """A table cell: a number right-aligned (digits line up), text left (prose reads)."""
+    return f"<td class='n'>{html.escape(text)}</td>" if _NUMBER.match(text.strip()) else f"<td>{html.escape(text)}</td>"
 
 
 @dataclass
@@ -91,15 +100,16 @@ class Document:
             elif isinstance(b, Table):
                 cap = f"<caption>{html.escape(b.caption)}</caption>" if b.caption else ""
                 head = "".join(f"<th>{html.escape(h)}</th>" for h in b.header)
-                rows = "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in b.rows)
-                body.append(f"<table>{cap}<tr>{head}</tr>{rows}</table>")
+                rows = "".join("<tr>" + "".join(_cell(c) for c in r) + "</tr>" for r in b.rows)
+                body.append(f"<div class='wide'><table>{cap}<tr>{head}</tr>{rows}</table></div>")
             elif isinstance(b, Figure):
                 data = base64.b64encode(b.path.read_bytes()).decode()
                 body.append(f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(b.caption)}">'
                             f"<figcaption>{html.escape(b.caption)}</figcaption></figure>")
         style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}"
                  "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:3px 8px;"
-                 "text-align:right}caption{font-style:italic;margin-bottom:.3em}img{max-width:100%}"
+                 "text-align:left;vertical-align:top}td.n{text-align:right}.wide{overflow-x:auto}"
+                 "caption{font-style:italic;margin-bottom:.3em}img{max-width:100%}"
                  "figcaption{font-style:italic}pre{background:#f4f4f4;padding:.6em;overflow-x:auto}")
         return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(self.title)}</title>"
                 f"<style>{style}</style></head><body>{''.join(body)}</body></html>\n")

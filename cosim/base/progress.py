@@ -31,7 +31,8 @@ def duration_text(seconds: float) -> str:
 
 
 class Progress:
-    def __init__(self, label: str, stream=None, quiet: float = QUIET, every: float = EVERY):
+    def __init__(self, label: str, stream=None, quiet: float = QUIET, every: float = EVERY, first: str = ""):
+        """first: said once, after the label in the first line (an estimate known before the run)."""
         self.label, self.stream = label, stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.quiet, self.every = quiet, every
@@ -39,7 +40,7 @@ class Progress:
         self.announced = False
         self.last = self.checked = self.t0
         check_open()  # a pipe cut before the run starts ends it before it starts
-        self._print(f"{label} ...", end="" if self.tty else "\n")
+        self._print(f"{label}{first} ...", end="" if self.tty else "\n")
 
     def _print(self, text: str, end: str = "\n") -> None:
         print(text, end=end, file=self.stream, flush=True)

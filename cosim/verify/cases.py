@@ -39,13 +39,13 @@ def start_values(r: Reader, system: System, table, where: str) -> dict:
         return {}
     values = {}
     for key, value in flatten(table).items():
-        checked = _start_value(r, system, key, value, f"{where}.{key}")
+        checked = start_value(r, system, key, value, f"{where}.{key}")
         if checked is not None:
             values[key] = checked
     return values
 
 
-def _start_value(r: Reader, system: System, key: str, value, where: str):
+def start_value(r: Reader, system: System, key: str, value, where: str):
     try:
         comp, var = parse_port(key)
     except ValueError as exc:
@@ -81,7 +81,7 @@ def matrix_cases(r: Reader, system: System, table) -> list[tuple[str, dict]]:
         if not isinstance(values, list) or not values:
             r.problem(where, "must be a non-empty list of values")
             continue
-        checked = [_start_value(r, system, key, v, f"{where}[{i}]") for i, v in enumerate(values)]
+        checked = [start_value(r, system, key, v, f"{where}[{i}]") for i, v in enumerate(values)]
         if None in checked:  # refused (a string, a list, a date, out of range): said, and no case is named by it
             continue
         if len(set(checked)) != len(checked):
@@ -172,7 +172,7 @@ def named_case(r: Reader, system: System, table, where: str, common: dict, times
                 r.problem(f"{where}.params[{i}]", "; ".join(exc.problems))
                 continue
             for key, value in values.items():
-                checked = _start_value(r, system, key, value, f"{where}.params[{i}] ({item}): {key}")
+                checked = start_value(r, system, key, value, f"{where}.params[{i}] ({item}): {key}")
                 if checked is not None:
                     start[key] = checked
     start.update(start_values(r, system, table.get("start", {}), f"{where}.start"))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from cosim.base import command_line
 from cosim.base.number_text import option_number
+from cosim.verify import estimate
 from cosim.verify.testplan import read_plan
 from cosim.verify.verdicts import VERDICTS
 from cosim.verify.verification import RESULTS, verify
@@ -31,6 +32,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--results", choices=RESULTS, default="failing",
                    help="which cases' runs to keep as results/*.csv: those with a verdict not as expected "
                    "(default), all, or none")
+    p.add_argument("--max-time", type=estimate.max_time, default=estimate.MAX_TIME, metavar="DURATION",
+                   help="refuse a plan whose estimate (measured before it runs) is longer: seconds, or with "
+                   "s, min or h (default: 1h)")
     command_line.debug_option(p)
     return p
 
@@ -44,7 +48,7 @@ def _verify(args: argparse.Namespace, argv: list[str]) -> int:
     plan = read_plan(args.plan).select(args.cases)
     out = Path(args.out or f"{Path(args.plan).stem}_verify")
     summary = verify(plan, out, args.workers, args.dask, Path(args.junit) if args.junit else None,
-                     shlex.join(["cosim", "verify", *argv]), results=args.results)
+                     shlex.join(["cosim", "verify", *argv]), results=args.results, max_time=args.max_time)
     _print_summary(summary, args.junit)
     return 0 if summary.passed else 1
 
@@ -54,6 +58,14 @@ def _print_summary(summary, junit: str | None) -> None:
     counts = ", ".join(f"{s['verdicts'][v]} {v}" for v in VERDICTS)
     outcome = "all as expected" if summary.passed else f"{s['not_as_expected']} not as expected"
     print(f"{s['results']} verdicts over {s['cases']} cases ({counts}): {outcome}")
+    if s["cases"] < s["cases_planned"]:
+        print(f"a sequential campaign: decided after {s['cases']} of {s['cases_planned']} cases "
+              f"({s['cases_planned'] - s['cases']} runs saved)")
+    for t in summary.verdicts["statistics"]:
+        low, high = t["interval"]
+        print(f"{t['requirement']}: {t['verdict']}{'' if t['passed'] else ' (NOT AS EXPECTED)'}: "
+              f"{t['satisfied']} of {t['runs']} runs satisfied, P(satisfied) in [{low:.4g}, {high:.4g}] "
+              f"at {100 * t['level']:.4g} %, asked >= {t['probability']:.4g}")
     for name in ("report.html", "report.md", "verdicts.json", "junit.xml"):
         print(summary.out / name)
     if junit:

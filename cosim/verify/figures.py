@@ -6,20 +6,20 @@ first violation marked. matplotlib's object API (no pyplot): no backend, no glob
 from __future__ import annotations
 
 import math
-from pathlib import Path
+from typing import BinaryIO
 
 from matplotlib.figure import Figure
 
 from cosim.verify.cases import Case
-from cosim.verify.requirements import Bound, Error, Integral, Overshoot, Requirement, Settle, Tube, steps
+from cosim.verify.requirements import Bound, Error, Integral, Overshoot, Requirement, Settle, Stl, Tube, steps
 from cosim.verify.verdicts import Run, Verdict, shown
 
 LIMIT = "#c0392b"
 FAULT = "#f5b041"
 
 
-def draw(path: Path, requirement: Requirement, verdict: Verdict, run: Run, case: Case, sources: dict) -> Path:
-    """The figure of requirement's verdict on the case's run, as a PNG at path. sources: each
+def draw(out: BinaryIO, requirement: Requirement, verdict: Verdict, run: Run, case: Case, sources: dict) -> None:
+    """The figure of requirement's verdict on the case's run, as a PNG into out. sources: each
     connected input 'comp.var' -> the output 'comp.var' that feeds it (for what faults deliver)."""
     integral = isinstance(requirement, Integral)
     fig = Figure(figsize=(9, 5.6 if integral else 4.2), layout="constrained")
@@ -32,6 +32,9 @@ def draw(path: Path, requirement: Requirement, verdict: Verdict, run: Run, case:
     reference = getattr(requirement, "reference", None)
     if reference:
         ax.plot(t, run.signal(reference), color="#555555", lw=0.9, ls="--", label=reference)
+    if isinstance(requirement, Stl):  # a formula: every signal it reads
+        for name in requirement.signals():
+            ax.plot(t, run.signal(name), lw=1.0, label=name)
     _limits(ax, requirement, run)
     for f in dict((f.variable, f) for f in case.faults).values():  # one line per faulted variable
         faulted = f.variable == signal or sources.get(f.variable) == signal or sources.get(signal) == f.variable
@@ -60,9 +63,7 @@ def draw(path: Path, requirement: Requirement, verdict: Verdict, run: Run, case:
     for a in axes:
         a.grid(alpha=0.3)
         a.legend(fontsize=7, loc="best")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return path
+    fig.savefig(out, dpi=110, format="png")
 
 
 def _limits(ax, requirement: Requirement, run: Run) -> None:

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.timeline import time_tolerance
-from cosim.verify.outputs import file_stem
+from cosim.verify.case_files import file_stem
 
 ACTIONS = ("override", "bias")
 

@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from dataclasses import asdict
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from cosim.base.output_file import head
+from cosim.verify.campaign import statistical_results
 from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan
 from cosim.verify.verdicts import UNDECIDED, VERDICTS, Verdict, json_number, shown
@@ -25,29 +25,20 @@ from cosim.verify.verdicts import UNDECIDED, VERDICTS, Verdict, json_number, sho
 JUNIT_GENERATOR = b"<!-- generator: cosim verify -->"  # how a JUnit file of ours is known again
 
 
-def file_stem(case) -> str:
-    """A case's files are named by its number in the plan (whatever --cases ran), then its name
-    made safe: '003-sensor_bias'."""
-    slug = re.sub(r"[^A-Za-z0-9._=-]+", "_", case.name).strip("_")[:80] or "case"
-    return f"{case.number:03d}-{slug}"
-
-
-def result_file(case) -> str:
-    """The CSV of a case's run, in the output folder."""
-    return f"results/{file_stem(case)}.csv"
-
-
 def rows(plan: TestPlan, outcomes: list[Outcome]) -> list[dict]:
-    """One row per (case, requirement that applies to it), in the plan's orders."""
+    """One row per (case, requirement that applies to it), in the plan's orders. A statistical
+    requirement's row is a sample (expected: null): its test is over the cases (campaign)."""
     by_case = {o.case: o for o in outcomes}
+    samples = {q.id for q in plan.requirements if q.statistical}
     out = []
     for case in plan.cases:
         outcome = by_case[case.name]
         for rid, verdict in outcome.verdicts:
-            expected = case.expect.get(rid, "satisfied")
+            expected = None if rid in samples else case.expect.get(rid, "satisfied")
             out.append({"case": case.name, "requirement": rid, "verdict": verdict.verdict, "expected": expected,
-                        "passed": verdict.verdict == expected, "first_violation": _violation(verdict),
-                        "margin": json_number(verdict.margin), "note": verdict.note})
+                        "passed": expected is None or verdict.verdict == expected,
+                        "first_violation": _violation(verdict), "margin": json_number(verdict.margin),
+                        "note": verdict.note})
     return out
 
 
@@ -64,9 +55,15 @@ def _fault(f) -> dict:
     return d
 
 
-def verdicts_json(plan: TestPlan, outcomes: list[Outcome]) -> dict:
+def verdicts_json(plan: TestPlan, outcomes: list[Outcome], planned: int | None = None) -> dict:
+    """planned: the cases of the whole plan (a sequential campaign runs its first len(plan.cases))."""
     by_case = {o.case: o for o in outcomes}
     results = rows(plan, outcomes)
+    planned = len(plan.cases) if planned is None else planned
+    statistics = [{k: (json_number(v) if isinstance(v, float) else v) for k, v in s.items()}
+                  for s in statistical_results(plan, outcomes, planned)]
+    for s in statistics:
+        s["interval"] = [json_number(x) for x in s["interval"]]
     counts = {v: sum(r["verdict"] == v for r in results) for v in VERDICTS}
     cases = []
     for case in plan.cases:
@@ -77,20 +74,30 @@ def verdicts_json(plan: TestPlan, outcomes: list[Outcome]) -> dict:
     # paths relative to the plan's folder: the same plan gives the same file wherever it lies
     system = Path(os.path.relpath(plan.system_path, plan.path.parent)).as_posix()
     return {"plan": plan.path.name, "system": system, "stop_time": plan.stop_time, "step": plan.step,
-            "method": plan.method, "cases": cases, "results": results,
-            "summary": {"cases": len(plan.cases), "results": len(results), "verdicts": counts,
-                        "not_as_expected": sum(not r["passed"] for r in results),
-                        "passed": all(r["passed"] for r in results)}}
+            "method": plan.method, "cases": cases, "results": results, "statistics": statistics,
+            "summary": {"cases": len(plan.cases), "cases_planned": planned, "results": len(results),
+                        "verdicts": counts,
+                        "not_as_expected": sum(not r["passed"] for r in [*results, *statistics]),
+                        "passed": all(r["passed"] for r in [*results, *statistics])}}
 
 
-def junit_xml(plan: TestPlan, outcomes: list[Outcome]) -> bytes:
+def junit_xml(plan: TestPlan, outcomes: list[Outcome], statistics: list[dict] = ()) -> bytes:
+    """A testsuite per case (its requirements that are not statistical), and one for the
+    statistical requirements, a testcase each."""
     by_case = {o.case: o for o in outcomes}
-    results = rows(plan, outcomes)
+    results = [r for r in rows(plan, outcomes) if r["expected"] is not None]
+    by_suite: dict[str, list[dict]] = {}
+    for r in results:
+        by_suite.setdefault(r["case"], []).append(r)
     root = ET.Element("testsuites", name=plan.path.stem)
     totals = dict(tests=0, failures=0, skipped=0, errors=0, time=0.0)
+    if statistics:
+        _statistics_suite(root, plan, statistics, totals)
     for case in plan.cases:
         o = by_case[case.name]
-        mine = [r for r in results if r["case"] == case.name]
+        mine = by_suite.get(case.name, [])
+        if not mine:
+            continue
         failures = sum(not r["passed"] and r["verdict"] != UNDECIDED for r in mine)
         skipped = sum(not r["passed"] and r["verdict"] == UNDECIDED for r in mine)
         suite = ET.SubElement(root, "testsuite", name=case.name, tests=str(len(mine)), failures=str(failures),
@@ -104,6 +111,28 @@ def junit_xml(plan: TestPlan, outcomes: list[Outcome]) -> bytes:
     ET.indent(root)
     declaration, _, body = ET.tostring(root, encoding="utf-8", xml_declaration=True).partition(b"\n")
     return b"\n".join([declaration, JUNIT_GENERATOR, body]) + b"\n"
+
+
+def _statistics_suite(root: ET.Element, plan: TestPlan, statistics: list[dict], totals: dict) -> None:
+    failures = sum(not s["passed"] and s["verdict"] != UNDECIDED for s in statistics)
+    skipped = sum(not s["passed"] and s["verdict"] == UNDECIDED for s in statistics)
+    suite = ET.SubElement(root, "testsuite", name="statistical requirements", tests=str(len(statistics)),
+                          failures=str(failures), errors="0", skipped=str(skipped), time="0.000")
+    for s in statistics:
+        test = ET.SubElement(suite, "testcase", classname=f"{plan.path.stem}.statistical", name=s["requirement"],
+                             time="0")
+        low, high = (shown(x) for x in s["interval"])
+        text = (f"P(satisfied) >= {shown(s['probability'])} at {shown(100 * s['confidence'])} % confidence: "
+                f"{s['satisfied']} of {s['runs']} runs satisfied, interval [{low}, {high}]: {s['verdict']}")
+        if s["passed"]:
+            ET.SubElement(test, "system-out").text = text
+        elif s["verdict"] == UNDECIDED:
+            ET.SubElement(test, "skipped", message=f"undecided (expected {s['expected']}): {text}")
+        else:
+            ET.SubElement(test, "failure", type=s["verdict"], message=f"{s['verdict']} (expected {s['expected']})"
+                          ).text = text
+    for key, value in (("tests", len(statistics)), ("failures", failures), ("skipped", skipped)):
+        totals[key] += value
 
 
 def written_junit(path) -> bool:

@@ -9,18 +9,22 @@ from pathlib import Path
 
 from cosim.base.document import Bullets, Document, Figure, Heading, Paragraph, Table
 from cosim.base.number_text import format_number
+from cosim.verify.campaign_report import add_campaign
 from cosim.verify.outputs import rows
 from cosim.verify.runner import Outcome
 from cosim.verify.testplan import TestPlan
 from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, shown
 
 MARK = {SATISFIED: "satisfied", VIOLATED: "violated", UNDECIDED: "undecided"}  # the verdicts, in order
+MAX_ROWS = 100  # a campaign's tables list at most this many cases: verdicts.json has every one
 
 
 def _cell(r: dict) -> str:
     """A table cell that a reader cannot misread: the verdict, whether it was the one expected
     (an expected violation is a pass of the test, and says so), the margin and where it broke."""
-    if r["passed"]:
+    if r["expected"] is None:  # a run of a statistical requirement: a sample, judged over the cases
+        text = f"{r['verdict']} (a sample)"
+    elif r["passed"]:
         text = "pass" if r["verdict"] == SATISFIED else f"{r['verdict']}, as expected"
     else:
         text = f"NOT AS EXPECTED: {r['verdict']}, expected {r['expected']}"
@@ -31,15 +35,19 @@ def _cell(r: dict) -> str:
 
 
 def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, command: str,
-          scenarios: dict[str, str]) -> Document:
+          scenarios: dict[str, str], data: dict, stage: Path) -> Document:
     """figures: (case, requirement id) -> the PNG drawn for it; scenarios: case -> its OSP
-    scenario file, or why it has none (cosim.verify.osp)."""
+    scenario file, or why it has none (cosim.verify.osp); data: verdicts.json's; stage: the
+    folder the report goes into (the campaign's figures are drawn there)."""
     results = rows(plan, outcomes)
     failed = [r for r in results if not r["passed"]]
     doc = Document(f"Verification: {plan.path.name}")
+    wrong = data["summary"]["not_as_expected"]
+    headline = "ALL AS EXPECTED" if data["summary"]["passed"] else (
+        f"{wrong} OF {len(results) + len(data['statistics'])} NOT AS EXPECTED")
     counts = ", ".join(f"{sum(r['verdict'] == v for r in results)} {v}" for v in MARK)
     doc.add(Paragraph(plan.description or f"The requirements of {plan.path.name} over {plan.system_path.name}."),
-            Paragraph(f"{'ALL AS EXPECTED' if not failed else f'{len(failed)} OF {len(results)} NOT AS EXPECTED'}: "
+            Paragraph(f"{headline}: "
                       f"{len(plan.cases)} cases x {len(plan.requirements)} requirements, {len(results)} verdicts "
                       f"({counts}); "
                       f"{format_number(plan.stop_time)} s in steps of {format_number(plan.step)} s "
@@ -56,12 +64,14 @@ def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, c
                       "'NOT AS EXPECTED': a failed test), then the margin (how far from failing, in the "
                       "requirement's unit: >= 0 satisfied; negative by as much as the worst break) and the time of "
                       "the first violation. '-': the requirement does not apply."),
-            Table(["case", *ids], [[c.name, *(_cell(by[(c.name, i)]) if (c.name, i) in by else "-" for i in ids)]
-                                   for c in plan.cases]))
+            *_verdict_table(plan, ids, by, {r["case"] for r in failed}))
     if failed:
         doc.add(Heading("Not as expected"),
                 Bullets([f"{r['case']} / {r['requirement']}: {r['verdict']} (expected {r['expected']}): {r['note']}"
-                         for r in failed]))
+                         for r in failed[:MAX_ROWS]]
+                        + ([f"... and {len(failed) - MAX_ROWS} more (verdicts.json has every one)"]
+                           if len(failed) > MAX_ROWS else [])))
+    add_campaign(doc, plan, outcomes, data, stage)
     doc.add(Heading("Tightest margins"), Table(["requirement", "smallest margin", "in case", "verdicts"],
                                                [_tightest(rid, results) for rid in ids]))
     _cases_section(doc, plan, outcomes)
@@ -76,6 +86,20 @@ def build(plan: TestPlan, outcomes: list[Outcome], figures: dict, wall: float, c
             r = by[(case, rid)]
             doc.add(Figure(Path(path), f"{rid} on {case}: {r['note']}"))
     return doc
+
+
+def _verdict_table(plan: TestPlan, ids: list[str], by: dict, failing: set[str]) -> list:
+    """The requirements-by-cases table; a campaign's (over MAX_ROWS cases) shows only the cases
+    with a verdict not as expected, the first MAX_ROWS of them: verdicts.json has every one."""
+    cases = list(plan.cases)
+    note = []
+    if len(cases) > MAX_ROWS:
+        shown_cases = [c for c in cases if c.name in failing][:MAX_ROWS]
+        note = [Paragraph(f"{len(cases)} cases: the table shows the {len(shown_cases)} with a verdict not as "
+                          f"expected (at most {MAX_ROWS}); verdicts.json has every case's.")]
+        cases = shown_cases
+    return [*note, Table(["case", *ids], [[c.name, *(_cell(by[(c.name, i)]) if (c.name, i) in by else "-"
+                                                      for i in ids)] for c in cases])]
 
 
 def _tightest(rid: str, results: list[dict]) -> list[str]:

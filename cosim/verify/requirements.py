@@ -9,6 +9,7 @@
     tube       signal inside a tube around a column of a reference CSV (csv-compare style: each
                reference point spans +-time_tol in time and +-max(abs_tol, rel_tol |y|) in value)
     error      the run ends without an error ('none'), or with one ('error', of `component`)
+    stl        a temporal-logic `formula` (cosim.verify.stl): its robustness at the window's start >= 0
 
 Steps: the run's start is a step from the signal's first value to the reference's (the first
 dive of a mission), and so is every change of the recorded reference inside the window; a
@@ -24,6 +25,7 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from cosim.base.refusal import Refusal
+from cosim.verify import stl
 from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, Run, Verdict, Violation, combine, judge, shown
 
 
@@ -42,11 +44,32 @@ class Requirement:
     kind: str = ""
     cases: tuple[str, ...] = ("*",)  # glob patterns over case names
     window: tuple[float, float] | None = None
+    # statistical (cosim.verify.statistics): judged over the cases, P(satisfied) >= probability
+    probability: float | None = None
+    confidence: float = 0.95
+    sequential: bool = False
+    expected: str = SATISFIED  # a statistical requirement's expected verdict (a case's is in its [case.expect])
 
     def __post_init__(self):
-        found = self.problems()
+        found = self.statistical_problems() + self.problems()
         if found:
             raise RequirementError(found)
+
+    @property
+    def statistical(self) -> bool:
+        return self.probability is not None
+
+    def statistical_problems(self) -> list[str]:
+        found = []
+        if self.probability is not None and not 0 < self.probability < 1:
+            found.append(f"probability = {self.probability}: must lie between 0 and 1")
+        if not 0.5 <= self.confidence < 1:
+            found.append(f"confidence = {self.confidence}: must lie in [0.5, 1)")
+        if self.probability is None and (self.sequential or self.confidence != 0.95 or self.expected != SATISFIED):
+            found.append("sequential, confidence, expected: only for a statistical requirement (give probability)")
+        if self.expected not in (SATISFIED, VIOLATED, UNDECIDED):
+            found.append(f"expected = {self.expected!r}: one of {SATISFIED}, {VIOLATED}, {UNDECIDED}")
+        return found
 
     def problems(self) -> list[str]:
         """What is wrong with its values, every finding (a kind's own rules)."""
@@ -298,6 +321,20 @@ class Error(Requirement):
         return Verdict(VIOLATED, Violation(at if at is not None else t0, None), None, f"{why}: {e.message}")
 
 
+@dataclass(frozen=True, kw_only=True)
+class Stl(Requirement):
+    formula: str  # always[0,10](abs(plant.z - mission.z_ref) <= 0.5), ... (docs/verify.md)
+
+    def problems(self) -> list[str]:
+        return stl.problems(self.formula)
+
+    def signals(self) -> list[str]:
+        return stl.parse(self.formula).signals()
+
+    def evaluate(self, run: Run) -> Verdict:
+        return stl.verdict(stl.parse(self.formula), run, *self.limits(run))
+
+
 KINDS: dict[str, type[Requirement]] = {"bound": Bound, "settle": Settle, "overshoot": Overshoot,
-                                        "integral": Integral, "tube": Tube, "error": Error}
+                                        "integral": Integral, "tube": Tube, "error": Error, "stl": Stl}
 __all__ = ["KINDS", "Requirement", "SATISFIED", "VIOLATED", "UNDECIDED", *(c.__name__ for c in KINDS.values())]

@@ -1,4 +1,6 @@
-"""Running a plan's cases, on any cosim.parallel runner, and judging each where it ran.
+"""Running a plan's cases, on any cosim.parallel runner, and judging each where it ran: what
+comes back is its verdicts and the files the plan keeps of it (cosim.verify.case_files), never
+its rows, so a worker holds one case's run at a time and the plan's size costs no memory.
 
 A worker keeps one Simulation of the system (instantiated once, reset per case) and builds a
 new one after a case that stopped on an error (an FMU in its error state is not trusted with
@@ -12,11 +14,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from cosim.errors import CosimError
 from cosim.simulation import Simulation
 from cosim.ssp import read_system
+from cosim.verify.case_files import case_files, figure_file, result_file
 from cosim.verify.cases import Case
 from cosim.verify.requirements import Requirement
 from cosim.verify.verdicts import Run, RunError, Verdict
@@ -41,6 +42,8 @@ class Job:
     case: Case
     settings: Settings
     requirements: tuple[Requirement, ...]  # those that apply to the case
+    keep: str = "failing"  # which runs are kept as CSV (cosim.verify.case_files.RESULTS)
+    sources: tuple[tuple[str, str], ...] = ()  # each connected input -> the output that feeds it (figures)
 
 
 @dataclass
@@ -50,14 +53,16 @@ class Outcome:
     error: RunError | None
     verdicts: list[tuple[str, Verdict]]  # (requirement id, verdict), in the plan's order
     seconds: float
-    result: np.ndarray | None  # dropped once judged and drawn (cosim.verify.verification)
+    files: dict[str, bytes]  # path in the output folder -> content; emptied once written
     kept: str | None = None  # where its CSV went in the output folder, if it was kept
+    figures: tuple[str, ...] = ()  # the requirements whose violation has a figure
 
 
 _WORKER: dict = {}  # in each worker process: the key and the Simulation of the last settings
 
 
-def _simulation(folder: str, settings: Settings) -> Simulation:
+def simulation(folder: str, settings: Settings) -> Simulation:
+    """This process's Simulation for these settings: built once, reset by every run."""
     key = (folder, settings)
     if _WORKER.get("key") != key:
         release()
@@ -90,7 +95,7 @@ def run_error(exc: CosimError) -> RunError:
 def run_case(folder: str, job: Job) -> Outcome:
     s = job.settings
     started = time.perf_counter()
-    sim = _simulation(folder, s)
+    sim = simulation(folder, s)
     try:
         result = sim.run(s.stop_time, start_time=s.start_time, start_values=job.case.start,
                          faults=job.case.faults)
@@ -100,7 +105,10 @@ def run_case(folder: str, job: Job) -> Outcome:
         release()
     run = Run(result, s.start_time, s.stop_time, error)
     verdicts = [(q.id, q.evaluate(run)) for q in job.requirements]
-    return Outcome(job.index, job.case.name, error, verdicts, time.perf_counter() - started, result)
+    files = case_files(job.case, job.requirements, run, verdicts, job.keep, dict(job.sources))
+    kept = result_file(job.case) if result_file(job.case) in files else None
+    drawn = tuple(rid for rid, _ in verdicts if figure_file(job.case, rid) in files)
+    return Outcome(job.index, job.case.name, error, verdicts, time.perf_counter() - started, files, kept, drawn)
 
 
 def run_cases(folder: str, jobs: list[Job]) -> list[Outcome]:

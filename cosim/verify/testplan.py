@@ -7,13 +7,16 @@ file and the key, all of them at once, before anything runs.
     record = [...]             # signals to keep beside those the requirements read
     [start]                    # start values of every case
     [matrix]                   # variable -> values: a case per combination, 'a=1, b=2'
+    [random]                   # count, seed, variable -> distribution: drawn cases (random_cases)
     [[case]]                   # named cases: start, params (.ssv), [[case.fault]], expect
     [[requirement]]            # id, text, kind, cases (globs), window, and the kind's keys
+    [search]                   # ranges `cosim falsify` searches (cosim.verify.search); verify ignores it
 """
 
 from __future__ import annotations
 
 import fnmatch
+from collections import Counter
 from dataclasses import MISSING, dataclass, fields, replace
 from pathlib import Path
 
@@ -30,12 +33,14 @@ from cosim.simulation import step_count
 from cosim.ssp import read_system
 from cosim.system import System, SystemDescriptionError, kind, parse_port
 from cosim.verify.cases import Case, applies, matrix_cases, named_case, start_values
+from cosim.verify.random_cases import random_cases
 from cosim.verify.reader import PlanError, Reader
 from cosim.verify.requirements import KINDS, Requirement, RequirementError, Tube
 
 MAX_PLAN_BYTES = 2**20
 MAX_DESCRIPTION = 20_000  # characters: the report's first paragraph
-TOP = {"description", "system", "stop_time", "step", "method", "record", "start", "matrix", "case", "requirement"}
+TOP = {"description", "system", "stop_time", "step", "method", "record", "start", "matrix", "random", "case",
+       "requirement", "search"}
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,11 @@ def _field(r: Reader, type_: str, value, where: str):
     """A requirement's key in the type its dataclass declares."""
     if type_.startswith("float"):
         return r.number(value, where)
+    if type_ == "bool":
+        if not isinstance(value, bool):
+            r.problem(where, f"{value!r}: true or false")
+            return None
+        return value
     if type_.startswith("str"):
         return r.text(value, where)
     if type_ == "tuple[str, ...]":
@@ -197,8 +207,10 @@ def _experiment(r: Reader, data: dict, system: System) -> tuple[float, float, fl
     return x.start_time, float(stop), float(step), method
 
 
-def read_plan(path: str | Path) -> TestPlan:
-    """The plan at path, checked against its system; PlanError listing every problem."""
+def read_plan(path: str | Path, more=None) -> TestPlan:
+    """The plan at path, checked against its system; PlanError listing every problem. more(r,
+    system, data, plan): a command's own part of the plan read with the rest (cosim falsify's
+    [search]), its problems said through r."""
     path = Path(path).resolve()
     try:
         if path.stat().st_size > MAX_PLAN_BYTES:  # a plan is a page of text: anything larger is not one
@@ -220,6 +232,8 @@ def read_plan(path: str | Path) -> TestPlan:
         raise PlanError([f"{path}: system: {p}" for p in exc.problems]) from None
     try:
         plan = _read(r, data, path, system_path, system)
+        if more is not None and plan is not None:
+            more(r, system, data, plan)
     finally:
         if getattr(system, "resources", None) is not None:
             system.resources.cleanup()
@@ -248,6 +262,8 @@ def _read(r: Reader, data: dict, path: Path, system_path: Path, system: System) 
         places.append(where)
     common = start_values(r, system, data.get("start", {}), "start")
     cases = [Case(name, {**common, **values}) for name, values in matrix_cases(r, system, data.get("matrix", {}))]
+    if "random" in data:
+        cases += [Case(name, {**common, **values}) for name, values in random_cases(r, system, data["random"])]
     tables = data.get("case", [])
     if not isinstance(tables, list):
         r.problem("case", "must be an array of tables [[case]]")
@@ -257,8 +273,8 @@ def _read(r: Reader, data: dict, path: Path, system_path: Path, system: System) 
     if not cases and not r.problems:
         cases = [Case("nominal", common)]
     cases = [replace(c, number=i + 1) for i, c in enumerate(cases)]
-    names = [c.name for c in cases]
-    for name in sorted({n for n in names if names.count(n) > 1}):
+    names = Counter(c.name for c in cases)
+    for name in sorted(n for n, times in names.items() if times > 1):
         r.problem("case", f"two cases are named {name!r}")
     record = data.get("record", [])
     if not isinstance(record, list) or not all(isinstance(s, str) for s in record):

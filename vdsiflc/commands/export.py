@@ -27,7 +27,16 @@ from cosim.ssp import write_ssp
 from vdsiflc._version import __version__
 from vdsiflc.depth_loop import default_parameters, parameter_values
 from vdsiflc.documents.export_readme import readme
-from vdsiflc.export_contents import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP, exported_system
+from vdsiflc.export_contents import (
+    ACCEPTANCE_PLAN,
+    CAMPAIGN_PLAN,
+    FALSIFY_PLAN,
+    FMPY_SCRIPT,
+    SSP2_NAME,
+    SSP_NAME,
+    STEP,
+    exported_system,
+)
 from vdsiflc.fmu import cross_check
 from vdsiflc.fmu.builder import fmu_platforms
 from vdsiflc.paths import MODELS, OUTPUT_ROOT
@@ -74,6 +83,12 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
             shutil.copyfile(MODELS / ACCEPTANCE_PLAN, stage / ACCEPTANCE_PLAN)
             files[ACCEPTANCE_PLAN] = ("the loop's acceptance plan: the paper mission over 24 seas, the cross-check "
                                       "references and five faults, with the outcome each must have (cosim verify)")
+            shutil.copyfile(MODELS / CAMPAIGN_PLAN, stage / CAMPAIGN_PLAN)
+            files[CAMPAIGN_PLAN] = ("the loop's campaign: the paper mission in up to 1,000 random seas, P(settles) >= "
+                                    "0.95 at 95 % confidence, a sequential test (cosim verify)")
+            shutil.copyfile(MODELS / FALSIFY_PLAN, stage / FALSIFY_PLAN)
+            files[FALSIFY_PLAN] = ("a search of sea states and depth-sensor biases for a case that takes the vehicle "
+                                   "out of its depth envelope, expected to find one (cosim falsify)")
         problems = []
         for model in fmus[2]:
             for version in (2, 3):

@@ -10,7 +10,7 @@ from cosim.base.document import Bullets, Code, Document, Heading, Paragraph, Tab
 from cosim.system import System
 from vdsiflc._version import __version__
 from vdsiflc.declarations import ALL
-from vdsiflc.export_contents import ACCEPTANCE_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP
+from vdsiflc.export_contents import ACCEPTANCE_PLAN, CAMPAIGN_PLAN, FALSIFY_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP
 from vdsiflc.fmu.builder import fmu_path, fmu_platforms
 from vdsiflc.fmu.cross_check import case_folder
 from vdsiflc.scenario import Scenario
@@ -170,7 +170,21 @@ def _acceptance(doc: Document, shipped: bool) -> None:
         "self-contained report.html with a figure per violation, and an OSP scenario per override or bias case "
         "(load it into libcosim's scenario manager to run the same faults there)."),
         Code(f"cosim verify {ACCEPTANCE_PLAN} --out acceptance --junit acceptance.xml\n"
-             f"cosim verify {ACCEPTANCE_PLAN} --cases 'fault: *' --results all   # the fault cases, every run kept"))
+             f"cosim verify {ACCEPTANCE_PLAN} --cases 'fault: *' --results all   # the fault cases, every run kept"),
+        Paragraph(f"{CAMPAIGN_PLAN} asks how likely the loop settles in a random sea: the paper mission in up to 1,000 "
+                  "seas (the wave seed drawn over its range, sigma_w and sigma_w_strong uniform over the acceptance "
+                  "matrix's ranges), the acceptance plan's SETTLE in at least 95 % of them at 95 % confidence. "
+                  "The test is sequential: it stops as soon as it has decided (satisfied after 160 seas, about a "
+                  "minute on two cores), with the estimate, the exact interval, the margins' distribution and the "
+                  "worst seas as [[case]] blocks in its report."),
+        Code(f"cosim verify {CAMPAIGN_PLAN} --out campaign --junit campaign.xml"),
+        Paragraph(f"{FALSIFY_PLAN} searches for the worst case instead: sea states and a depth-sensor bias of 0 to "
+                  "22 m from a time in the first 300 s, for the smallest margin of the depth envelope (-0.5 m <= z "
+                  "<= 45 m) over 400 s of the mission. The loop has no sensor monitoring, so a bias beyond about "
+                  "20.5 m lifts the vehicle out of the water: the search is expected to find such a case (exit 0 "
+                  "with --expect falsified), in about 20 runs, and writes it as a [[case]] block that cosim verify "
+                  "reproduces to the bit."),
+        Code(f"cosim falsify {FALSIFY_PLAN} --requirement DEPTH-ENVELOPE --expect falsified --out falsify"))
 
 
 def _cross_check(doc: Document, sums: str) -> None:
