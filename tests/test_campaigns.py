@@ -194,3 +194,10 @@ def test_a_campaigns_memory_does_not_grow_with_its_cases(tmp_path, loop_ssp):
         peaks[count] = peak
     assert len(list((tmp_path / "out400" / "results").glob("*.csv"))) == 400
     assert peaks[400] < peaks[20] + 40 * 2**20, {k: v / 2**20 for k, v in peaks.items()}  # MB
+
+
+def test_a_case_cannot_expect_a_verdict_of_a_statistical_requirement(tmp_path, loop_ssp):
+    plan = _plan(tmp_path, loop_ssp, count=3)
+    plan.write_text(plan.read_text() + '\n[[case]]\nname = "one"\n[case.expect]\nDEPTH = "violated"\n')
+    done = cosim("verify", str(plan), "--out", str(tmp_path / "out"))
+    assert done.returncode == 2 and "expect.DEPTH" in done.stderr and "judged over the cases" in done.stderr

@@ -29,12 +29,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cosim.errors import CosimError
 from cosim.parallel import make_runner
-from cosim.verify.runner import Job, release, run_error, simulation
+from cosim.verify.runner import Job, judged, release
 from cosim.verify.search import Space
 from cosim.verify.testplan import TestPlan
-from cosim.verify.verdicts import VIOLATED, Run
+from cosim.verify.verdicts import VIOLATED
 from cosim.verify.verification import jobs
 
 FLAT = 1e30  # the cost of a verdict without a finite margin (a violation: -FLAT)
@@ -90,17 +89,8 @@ def judge(folder: str, chunk: list[Job]) -> list[tuple[str, float | None, str, s
     margin, note, error)."""
     out = []
     for job in chunk:
-        s = job.settings
-        sim = simulation(folder, s)
-        try:
-            result = sim.run(s.stop_time, start_time=s.start_time, start_values=job.case.start,
-                             faults=job.case.faults)
-            error = None
-        except CosimError as exc:
-            result, error = exc.partial, run_error(exc)
-            release()
-        v = job.requirements[0].evaluate(Run(result, s.start_time, s.stop_time, error))
-        out.append((v.verdict, v.margin, v.note, None if error is None else error.message))
+        run, [(_, v)] = judged(folder, job)
+        out.append((v.verdict, v.margin, v.note, None if run.error is None else run.error.message))
     return out
 
 

@@ -92,9 +92,10 @@ def run_error(exc: CosimError) -> RunError:
     return RunError(exc.kind.value, exc.component, exc.variable, exc.time, str(exc).splitlines()[0])
 
 
-def run_case(folder: str, job: Job) -> Outcome:
+def judged(folder: str, job: Job) -> tuple[Run, list[tuple[str, Verdict]]]:
+    """The job's case run (from the reset) and each of its requirements judged on the run: how
+    `cosim verify` and `cosim falsify` judge a case, so that one gives the other's margins."""
     s = job.settings
-    started = time.perf_counter()
     sim = simulation(folder, s)
     try:
         result = sim.run(s.stop_time, start_time=s.start_time, start_values=job.case.start,
@@ -104,7 +105,13 @@ def run_case(folder: str, job: Job) -> Outcome:
         result, error = exc.partial, run_error(exc)
         release()
     run = Run(result, s.start_time, s.stop_time, error)
-    verdicts = [(q.id, q.evaluate(run)) for q in job.requirements]
+    return run, [(q.id, q.evaluate(run)) for q in job.requirements]
+
+
+def run_case(folder: str, job: Job) -> Outcome:
+    started = time.perf_counter()
+    run, verdicts = judged(folder, job)
+    error = run.error
     files = case_files(job.case, job.requirements, run, verdicts, job.keep, dict(job.sources))
     kept = result_file(job.case) if result_file(job.case) in files else None
     drawn = tuple(rid for rid, _ in verdicts if figure_file(job.case, rid) in files)

@@ -273,6 +273,11 @@ def _read(r: Reader, data: dict, path: Path, system_path: Path, system: System) 
     if not cases and not r.problems:
         cases = [Case("nominal", common)]
     cases = [replace(c, number=i + 1) for i, c in enumerate(cases)]
+    statistical = {q.id for q in requirements if q.statistical}
+    for c in cases:
+        for rid in sorted(statistical & set(c.expect)):
+            r.problem(f"case {c.name!r}: expect.{rid}", "a statistical requirement is judged over the cases, "
+                      "not on one: give its expected verdict as its own `expected`")
     names = Counter(c.name for c in cases)
     for name in sorted(n for n, times in names.items() if times > 1):
         r.problem("case", f"two cases are named {name!r}")

@@ -89,8 +89,8 @@ def verify(plan: TestPlan, out: Path, workers: int | None = None, dask: str | No
     started = time.perf_counter()
     tmp_root = tempfile.mkdtemp(prefix="cosim-verify-")
     try:
-        first, setup, per_case = estimate.first_case(str(plan.path.parent), todo[0])
-        with written_whole(out, WRITER) as stage:
+        with written_whole(out, WRITER) as stage:  # --out is checked first: no case runs for a folder refused
+            first, setup, per_case = estimate.first_case(str(plan.path.parent), todo[0])
             runner = make_runner(plan.path.parent, [todo[0].settings.system], workers, dask, tmp_root)
             try:
                 cost = estimate.Estimate(setup, per_case, len(todo), runner.workers)
