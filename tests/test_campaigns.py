@@ -140,9 +140,11 @@ def test_a_campaign_judges_its_statistical_requirement_and_stops_when_sequential
     runs = {}
     for workers in ("1", "2"):
         out = tmp_path / f"w{workers}"
-        done = cosim("verify", str(plan), "--out", str(out), "--workers", workers)
+        done = cosim("verify", str(plan), "--out", str(out), "--workers", workers, "--results", "all")
         assert done.returncode == 0, done.stderr
         runs[workers] = json.loads((out / "verdicts.json").read_text())
+        # the runs past the stop that happened to come back leave no file
+        assert len(list((out / "results").glob("*.csv"))) == runs[workers]["summary"]["cases"]
     assert runs["1"] == runs["2"]  # where it stops and what it says: the plan's, not the workers'
     data = runs["1"]
     stat = data["statistics"][0]

@@ -12,10 +12,12 @@ import random
 
 import numpy as np
 import pytest
+import synthetic_runs
+from synthetic_runs import run_of
 
 from cosim.verify import stl
 from cosim.verify.requirements import KINDS, RequirementError, Stl
-from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, Run, RunError
+from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, RunError
 
 PREDICATES = ["x <= {c}", "y >= {c}", "abs(x - y) < {c}", "x + (2 * y) > {c}", "{c} < x", "((x * y) - 0.5) <= {c}"]
 
@@ -167,16 +169,8 @@ def test_every_problem_of_a_requirement_is_listed():
 H = 0.01
 
 
-def run_of(t, stop, error=None, **signals) -> Run:
-    result = np.zeros(len(t), dtype=[("time", "f8")] + [(n, "f8") for n in signals])
-    result["time"] = t
-    for name, values in signals.items():
-        result[name] = values
-    return Run(result, 0.0, stop, error)
-
-
 def grid(stop):
-    return H * np.arange(round(stop / H) + 1)
+    return synthetic_runs.grid(stop, H)
 
 
 def stopped(at):

@@ -8,25 +8,18 @@ import math
 
 import numpy as np
 import pytest
+import synthetic_runs
 from scipy.optimize import brentq
+from synthetic_runs import run_of
 
 from cosim.verify.requirements import Bound, Error, Integral, Overshoot, Settle, Tube
-from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, Run, RunError
+from cosim.verify.verdicts import SATISFIED, UNDECIDED, VIOLATED, RunError
 
 H = 0.001
 
 
-def run_of(t, stop, error=None, **signals) -> Run:
-    """A Run of signals on the grid t; `error` stops it early (its rows end where t ends)."""
-    result = np.zeros(len(t), dtype=[("time", "f8")] + [(n, "f8") for n in signals])
-    result["time"] = t
-    for name, values in signals.items():
-        result[name] = values
-    return Run(result, 0.0, stop, error)
-
-
 def grid(stop, h=H):
-    return h * np.arange(round(stop / h) + 1)
+    return synthetic_runs.grid(stop, h)
 
 
 def stopped(at):

@@ -152,7 +152,7 @@ def _writer(stage: Path, progress, total: int, tracker: campaign.Tracker, arrive
             for name, content in o.files.items():
                 (stage / name).parent.mkdir(exist_ok=True)
                 (stage / name).write_bytes(content)
-            o.files = {name: b"" for name in o.files}  # the names, to remove them if the campaign stops before
+            o.files = {}
             arrived.append(o)
             tracker.add(o)
         progress(len(arrived) / total)  # once a chunk: its cases came back together, and the estimate says so
@@ -176,7 +176,8 @@ def _run(runner, todo: list[Job], first: Outcome, write, arrived: list[Outcome],
         ran = stop.cases
         for o in arrived:
             if o.index >= ran:
-                for name in o.files:
+                case = todo[o.index].case
+                for name in [*([o.kept] if o.kept else []), *(figure_file(case, rid) for rid in o.figures)]:
                     (stage / name).unlink(missing_ok=True)
     return sorted((o for o in arrived if o.index < ran), key=lambda o: o.index), ran
 
