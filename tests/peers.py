@@ -1,4 +1,4 @@
-"""Peer masters run from the tests: libcosim (libcosimpy), on an .ssp exactly as it is."""
+"""Peer masters run from the tests: libcosim (libcosimpy), on an .ssp exactly as it is, or on one FMU."""
 
 from __future__ import annotations
 
@@ -13,15 +13,32 @@ def libcosim_run(ssp: Path, stop: float, step: float, signals: list[tuple[str, s
     """The archive in libcosim exactly as it is: its algorithm, step and thread count come from
     the file's OSP annotation; `scenario`: an OSP scenario file, loaded into its scenario manager
     before the first step. Every communication point of `signals`, by 'component.variable'."""
-    from libcosimpy._internal import libcosimc, wrap_function
-    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    return _observed(CosimExecution.from_ssp_file(str(ssp)), stop, step, signals, scenario)
+
+
+def libcosim_fmu_run(fmu: Path, stop: float, step: float, variables: list[str]) -> dict[str, np.ndarray]:
+    """One FMU in libcosim (a local slave named 'fmu', stepped every `step` in the calling
+    thread): every communication point of `variables`, by name, as 'fmu.name'."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
+    execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmu), instance_name="fmu"))
+    return _observed(execution, stop, step, [("fmu", v) for v in variables])
+
+
+def _observed(execution, stop: float, step: float, signals: list[tuple[str, str]], scenario: Path | None = None):
+    from libcosimpy._internal import libcosimc, wrap_function
+    from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
 
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_ssp_file(str(ssp))
     n = int(round(stop / step)) + 1
     observer = CosimObserver.create_time_series(buffer_size=n + 10)
     execution.add_observer(observer)

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from fmpy.cross_check.validate_vendor_repo import validate_repo
 from lxml import etree
-from peers import libcosim_run
+from peer_tools import peer
+from peers import libcosim_fmu_run, libcosim_run
 
 from cosim.base.result_folders import MARKER
 from cosim.cli import main as cosim_main
@@ -25,7 +26,7 @@ from cosim.ssp import NS, OMS_NS, OSP_NS, read_ssp
 from vdsiflc.cli import main as vdsiflc_main
 from vdsiflc.commands.export import export
 from vdsiflc.documents.export_readme import fmpy_ssp_call
-from vdsiflc.export_contents import FMPY_SCRIPT, SSP2_NAME, SSP_NAME
+from vdsiflc.export_contents import FMPY_SCRIPT, LOOP_FMUS, SSP2_COMPAT_NAME, SSP2_NAME, SSP_NAME
 from vdsiflc.fmu.cross_check import validate
 
 SIGNALS = [("plant", "z"), ("plant", "q"), ("controller", "u")]
@@ -255,3 +256,74 @@ def test_two_exports_of_the_same_inputs_hash_alike(tmp_path):
     export(b, "tuning")
     digest = lambda d: {k: hashlib.sha256(v).hexdigest() for k, v in tree(d).items()}
     assert digest(a) == digest(b)
+
+
+# ------------------------------------------------ the loop as one FMU, the FMI 3.0 loop OMSimulator runs
+
+
+def _cosim(ssp: Path, method: str, tmp_path: Path) -> np.ndarray:
+    out = tmp_path / f"{ssp.stem}_{method}.csv"
+    assert cosim_main([str(ssp), "--method", method, "--output-file", str(out)]) == 0
+    return load_csv(out)
+
+
+def test_the_compat_archive_is_valid_ssp_2_0_in_real_and_integer_with_the_same_results(tuning_export, tmp_path):
+    compat = tuning_export / SSP2_COMPAT_NAME
+    read_ssp(compat)  # validated against the SSP 2.0 schemas
+    with zipfile.ZipFile(compat) as zf:
+        texts = [zf.read(n).decode() for n in zf.namelist() if n.endswith((".ssd", ".ssv"))]
+        assert zf.namelist() == zipfile.ZipFile(tuning_export / SSP2_NAME).namelist()
+    assert all('version="2.0"' in t for t in texts)
+    assert not [t for t in texts if "Float64" in t or "Int32" in t]
+    assert any("ssc:Real" in t for t in texts) and any("ssv:Integer" in t for t in texts)
+    for method in ("gauss-seidel", "jacobi"):
+        ours, theirs = _cosim(tuning_export / SSP_NAME, method, tmp_path), _cosim(compat, method, tmp_path)
+        for name in ours.dtype.names:
+            np.testing.assert_array_equal(theirs[name], ours[name], err_msg=name)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_loop_fmu_gives_the_archives_gauss_seidel_results_in_fmpy(tuning_export, tmp_path, version):
+    ours = _cosim(tuning_export / SSP_NAME, "gauss-seidel", tmp_path)
+    names = [n for n in ours.dtype.names if n != "time"]
+    theirs = fmpy.simulate_fmu(str(tuning_export / LOOP_FMUS[version]), output_interval=0.01, output=names)
+    assert len(theirs) == len(ours) == 12001
+    for name in names:
+        np.testing.assert_array_equal(theirs[name], ours[name], err_msg=name)
+
+
+def test_libcosim_runs_the_loop_fmu_as_cosim_gauss_seidel_runs_the_archive(tuning_export, tmp_path):
+    ours = _cosim(tuning_export / SSP_NAME, "gauss-seidel", tmp_path)
+    record = [".".join(s) for s in SIGNALS]
+    theirs = libcosim_fmu_run(tuning_export / LOOP_FMUS[2], 120.0, 0.01, record)
+    np.testing.assert_allclose(theirs["time"], ours["time"], rtol=0, atol=1e-9)  # libcosim counts in ns
+    for name in record:
+        np.testing.assert_array_equal(theirs[f"fmu.{name}"], ours[name], err_msg=name)
+
+
+def _omsimulator(target: Path, stop: float, tmp_path: Path) -> dict:
+    from interop.run_peers import read_dymola_mat
+
+    done = subprocess.run([str(peer("OMSimulator")), str(target), f"--stopTime={stop:g}", "--resultFile=res.mat"],
+                          cwd=tmp_path, capture_output=True, text=True)
+    errors = [line for line in (done.stdout + done.stderr).splitlines() if line.startswith("error")]
+    assert done.returncode == 0 and not errors, (done.returncode, errors[:5])
+    r = read_dymola_mat(tmp_path / "res.mat")
+    keep = np.r_[np.flatnonzero(np.diff(r["time"]) != 0), len(r["time"]) - 1]  # each time twice: the later row
+    return {k: v[keep] for k, v in r.items() if len(v) == len(r["time"])}  # parameters: two values
+
+
+@pytest.mark.parametrize("target,method", [(SSP2_COMPAT_NAME, "jacobi"), (LOOP_FMUS[2], "gauss-seidel"),
+                                           (LOOP_FMUS[3], "gauss-seidel")])
+def test_omsimulator_runs_the_fmi3_compat_archive_and_the_loop_fmus(tuning_export, tmp_path, target, method):
+    r = _omsimulator(tuning_export / target, 120.0, tmp_path)
+    ours = _cosim(tuning_export / SSP_NAME, method, tmp_path)
+    n = len(ours)
+    assert len(r["time"]) in (n, n + 1)  # its t += h may end short of the stop time: then one more, tiny step
+    np.testing.assert_allclose(r["time"][:n], ours["time"], rtol=0, atol=1e-9)
+    for name in [".".join(s) for s in SIGNALS]:
+        column = next(k for k in r if k.endswith(name))
+        # the last step is from its sum of steps to the stop time: a step a rounding off h, which
+        # the archive's plant integrates as given (the loop FMU keeps to its grid)
+        np.testing.assert_array_equal(r[column][:n - 1], ours[name][:n - 1], err_msg=name)
+        np.testing.assert_allclose(r[column][n - 1], ours[name][n - 1], rtol=0, atol=1e-9, err_msg=name)

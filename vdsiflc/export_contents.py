@@ -14,6 +14,10 @@ from vdsiflc.scenario import Scenario
 
 SSP_NAME = "uuv_depth_loop.ssp"  # SSP 1.0 with the FMI 2.0 FMUs: what libcosim reads
 SSP2_NAME = "uuv_depth_loop_fmi3.ssp"  # SSP 2.0 with the FMI 3.0 FMUs
+# SSP 2.0 with the FMI 3.0 FMUs in SSP 1.0's type names (Real, Integer), which the 2.0 schema keeps:
+# the FMI 3.0 loop that OMSimulator runs (it reads no Float64 or Int32)
+SSP2_COMPAT_NAME = "uuv_depth_loop_fmi3_compat.ssp"
+LOOP_FMUS = {2: "uuv_depth_loop.fmu", 3: "uuv_depth_loop_fmi3.fmu"}  # the loop as one FMU (vdsiflc.loop_fmu)
 FMPY_SCRIPT = "run_with_fmpy.py"  # models/export/ -> the export's root: the archive in fmpy, bit for bit
 ACCEPTANCE_PLAN = "uuv_depth_acceptance.toml"  # models/ -> the export's root (cosim verify; docs/acceptance.md)
 CAMPAIGN_PLAN = "uuv_depth_campaign.toml"  # models/ -> the export's root: the random-sea campaign (cosim verify)

@@ -17,11 +17,13 @@ from cosim.system import Experiment, System, SystemDescriptionError
 
 
 def write_ssp(system: System, path: str | Path, experiment: Experiment | None = None, *,
-              ssp_version: str = "1.0") -> Path:
+              ssp_version: str = "1.0", type_names: str | None = None) -> Path:
     """Write system as a self-contained SSP archive: SystemStructure.ssd, the FMUs in
     resources/ (by file name) and each component's start values as resources/<component>.ssv.
     The same system gives the same bytes. ssp_version: "1.0" or "2.0", of the .ssd and every
-    .ssv (2.0: FMI 3.0's type names, cosim.ssp.ssd_writer.ssd_xml)."""
+    .ssv (2.0: FMI 3.0's type names, cosim.ssp.ssd_writer.ssd_xml); type_names: the version
+    whose type names are written, if not ssp_version's (SSP 2.0 keeps 1.0's Real and Integer,
+    the only ones OMSimulator and libcosim read)."""
     written_version(ssp_version)
     path = Path(path)
     sources: dict[str, str] = {}
@@ -39,11 +41,12 @@ def write_ssp(system: System, path: str | Path, experiment: Experiment | None = 
             bindings[name] = f"resources/{name}.ssv"
     with replaced(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         zip_member(zf, SSD_NAME, ssd_xml(system, sources, bindings, experiment or system.experiment,
-                                         ssp_version=ssp_version))
+                                         ssp_version=ssp_version, type_names=type_names))
         for member, fmu in sorted(files.items()):
             zip_member(zf, member, fmu.read_bytes())
         for name, member in sorted(bindings.items(), key=lambda kv: kv[1]):
-            zip_member(zf, member, ssv_xml(system.components[name].start_values, name, ssp_version=ssp_version))
+            zip_member(zf, member, ssv_xml(system.components[name].start_values, name, ssp_version=ssp_version,
+                                                type_names=type_names))
     return path
 
 

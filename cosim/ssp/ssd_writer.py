@@ -26,11 +26,13 @@ def _connectors(parent, comp: Component, types: dict[str, str]) -> None:
 
 
 def ssd_xml(system: System, sources: Mapping[str, str], bindings: Mapping[str, str | None],
-            experiment: Experiment, *, ssp_version: str = "1.0") -> bytes:
+            experiment: Experiment, *, ssp_version: str = "1.0", type_names: str | None = None) -> bytes:
     """The .ssd of system: component c's FMU at sources[c], its start values in the .ssv at
     bindings[c] (a relative path), or inline where bindings[c] is None. ssp_version: "1.0" or
-    "2.0" (the root's version, and FMI 3.0's type names: Float64, Int32, Boolean)."""
-    types = WRITTEN_TYPES[written_version(ssp_version)]
+    "2.0" (the root's version, and FMI 3.0's type names: Float64, Int32, Boolean); type_names:
+    the version whose type names are written, if not ssp_version's."""
+    written_version(ssp_version)
+    types = WRITTEN_TYPES[written_version(type_names or ssp_version)]
     nsmap = {"ssd": NS["ssd"], "ssc": NS["ssc"], "ssv": NS["ssv"], "osp": OSP_NS, "oms": OMS_NS}
     root = etree.Element(f"{{{NS['ssd']}}}SystemStructureDescription", nsmap=nsmap, version=ssp_version,
                          name=system.name)
@@ -48,7 +50,7 @@ def ssd_xml(system: System, sources: Mapping[str, str], bindings: Mapping[str, s
         if comp.start_values:
             pb = element(element(c, "ssd", "ParameterBindings"), "ssd", "ParameterBinding", source=bindings.get(name))
             if bindings.get(name) is None:
-                pb.append(parameter_set_element(comp.start_values, name, ssp_version))
+                pb.append(parameter_set_element(comp.start_values, name, ssp_version, type_names))
     connections = element(sys_el, "ssd", "Connections")
     for conn in system.connections:
         element(connections, "ssd", "Connection", startElement=conn.source[0], startConnector=conn.source[1],

@@ -116,8 +116,10 @@ def write_ssv(path: str | Path, values: dict[str, float | int | bool], name: str
 
 
 def ssv_xml(values: dict[str, float | int | bool], name: str, description: str | None = None, *,
-            ssp_version: str = "1.0") -> bytes:
-    types = WRITTEN_TYPES[written_version(ssp_version)]
+            ssp_version: str = "1.0", type_names: str | None = None) -> bytes:
+    """type_names: the version whose type names are written, if not ssp_version's."""
+    written_version(ssp_version)
+    types = WRITTEN_TYPES[written_version(type_names or ssp_version)]
     root = etree.Element(f"{{{NS['ssv']}}}ParameterSet", nsmap={"ssv": NS["ssv"]}, version=ssp_version, name=name,
                          generationTool=GENERATOR)
     if description:
@@ -139,7 +141,8 @@ def ssv_xml(values: dict[str, float | int | bool], name: str, description: str |
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8", pretty_print=True)
 
 
-def parameter_set_element(values: dict, name: str, ssp_version: str = "1.0") -> etree._Element:
+def parameter_set_element(values: dict, name: str, ssp_version: str = "1.0",
+                          type_names: str | None = None) -> etree._Element:
     wrapper = etree.Element(f"{{{NS['ssd']}}}ParameterValues")
-    wrapper.append(etree.fromstring(ssv_xml(values, name, ssp_version=ssp_version)))
+    wrapper.append(etree.fromstring(ssv_xml(values, name, ssp_version=ssp_version, type_names=type_names)))
     return wrapper

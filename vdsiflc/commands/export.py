@@ -3,6 +3,10 @@
     README.md, README.html    what each file is, the FMUs' interfaces and timing, how to run
     uuv_depth_loop.ssp        the depth loop for one scenario and parameter set (SSP 1.0, FMI 2.0 FMUs)
     uuv_depth_loop_fmi3.ssp   the same loop in SSP 2.0 with the FMI 3.0 FMUs (the same results)
+    uuv_depth_loop_fmi3_compat.ssp  the same, typed Real and Integer (SSP 1.0's names, which 2.0
+                              keeps): the FMI 3.0 loop that OMSimulator runs
+    uuv_depth_loop.fmu        the same loop as one FMU (FMI 2.0; uuv_depth_loop_fmi3.fmu: FMI 3.0),
+                              the same results (vdsiflc.loop_fmu)
     run_with_fmpy.py          the .ssp in fmpy alone, as the Jacobi masters run it (models/export/)
     uuv_depth_acceptance.toml the loop's acceptance plan (cosim verify), with the paper mission
                               and the controller's defaults only: its requirements and cases are theirs
@@ -32,6 +36,8 @@ from vdsiflc.export_contents import (
     CAMPAIGN_PLAN,
     FALSIFY_PLAN,
     FMPY_SCRIPT,
+    LOOP_FMUS,
+    SSP2_COMPAT_NAME,
     SSP2_NAME,
     SSP_NAME,
     STEP,
@@ -39,7 +45,8 @@ from vdsiflc.export_contents import (
 )
 from vdsiflc.fmu import cross_check
 from vdsiflc.fmu.builder import fmu_platforms
-from vdsiflc.paths import MODELS, OUTPUT_ROOT
+from vdsiflc.loop_fmu import build_loop_fmu
+from vdsiflc.paths import FMU_CACHE, MODELS, OUTPUT_ROOT
 from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.scenario import load_scenario
 
@@ -56,6 +63,19 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _loop_fmus(system, stage: Path) -> dict[str, str]:
+    """The loop as one FMU, FMI 2.0 and 3.0, into stage; built once per system in the user's FMU
+    cache (never into an installed package's prebuilt FMUs)."""
+    files = {}
+    for version, name in LOOP_FMUS.items():
+        fmu = build_loop_fmu(system, FMU_CACHE / "systems", version)
+        shutil.copyfile(fmu, stage / name)
+        files[name] = (f"the same loop as one FMI {version}.0 FMU (binaries {', '.join(fmu_platforms(fmu))}): the "
+                       "three models linked into one binary, the start values of the .ssv files, the results of the "
+                       "archives bit for bit")
+    return files
+
+
 def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_files: list[str] = (),
            fmu_dir: Path = DEFAULT_OUT, progress=lambda line: None) -> list[Path]:
     """Write the export folder `out` whole (cosim.base.result_folders.written_whole: an earlier export there is
@@ -69,12 +89,20 @@ def export(out: Path = EXPORT_DIR, scenario_name: str = "paper_mission", param_f
     with written_whole(out, WRITER) as stage:
         system = exported_system(scenario, parameters, fmu_dir)
         write_ssp(system, stage / SSP_NAME)
-        write_ssp(exported_system(scenario, parameters, fmu_dir, 3), stage / SSP2_NAME, ssp_version="2.0")
-        progress(f"{SSP_NAME}, {SSP2_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s at {STEP:g} s")
+        system3 = exported_system(scenario, parameters, fmu_dir, 3)
+        write_ssp(system3, stage / SSP2_NAME, ssp_version="2.0")
+        write_ssp(system3, stage / SSP2_COMPAT_NAME, ssp_version="2.0", type_names="1.0")
+        progress(f"{SSP_NAME}, {SSP2_NAME}, {SSP2_COMPAT_NAME}: scenario {scenario.name}, {scenario.stop_time:g} s "
+                 f"at {STEP:g} s")
         files = {SSP_NAME: "the depth loop as an SSP 1.0 archive: SystemStructure.ssd, resources/ with the three "
                            "FMI 2.0 FMUs and one .ssv parameter set per component (libcosim reads this one)",
                  SSP2_NAME: "the same loop as an SSP 2.0 archive of the three FMI 3.0 FMUs (Float64, Int32 and "
-                            "Boolean connectors and parameters); it gives the results of the first bit for bit"}
+                            "Boolean connectors and parameters); it gives the results of the first bit for bit",
+                 SSP2_COMPAT_NAME: f"{SSP2_NAME} with its connectors and parameters typed Real and Integer, SSP "
+                                   "1.0's names, which the SSP 2.0 schema keeps: the FMI 3.0 loop that OMSimulator "
+                                   "runs (it reads no Float64 or Int32); the same results"}
+        files.update(_loop_fmus(system, stage))
+        progress(f"{', '.join(LOOP_FMUS.values())}: the loop as one FMU")
         shutil.copyfile(MODELS / "export" / FMPY_SCRIPT, stage / FMPY_SCRIPT)
         files[FMPY_SCRIPT] = (f"runs {SSP_NAME} with fmpy alone as the Jacobi masters do, bit for bit (fmpy's own "
                               "SSP master cannot: see below)")

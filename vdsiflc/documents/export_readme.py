@@ -10,7 +10,17 @@ from cosim.base.document import Bullets, Code, Document, Heading, Paragraph, Tab
 from cosim.system import System
 from vdsiflc._version import __version__
 from vdsiflc.declarations import ALL
-from vdsiflc.export_contents import ACCEPTANCE_PLAN, CAMPAIGN_PLAN, FALSIFY_PLAN, FMPY_SCRIPT, SSP2_NAME, SSP_NAME, STEP
+from vdsiflc.export_contents import (
+    ACCEPTANCE_PLAN,
+    CAMPAIGN_PLAN,
+    FALSIFY_PLAN,
+    FMPY_SCRIPT,
+    LOOP_FMUS,
+    SSP2_COMPAT_NAME,
+    SSP2_NAME,
+    SSP_NAME,
+    STEP,
+)
 from vdsiflc.fmu.builder import fmu_path, fmu_platforms
 from vdsiflc.fmu.cross_check import case_folder
 from vdsiflc.scenario import Scenario
@@ -151,6 +161,25 @@ def _running(doc: Document, scenario: Scenario) -> None:
             Code(fmpy_ssp_call(scenario.stop_time)))
 
 
+def _one_fmu(doc: Document, scenario: Scenario) -> None:
+    """The FMI 3.0 archive OMSimulator runs, and the loop as one FMU."""
+    doc.add(Heading("The FMI 3.0 loop in OMSimulator, and the loop as one FMU"))
+    doc.add(Paragraph(f"{SSP2_COMPAT_NAME} is {SSP2_NAME} with its connectors and parameters typed Real and Integer "
+                      "(SSP 1.0's names, which the SSP 2.0 schema keeps): OMSimulator runs it, the FMI 3.0 FMUs with "
+                      "the Jacobi masters' results bit for bit, as above."),
+            Code(f"OMSimulator {SSP2_COMPAT_NAME} --stopTime={scenario.stop_time:g} --resultFile=fmi3_res.mat"))
+    doc.add(Paragraph(f"{LOOP_FMUS[2]} (FMI 2.0) and {LOOP_FMUS[3]} (FMI 3.0) are the system as one co-simulation "
+                      "FMU for Simulink, Modelica tools or any importer: the three models' C sources linked into one "
+                      "binary per platform, every parameter and output named component.variable, the start values "
+                      "of the .ssv files, the DefaultExperiment of the system. It couples the three as cosim's "
+                      "default (Gauss-Seidel, controller, plant, mission) every coupling_step (0.01 s) and gives "
+                      "its results bit for bit at that step or any multiple of it (fmpy, libcosim, OMSimulator, "
+                      "fmusim; the FMU Compliance Checker reports 0 warnings and 0 errors)."),
+            Code(f"python -c \"import fmpy; r = fmpy.simulate_fmu('{LOOP_FMUS[2]}', output_interval=0.01); "
+                 "print(r[-1])\"\n"
+                 f"OMSimulator {LOOP_FMUS[3]} --stopTime={scenario.stop_time:g} --resultFile=loop_res.mat"))
+
+
 def _acceptance(doc: Document, shipped: bool) -> None:
     doc.add(Heading("Acceptance tests (cosim verify)"))
     if not shipped:
@@ -214,6 +243,7 @@ def readme(system: System, scenario: Scenario, param_names: list[str], files: di
     _system(doc, system, scenario, param_names)
     _fmus(doc, system)
     _running(doc, scenario)
+    _one_fmu(doc, scenario)
     _acceptance(doc, plan)
     _cross_check(doc, sums)
     return doc

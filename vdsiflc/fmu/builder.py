@@ -85,13 +85,21 @@ def aarch64_compiler() -> str | None:
     return shutil.which(cc) if cc else None
 
 
-@functools.cache  # asked once per process, not once per FMU and build
-def _compiler_identity(cc: str) -> str:
-    try:
-        out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError) as exc:
-        raise BuildError(f"no working C compiler '{cc}' ({exc}); install gcc or set CC") from exc
+@functools.cache  # asked once per process, not once per FMU and build (a failure is not kept)
+def _version_line(cc: str) -> str:
+    out = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
     return out.splitlines()[0] if out else cc
+
+
+def _compiler_identity(cc: str, what: str) -> str:
+    """cc's identity for the build key. Without a working cc, a BuildError naming what needed it:
+    on a machine without a compiler (a platform wheel, which carries the product's FMUs built),
+    this is where a build of anything else stops."""
+    try:
+        return _version_line(cc)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        raise BuildError(f"{what} is compiled from its C sources, which needs a C compiler: '{cc}' does not run "
+                         f"({exc}); install one (Debian: apt-get install gcc) or set CC") from exc
 
 
 def fmu_path(model_identifier: str, out_dir: Path = DEFAULT_OUT, fmi_version: int = 2) -> Path:
@@ -105,19 +113,21 @@ def _stage_sources(decl: ModelDeclaration, sources_dir: Path, v: FmiVersion) -> 
     if not FMU_SRC.is_dir():
         raise BuildError(f"{FMU_SRC} not found: the package was installed without its FMU sources")
     sources_dir.mkdir(parents=True)
-    c_files: list[str] = []
-    for rel in (*decl.sources, *v.sources, *decl.headers, *WRAPPER_HEADERS, *v.headers):
+    units = (*decl.sources, *v.sources)  # compiled; the headers (a .c file among them too) are only included
+    for rel in (*units, *decl.headers, *WRAPPER_HEADERS, *v.headers):
         src = FMU_SRC / rel
         if not src.is_file():
             raise BuildError(f"{decl.model_identifier}: source {src} is missing")
         if (sources_dir / src.name).exists():
             raise BuildError(f"{decl.model_identifier}: two sources are named {src.name}")
         shutil.copyfile(src, sources_dir / src.name)
-        if src.suffix == ".c":
-            c_files.append(src.name)
-    (sources_dir / "model_interface.h").write_text(c_interface.header(decl, v))
-    (sources_dir / "model_interface.c").write_text(c_interface.source(decl, v))
-    return c_files + ["model_interface.c"]
+    generated = {"model_interface.h": c_interface.header(decl, v), "model_interface.c": c_interface.source(decl, v),
+                 **dict(decl.generated_sources), **dict(decl.generated_headers)}
+    for name, text in generated.items():
+        if (sources_dir / name).exists():
+            raise BuildError(f"{decl.model_identifier}: two sources are named {name}")
+        (sources_dir / name).write_text(text)
+    return [Path(rel).name for rel in units] + ["model_interface.c"] + [name for name, _ in decl.generated_sources]
 
 
 def _tree_digest(root: Path, extra: list[str]) -> str:
@@ -195,11 +205,12 @@ def build_fmu(decl: ModelDeclaration, out_dir: Path = DEFAULT_OUT, force: bool =
         (root / "documentation" / "index.html").write_text(index_html(decl, v))
         win_cc = win64_compiler()
         arm_cc = aarch64_compiler() if "aarch64" in v.platforms else None
-        compilers = [*CFLAGS, _compiler_identity(cc)]
+        what = f"{decl.model_identifier} (FMI {v.name})"
+        compilers = [*CFLAGS, _compiler_identity(cc, what)]
         if win_cc:
-            compilers += [*WIN64_CFLAGS, _compiler_identity(win_cc)]
+            compilers += [*WIN64_CFLAGS, _compiler_identity(win_cc, what)]
         if arm_cc:
-            compilers += ["aarch64", _compiler_identity(arm_cc)]
+            compilers += ["aarch64", _compiler_identity(arm_cc, what)]
         key = _tree_digest(root, [*compilers, fmpy.__version__])
         if not force and target.is_file() and build_key(target) == key:
             return target

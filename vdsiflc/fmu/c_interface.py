@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from vdsiflc.fmu.declaration import ModelDeclaration, Variable
+from vdsiflc.fmu.declaration import ModelDeclaration, Variable, c_identifier
 from vdsiflc.fmu.versions import FmiVersion
 
 _C_TYPES = {"Real": "double", "Integer": "int32_t", "Boolean": "int32_t"}
@@ -40,11 +40,12 @@ def _c_string(text: str) -> str:
 
 
 def _member(v: Variable) -> str:
-    """The C member that holds v: `k`, or `A[0][1]` for the structured name `A[1,2]`."""
+    """The C member that holds v: `k`, or `A[0][1]` for the structured name `A[1,2]` (`plant__A[0][1]`
+    for `plant.A[1,2]`)."""
     if not v.indexed:
-        return v.name
+        return c_identifier(v.name)
     base, index = v.indexed
-    return base + "".join(f"[{i - 1}]" for i in index)
+    return c_identifier(base) + "".join(f"[{i - 1}]" for i in index)
 
 
 def _struct_fields(decl: ModelDeclaration) -> list[str]:
@@ -54,7 +55,7 @@ def _struct_fields(decl: ModelDeclaration) -> list[str]:
     for v in decl.variables:
         unit = f" [{v.unit}]" if v.unit else ""
         if not v.indexed:
-            fields.append(f"    {_C_TYPES[v.type]} {v.name}; /* {v.causality}{unit}: {v.description} */")
+            fields.append(f"    {_C_TYPES[v.type]} {c_identifier(v.name)}; /* {v.causality}{unit}: {v.description} */")
             continue
         base = v.indexed[0]
         if base in seen:
@@ -62,7 +63,7 @@ def _struct_fields(decl: ModelDeclaration) -> list[str]:
         seen.add(base)
         shape, members = blocks[base]
         dims = "".join(f"[{d}]" for d in shape)
-        fields.append(f"    {_C_TYPES[v.type]} {base}{dims}; /* {v.causality}: {members[0][1].name} .. "
+        fields.append(f"    {_C_TYPES[v.type]} {c_identifier(base)}{dims}; /* {v.causality}: {members[0][1].name} .. "
                       f"{members[-1][1].name} */")
     return fields
 

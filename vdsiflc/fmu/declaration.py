@@ -32,11 +32,19 @@ def log_categories(events: str) -> tuple[tuple[str, str], ...]:
             ("logStatusError", "errors, with the variable or argument at fault"), ("logCalls", "every FMI call"))
 
 
+def c_identifier(name: str) -> str:
+    """A dotted name as one C identifier: `plant.A` becomes `plant__A` (a single underscore could
+    join two names that differ: `a_b.c` and `a.b_c`)."""
+    return name.replace(".", "__")
+
+
 _TYPES = ("Real", "Integer", "Boolean")
 _CAUSALITIES = ("parameter", "input", "output", "local")
 _VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+(,[0-9]+)*\])?$")
-_INDEXED = re.compile(r"^(\w+)\[([0-9,]+)\]$")
+# A structured FMI name: identifiers joined by dots (a part of a composed model: controller.k),
+# the last one optionally indexed (A[1,2]).
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[[0-9]+(,[0-9]+)*\])?$")
+_INDEXED = re.compile(r"^([\w.]+)\[([0-9,]+)\]$")
 
 
 @dataclass(frozen=True)
@@ -97,8 +105,8 @@ class Variable:
 
     @property
     def c_name(self) -> str:
-        """The field name in the C struct: `A[1,2]` becomes `A_1_2`."""
-        return re.sub(r"[\[\],]+", "_", self.name).rstrip("_")
+        """The name in C (the VR_ constant): `A[1,2]` becomes `A_1_2`, `plant.z` `plant__z`."""
+        return re.sub(r"[\[\],]+", "_", c_identifier(self.name)).rstrip("_")
 
     @property
     def lower(self) -> float:
@@ -140,6 +148,10 @@ class ModelDeclaration:
     # Between parameters (vdsiflc.fmu.rules): checked by the generated C and before instantiation
     # in Python. Not part of the GUID: they constrain values, not the interface.
     rules: tuple[Rule, ...] = ()
+    # C files the builder writes into sources/ beside model_interface.h/.c, as (name, text): the
+    # sources are compiled, the headers only included (a model composed of others: vdsiflc.loop_fmu).
+    generated_sources: tuple[tuple[str, str], ...] = ()
+    generated_headers: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]
