@@ -46,15 +46,19 @@ ALGORITHMS = {GAUSS_SEIDEL: GaussSeidel, JACOBI: Jacobi}
 
 
 def derive_order(system: System) -> list[str]:
-    """Gauss-Seidel order: a component whose output depends directly on an input (direct
-    feedthrough, from the ModelStructure) is stepped after the component that feeds that
-    input; otherwise the order of the system description is kept."""
+    """Gauss-Seidel order: a component whose connected output (one that feeds another component)
+    depends directly on an input (direct feedthrough, from the ModelStructure) is stepped after
+    the component that feeds that input; otherwise the order of the system description is kept.
+    An output that feeds nothing orders nothing."""
     names = list(system.components)
     after: dict[str, set[str]] = {n: set() for n in names}
+    feeding = {c.source for c in system.connections}
     for c in system.connections:
         md = system.components[c.target[0]].model_description
         feedthrough = False
         for unknown in md.outputs:
+            if (c.target[0], unknown.variable.name) not in feeding:
+                continue
             deps = unknown.dependencies
             if deps is None or any(d.name == c.target[1] for d in deps):
                 feedthrough = True

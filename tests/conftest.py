@@ -46,6 +46,31 @@ def plant_md(plant_dir):
     return read_model_description(str(plant_dir))
 
 
+@pytest.fixture(scope="session")
+def loop_fmus(tmp_path_factory) -> dict[int, Path]:
+    """The depth loop of the tuning scenario as one FMU (vdsiflc.loop_fmu), FMI 2.0 and 3.0."""
+    from vdsiflc.depth_loop import default_parameters
+    from vdsiflc.export_contents import exported_system
+    from vdsiflc.loop_fmu import build_loop_fmu
+    from vdsiflc.scenario import load_scenario
+
+    system = exported_system(load_scenario("tuning"), default_parameters())
+    out = tmp_path_factory.mktemp("loop")
+    return {version: build_loop_fmu(system, out, version) for version in (2, 3)}
+
+
+@pytest.fixture(scope="session")
+def loop_dir(loop_fmus, tmp_path_factory) -> Path:
+    target = tmp_path_factory.mktemp("loop_dir")
+    extract(str(loop_fmus[2]), str(target))
+    return target
+
+
+@pytest.fixture(scope="session")
+def loop_md(loop_dir):
+    return read_model_description(str(loop_dir))
+
+
 def have(tool: str) -> bool:
     return shutil.which(tool) is not None
 

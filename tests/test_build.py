@@ -97,7 +97,8 @@ def test_c_interface_agrees_with_the_model_description(fmus, ident):
     source = c_interface.source(decl, FMI2)
     vrs = {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u", header)}
     for v in md.modelVariables:
-        assert vrs[v.name.replace("[", "_").replace("]", "").replace(",", "_")] == v.valueReference
+        c_name = v.name.replace("der(", "der__").replace(")", "").replace("[", "_").replace("]", "").replace(",", "_")
+        assert vrs[c_name] == v.valueReference
         row = re.search(r'\{ "' + re.escape(v.name) + r'", (\w+), (\w+), (\w+), offsetof\(ModelVariables, '
                         r'[\w\[\]]+\), ([^,]+), ([^,]+), ([^,}]+) \},', source)
         assert row, v.name

@@ -15,6 +15,7 @@ from c_harness import C_DIR, fmi2_0_0_headers
 from fmpy import extract, read_model_description
 
 from vdsiflc import __version__
+from vdsiflc.declarations import ALL
 from vdsiflc.fmu.builder import CFLAGS, WIN64_CC, compile_binary, fmi_headers_dir, win64_compiler
 from vdsiflc.product_fmus import build_all
 
@@ -60,10 +61,8 @@ def objdump(path):
 
 def declared_functions(fmi_version):
     """The functions the FMI headers declare for export (the independent list of what to export)."""
-    if fmi_version == 2:
-        return None
-    text = (fmi_headers_dir() / "fmi3Functions.h").read_text()
-    return sorted(re.findall(r"^FMI3_Export\s+\w+TYPE\s+(fmi3\w+);", text, re.MULTILINE))
+    text = (fmi_headers_dir() / f"fmi{fmi_version}Functions.h").read_text()
+    return sorted(re.findall(rf"^\s*FMI{fmi_version}_Export\s+\w+TYPE\s+(fmi{fmi_version}\w+);", text, re.MULTILINE))
 
 
 @needs_mingw
@@ -82,7 +81,10 @@ def test_win64_binary_exports_the_fmi_functions_and_needs_only_windows(tmp_path,
                            capture_output=True, text=True, check=True).stdout
     linux_names = sorted(line.split()[-1] for line in linux.splitlines() if " T " in line)
     assert names == linux_names and all(n.startswith(f"fmi{fmi_version}") for n in names)
-    assert len(names) == 34 if fmi_version == 2 else names == declared_functions(3)  # every one, nothing else
+    if fmi_version == 3 or ALL[ident].model_exchange:  # every function the headers declare, nothing else
+        assert names == declared_functions(fmi_version)
+    else:  # FMI 2.0 co-simulation only: the common and the co-simulation functions, no Model Exchange ones
+        assert len(names) == 34 and not set(names) & {"fmi2SetTime", "fmi2GetDerivatives", "fmi2NewDiscreteStates"}
     imported = sorted(line.split(":")[1].strip().lower() for line in dump.splitlines() if "DLL Name:" in line)
     assert imported == ["kernel32.dll", "msvcrt.dll"]  # no libgcc_s, no libwinpthread
 

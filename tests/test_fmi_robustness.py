@@ -21,9 +21,9 @@ from vdsiflc.declarations import PLANT
 from vdsiflc.fmu.builder import build_fmu
 from vdsiflc.product_fmus import build_all
 
-MODELS = ("vdsiflc_controller", "vdsiflc_plant")
+MODELS = ("vdsiflc_controller", "vdsiflc_plant", "uuv_depth_loop")  # the loop as one FMU: conftest.loop_fmus
 VERSIONS = ("2.0", "3.0")
-FIRST_OUTPUT = 2  # value reference 2 is an output in every build: u of the controller, w of the plant
+FIRST_OUTPUT = 2  # value reference 2 in every build: u of the controller, w of the plant, a parameter of the loop
 
 # The shipped FMUs declare scalars only (OMSimulator reads no FMI 3.0 arrays); the wrapper's
 # array support is held by a plant built with A and B as arrays.
@@ -101,9 +101,11 @@ def instance_id(param) -> str:
 def instance(request, tmp_path):
     """A fresh instance of one model in one FMI version (a test may narrow the pairs with on())."""
     version, model = request.param
+    short = model.removeprefix("vdsiflc_").removeprefix("uuv_depth_")
     if version == "2.0":
-        short = model.removeprefix("vdsiflc_")
         s = Fmi2(str(request.getfixturevalue(f"{short}_dir")), request.getfixturevalue(f"{short}_md"), "hostile")
+    elif short == "loop":
+        s = Fmi3(request.getfixturevalue("loop_fmus")[3], tmp_path)
     else:
         s = Fmi3(build_all(fmi_version=3)[model], tmp_path)
     yield s
@@ -190,7 +192,7 @@ def test_null_and_bad_arguments_are_errors_with_a_message(instance):
 
 REFUSED_INSTANTIATIONS = [  # (FMI version, case, how the call differs from a good one, words of the message)
     ("2.0", "wrong-guid", {"guid": b"{bad}"}, "GUID {bad} does not match"),
-    ("2.0", "model-exchange", {"kind": "model exchange"}, "co-simulation only"),
+    ("2.0", "model-exchange", {"kind": "model exchange"}, "co-simulation only"),  # the plant has it (FMI 2.0)
     ("2.0", "empty-name", {"name": b""}, "instanceName is missing or empty"),
     ("2.0", "no-name", {"name": None}, "instanceName is missing"),
     ("2.0", "empty-guid", {"guid": b""}, "GUID  does not match"),
@@ -202,7 +204,8 @@ REFUSED_INSTANTIATIONS = [  # (FMI version, case, how the call differs from a go
 
 @pytest.mark.parametrize("instance,change,words", [
     pytest.param((v, m), change, words, id=f"{instance_id((v, m))}-{case}")
-    for v, case, change, words in REFUSED_INSTANTIATIONS for m in MODELS], indirect=["instance"])
+    for v, case, change, words in REFUSED_INSTANTIATIONS for m in MODELS
+    if not (v == "2.0" and case == "model-exchange" and m == "vdsiflc_plant")], indirect=["instance"])
 def test_instantiation_refusals_are_logged(instance, change, words):
     assert not instance.instantiate(**change)
     assert any(words in m for status, _, m in instance.messages if status == 3), instance.messages

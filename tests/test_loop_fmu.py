@@ -23,21 +23,15 @@ from vdsiflc.declarations import CONTROLLER
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.export_contents import exported_system
 from vdsiflc.fmu.builder import aarch64_compiler, fmu_platforms, win64_compiler
-from vdsiflc.loop_fmu import LoopFmuError, build_loop_fmu, loop_declaration
+from vdsiflc.loop_fmu import LoopFmuError, loop_declaration
 from vdsiflc.scenario import load_scenario
 
 STOP, STEP = 120.0, 0.01
 
 
 @pytest.fixture(scope="module")
-def system():
+def system():  # the system conftest's loop_fmus are built of
     return exported_system(load_scenario("tuning"), default_parameters())
-
-
-@pytest.fixture(scope="module")
-def loop_fmus(system, tmp_path_factory):
-    out = tmp_path_factory.mktemp("loop")
-    return {v: build_loop_fmu(system, out, v) for v in (2, 3)}
 
 
 @pytest.fixture(scope="module")

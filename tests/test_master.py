@@ -149,6 +149,21 @@ def test_derived_order_keeps_the_file_order_without_feedthrough(fmus):
     assert derive_order(depth_loop(fmus)) == ["controller", "plant"]
 
 
+def test_only_a_connected_output_with_direct_feedthrough_orders(fmus):
+    """The plant's d follows its input strong at once (Model Exchange: its ModelStructure says
+    so), but in the loop d feeds nothing: the file's order stands. Fed to a component, it orders."""
+    from vdsiflc.depth_loop import depth_loop_system
+
+    system = depth_loop_system()
+    system.order = None
+    assert derive_order(system) == ["controller", "plant", "mission"]
+    plant_md = system.components["plant"].model_description
+    assert any(d.name == "strong" for u in plant_md.outputs if u.variable.name == "d" for d in u.dependencies)
+    system.connections = [c for c in system.connections if c.target != ("controller", "z")]
+    system.connect("plant.d", "controller.z")  # now a connected output depends on mission.strong
+    assert derive_order(system) == ["controller", "mission", "plant"]
+
+
 # ---------------------------------------------------------------- errors
 
 

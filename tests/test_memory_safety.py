@@ -20,11 +20,14 @@ WRAP_ALLOCATOR = ["-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free"]
 LINK = {2: [], 3: WRAP_ALLOCATOR}
 
 
-@pytest.fixture(scope="module", params=[(m, v) for v in (2, 3) for m in ("vdsiflc_controller", "vdsiflc_plant")],
+@pytest.fixture(scope="module", params=[(m, v) for v in (2, 3) for m in ("vdsiflc_controller", "vdsiflc_plant",
+                                                                         "uuv_depth_loop")],
                 ids=lambda p: f"{p[0]}-fmi{p[1]}")
 def fmu_sources(request, tmp_path_factory):
     model, version = request.param
-    sources = extract_sources(build_all(fmi_version=version)[model], tmp_path_factory.mktemp(f"{model}{version}"))
+    fmu = request.getfixturevalue("loop_fmus")[version] if model == "uuv_depth_loop" else \
+        build_all(fmi_version=version)[model]
+    sources = extract_sources(fmu, tmp_path_factory.mktemp(f"{model}{version}"))
     return sources, version
 
 

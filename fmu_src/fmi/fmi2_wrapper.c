@@ -1,4 +1,5 @@
-/* FMI 2.0 co-simulation wrapper, shared by every model of the project.
+/* FMI 2.0 wrapper, shared by every model of the project: co-simulation, and Model Exchange for
+   a model with continuous states (MODEL_N_STATES > 0, the plant).
 
    It turns the model API (model.h) into the fmi2 functions, and it is where the FMI 2.0 rules
    live: the call sequence (each function has a mask of the states that allow it), argument
@@ -11,6 +12,7 @@
    fmi2Reset, fmi2SetFMUstate, the getters and fmi2FreeInstance are allowed. No global mutable
    state: everything is in Instance. */
 
+#include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -32,22 +34,24 @@ typedef enum {
     ST_STEP_CANCELED = 1 << 4,
     ST_TERMINATED = 1 << 5,
     ST_ERROR = 1 << 6,
-    ST_FATAL = 1 << 7
+    ST_FATAL = 1 << 7,
+    ST_EVENT = 1 << 8,     /* Model Exchange: event mode */
+    ST_CONTINUOUS = 1 << 9 /* Model Exchange: continuous-time mode */
 } FmiState;
 
 /* The states in which each function may be called (FMI 2.0, section 4.2.4). */
-#define ALL_BUT_FATAL (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | \
-                       ST_STEP_CANCELED | ST_TERMINATED | ST_ERROR)
-#define AFTER_INIT (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | \
-                    ST_TERMINATED | ST_ERROR)
+#define ME_MODES (ST_EVENT | ST_CONTINUOUS)
+#define CS_MODES (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED)
+#define ALL_BUT_FATAL (ST_INSTANTIATED | ST_INIT | CS_MODES | ME_MODES | ST_TERMINATED | ST_ERROR)
+#define AFTER_INIT (ST_INIT | CS_MODES | ME_MODES | ST_TERMINATED | ST_ERROR)
 #define MASK_SetDebugLogging ALL_BUT_FATAL
 #define MASK_SetupExperiment ST_INSTANTIATED
 #define MASK_EnterInitializationMode ST_INSTANTIATED
 #define MASK_ExitInitializationMode ST_INIT
-#define MASK_Terminate (ST_STEP_COMPLETE | ST_STEP_FAILED)
+#define MASK_Terminate (ST_STEP_COMPLETE | ST_STEP_FAILED | ME_MODES)
 #define MASK_Reset ALL_BUT_FATAL
 #define MASK_Get AFTER_INIT
-#define MASK_Set (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+#define MASK_Set (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ME_MODES)
 #define MASK_FMUstate ALL_BUT_FATAL
 #define MASK_GetDirectionalDerivative AFTER_INIT
 #define MASK_SetRealInputDerivatives (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
@@ -56,6 +60,14 @@ typedef enum {
 #define MASK_DoStep ST_STEP_COMPLETE
 #define MASK_CancelStep 0 /* no asynchronous steps: never in progress */
 #define MASK_GetStatus (ST_STEP_COMPLETE | ST_STEP_FAILED | ST_STEP_CANCELED | ST_TERMINATED)
+/* Model Exchange (FMI 2.0, section 3.2.3) */
+#define MASK_EnterEventMode ST_CONTINUOUS
+#define MASK_NewDiscreteStates ST_EVENT
+#define MASK_EnterContinuousTimeMode ST_EVENT
+#define MASK_CompletedIntegratorStep ST_CONTINUOUS
+#define MASK_SetTime ME_MODES
+#define MASK_SetContinuousStates ST_CONTINUOUS
+#define MASK_GetStates (ME_MODES | ST_TERMINATED | ST_ERROR) /* derivatives, states, indicators, nominals */
 
 #define INSTANCE_MAGIC 0x56445349u  /* marks a live Instance; cleared when freed */
 #define MSG_LEN CORE_MSG_LEN
@@ -73,6 +85,7 @@ typedef struct {
     uint32_t magic;
     Callbacks cb;
     char *name;
+    int model_exchange; /* instantiated as fmi2ModelExchange */
     Core core; /* state (an FmiState), experiment, time, variables, model, log categories */
 } Instance;
 
@@ -86,6 +99,8 @@ static const char *state_name(FmiState s) {
     case ST_TERMINATED: return "terminated";
     case ST_ERROR: return "error";
     case ST_FATAL: return "fatal";
+    case ST_EVENT: return "event mode";
+    case ST_CONTINUOUS: return "continuous-time mode";
     }
     return "unknown";
 }
@@ -173,6 +188,9 @@ static const VariableInfo *lookup(Instance *s, const char *fn, fmi2ValueReferenc
 static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *info, double x) {
     char why[MSG_LEN];
     int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
+    if (s->core.state == ST_CONTINUOUS && info->causality != CAUS_INPUT)
+        return fail(s, fn, "'%s' cannot be set in continuous-time mode: only inputs can (a tunable parameter in "
+                    "event mode)", info->name);
     if (!core_check_write(info, x, fixed_settable, state_name((FmiState)s->core.state), "fmi2Reset", why, sizeof why))
         return fail(s, fn, "%s", why);
     return fmi2OK;
@@ -199,9 +217,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!functions->allocateMemory || !functions->freeMemory)
         REFUSE("fmi2Instantiate: allocateMemory and freeMemory callbacks are required");
     if (!instanceName || !instanceName[0]) REFUSE("fmi2Instantiate: instanceName is missing or empty");
-    if (fmuType != fmi2CoSimulation)
-        REFUSE("fmi2Instantiate: %s supports co-simulation only (fmuType = %d)", MODEL_IDENTIFIER_STRING,
-               (int)fmuType);
+    if (fmuType != fmi2CoSimulation && (fmuType != fmi2ModelExchange || MODEL_N_STATES == 0))
+        REFUSE("fmi2Instantiate: %s supports %s only (fmuType = %d)", MODEL_IDENTIFIER_STRING,
+               MODEL_N_STATES ? "co-simulation and model exchange" : "co-simulation", (int)fmuType);
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0)
         REFUSE("fmi2Instantiate: GUID %s does not match this FMU's %s", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
 
@@ -217,7 +235,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     memcpy(s->name, instanceName, n);
     s->cb = cb;
     s->magic = INSTANCE_MAGIC;
-    const CoreStates states = { ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL, ALL_BUT_FATAL };
+    s->model_exchange = fmuType == fmi2ModelExchange;
+    /* an FMU state holds its instance's modes only: a co-simulation state never lands in model exchange */
+    const CoreStates states = { ST_INSTANTIATED, ST_INIT, ST_ERROR, ST_FATAL,
+                                ALL_BUT_FATAL & ~(s->model_exchange ? CS_MODES : ME_MODES) };
     if (!core_init(&s->core, emit, s, states, loggingOn, host_alloc, host_dealloc)) {
         core_log(&s->core, fmi2Error, LOG_CATEGORY_logStatusError, "fmi2Instantiate: out of memory");
         functions->freeMemory(s->name);
@@ -272,7 +293,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
                                  model_initialize(s->core.model, &s->core.v, &s->core.x));
     if (st > fmi2Warning) return st;
     s->core.outputs_stale = 0;
-    s->core.state = ST_STEP_COMPLETE;
+    s->core.state = s->model_exchange ? ST_EVENT : ST_STEP_COMPLETE;
     return st;
 }
 
@@ -292,6 +313,20 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 /* ---------------------------------------------------------------- get and set */
 
+/* What a getter reads is up to date: in initialisation mode the outputs follow the inputs and
+   parameters (wrapper_core), in Model Exchange also the time and the states. */
+static fmi2Status refresh(Instance *s, const char *fn) {
+#if MODEL_N_STATES > 0
+    if ((s->core.state & ME_MODES) && s->core.outputs_stale) {
+        fmi2Status st = (fmi2Status)core_model_status(&s->core, fn,
+                                                      model_me_update(s->core.model, &s->core.v, s->core.time));
+        if (st <= fmi2Warning) s->core.outputs_stale = 0;
+        return st;
+    }
+#endif
+    return (fmi2Status)core_refresh_initial_outputs(&s->core, fn);
+}
+
 #define CHECK_ARRAYS(fn)                                                  \
     if (nvr > 0 && !vr) return fail(s, fn, "vr is NULL with nvr = %zu", nvr); \
     if (nvr > 0 && !value) return fail(s, fn, "value is NULL with nvr = %zu", nvr)
@@ -301,7 +336,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     CHECK_ARRAYS(__func__);
     for (size_t i = 0; i < nvr; i++)
         if (!lookup(s, __func__, vr[i], VT_REAL)) return fmi2Error;
-    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, __func__);
+    fmi2Status st = refresh(s, __func__);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
         value[i] = *(const double *)core_field(&s->core, vr[i]);
@@ -312,7 +347,7 @@ static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2Va
                             size_t nvr, int value[]) {
     for (size_t i = 0; i < nvr; i++)
         if (!lookup(s, fn, vr[i], t)) return fmi2Error;
-    fmi2Status st = (fmi2Status)core_refresh_initial_outputs(&s->core, fn);
+    fmi2Status st = refresh(s, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
         value[i] = *(const int32_t *)core_field(&s->core, vr[i]);
@@ -397,7 +432,10 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     ENTER(__func__, MASK_FMUstate);
-    return (fmi2Status)core_set_state(&s->core, __func__, FMUstate);
+    fmi2Status st = (fmi2Status)core_set_state(&s->core, __func__, FMUstate);
+    /* Model Exchange: a state saved after fmi2SetContinuousStates holds the derivatives of before */
+    if (st <= fmi2Warning && s->model_exchange) s->core.outputs_stale = 1;
+    return st;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
@@ -498,3 +536,120 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind kind, fmi2S
     if (!value) return fail(s, __func__, "value is NULL");
     return fmi2Discard;
 }
+
+/* ---------------------------------------------------------------- Model Exchange
+   Only for a model with continuous states; a co-simulation-only FMU exports none of these. The
+   states are variables (model_state_vr), so an FMU state, a getter and the integrator see the
+   same numbers; the derivatives are computed when read after a change (refresh). */
+
+#if MODEL_N_STATES > 0
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    ENTER(__func__, MASK_EnterEventMode);
+    s->core.state = ST_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
+    ENTER(__func__, MASK_NewDiscreteStates);
+    if (!eventInfo) return fail(s, __func__, "eventInfo is NULL");
+    double next = 0.0;
+    fmi2Status st = (fmi2Status)core_model_status(&s->core, __func__,
+                                                  model_me_event(s->core.model, &s->core.v, s->core.time, &next));
+    if (st > fmi2Warning) return st;
+    s->core.outputs_stale = 0;
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    /* the right-hand side jumps at every event (a new noise cell): an integrator must restart there,
+       and fmusim, for one, restarts only when told that the states changed */
+    eventInfo->valuesOfContinuousStatesChanged = fmi2True;
+    eventInfo->nextEventTimeDefined = isfinite(next) ? fmi2True : fmi2False;
+    eventInfo->nextEventTime = isfinite(next) ? next : 0.0;
+    return st;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    ENTER(__func__, MASK_EnterContinuousTimeMode);
+    s->core.state = ST_CONTINUOUS;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    ENTER(__func__, MASK_CompletedIntegratorStep);
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enterEventMode || !terminateSimulation) return fail(s, __func__, "an out-argument is NULL");
+    *enterEventMode = fmi2False; /* no step events: the model's events are time events */
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    ENTER(__func__, MASK_SetTime);
+    if (!isfinite(time)) return fail(s, __func__, "time = %g is not a finite number", time);
+    if (time < s->core.x.start_time) return fail(s, __func__, "time = %.17g is before the start time %.17g", time,
+                                                 s->core.x.start_time);
+    s->core.time = time;
+    s->core.outputs_stale = 1;
+    return fmi2OK;
+}
+
+/* nx must be the model's number of states: an importer that disagrees has another model. */
+static int states_count_ok(Instance *s, const char *fn, const void *array, size_t nx) {
+    if (nx != MODEL_N_STATES) {
+        fail(s, fn, "nx = %zu, but this model has %d continuous states", nx, MODEL_N_STATES);
+        return 0;
+    }
+    if (!array) {
+        fail(s, fn, "the array is NULL with nx = %zu", nx);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    ENTER(__func__, MASK_SetContinuousStates);
+    if (!states_count_ok(s, __func__, x, nx)) return fmi2Error;
+    for (size_t i = 0; i < nx; i++)
+        if (!isfinite(x[i]))
+            return fail(s, __func__, "x[%zu] ('%s') = %g is not a finite number", i,
+                        model_variables[model_state_vr[i]].name, x[i]);
+    for (size_t i = 0; i < nx; i++) *(double *)core_field(&s->core, model_state_vr[i]) = x[i];
+    s->core.outputs_stale = 1;
+    return fmi2OK;
+}
+
+static fmi2Status get_by_vr(Instance *s, const char *fn, const uint32_t vrs[], fmi2Real out[], size_t n) {
+    if (!states_count_ok(s, fn, out, n)) return fmi2Error;
+    fmi2Status st = refresh(s, fn);
+    if (st > fmi2Warning) return st;
+    for (size_t i = 0; i < n; i++) out[i] = *(const double *)core_field(&s->core, vrs[i]);
+    return st;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    ENTER(__func__, MASK_GetStates);
+    return get_by_vr(s, __func__, model_derivative_vr, derivatives, nx);
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    ENTER(__func__, MASK_GetStates);
+    return get_by_vr(s, __func__, model_state_vr, x, nx);
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    ENTER(__func__, MASK_GetStates);
+    (void)eventIndicators;
+    if (ni != 0) return fail(s, __func__, "ni = %zu, but this model has no event indicators", ni);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    ENTER(__func__, MASK_GetStates);
+    if (!states_count_ok(s, __func__, x_nominal, nx)) return fmi2Error;
+    for (size_t i = 0; i < nx; i++) x_nominal[i] = 1.0;
+    return fmi2OK;
+}
+
+#endif /* MODEL_N_STATES > 0 */

@@ -46,6 +46,8 @@
 #define model_do_step FMU_NAME(model_do_step)
 #define model_free FMU_NAME(model_free)
 #define model_initialize FMU_NAME(model_initialize)
+#define model_me_event FMU_NAME(model_me_event)
+#define model_me_update FMU_NAME(model_me_update)
 #define model_log_categories FMU_NAME(model_log_categories)
 #define model_new FMU_NAME(model_new)
 #define model_reset FMU_NAME(model_reset)

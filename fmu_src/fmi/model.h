@@ -91,4 +91,15 @@ void model_state_write(const ModelState *m, BlobWriter *w);
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
                              int apply);
 
+/* Model Exchange, for a model that declares continuous states (MODEL_N_STATES > 0; their value
+   references and their derivatives' in model_state_vr and model_derivative_vr). The states are
+   variables: the importer's integrator sets them through the wrapper. model_initialize computes
+   the derivatives too. model_me_update: the outputs, locals and derivatives from the states and
+   inputs at time t. model_me_event: the discrete changes of an event at t (the model's time
+   events), then as model_me_update; *next_time the next time event (INFINITY: none). */
+#if MODEL_N_STATES > 0
+ModelStatus model_me_update(ModelState *m, ModelVariables *v, double t);
+ModelStatus model_me_event(ModelState *m, ModelVariables *v, double t, double *next_time);
+#endif
+
 #endif /* MODEL_H */

@@ -1,7 +1,7 @@
 /* A part of a composed model: one of the product's models compiled into the composed model's
    binary under its own external names (fmu_names.h), behind this API. Each part's code is one
    compilation unit, generated as <part id>_part.c: the part's model_interface.h (under its own
-   name), its model sources, its variable table, the blob cursors and loop_part.c. The composed
+   name), its model sources, its variable table, the blob cursors and loop_part.inc. The composed
    model (loop.c) sees a part only through its PartApi, so the parts' ModelVariables, which all
    share that type name, never meet. */
 #ifndef LOOP_PART_H

@@ -30,7 +30,13 @@
    it stands, and that cell's sample). A step that is a multiple of h_int is whole cells:
    one piece of h_int each, the results of integrating by h_int. A piece that ends within
    1e-9 h_int of a cell's end reaches it (the round-off of the master's times), and a rest
-   shorter than that is no piece. */
+   shorter than that is no piece.
+
+   Model Exchange: the same X, held by the importer's integrator in the state variables
+   (model_state_vr: w, q, theta, z, the four filter states, servo_delta), with dX/dt = F X + G V
+   from the same augmented matrix and the inputs at that instant; the noise cells are time
+   events (start + k h_int), each drawing the next cell's samples, in the same order, so the sea
+   is the co-simulation's. */
 
 #include <math.h>
 #include <stdint.h>
@@ -73,6 +79,8 @@ struct ModelState {
     double cell_pos;  /* how far into its noise cell the instance stands, in [0, h_int) */
     int have_noise;   /* the current cell's samples are drawn (noise) */
     double noise[2];  /* the current cell's samples: conventional, internal wave */
+    double start;     /* Model Exchange: the start time, from which the cells are counted */
+    uint64_t cell;    /* Model Exchange: the current cell's index */
     uint64_t clock;   /* for the cache's least-recently-used choice */
     Transition cache[N_CACHE];
 };
@@ -263,6 +271,11 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->d = v->d_wave + m->gate * v->d_strong + v->current;
     v->u_applied = m->u_applied;
     v->delta = m->x[X_DELTA];
+    v->wave_x1 = m->x[X_WAVE1]; /* the states Model Exchange adds to the outputs' */
+    v->wave_x2 = m->x[X_WAVE2];
+    v->strong_x1 = m->x[X_STRONG1];
+    v->strong_x2 = m->x[X_STRONG2];
+    v->servo_delta = v->servo_tau > 0.0 ? m->x[X_DELTA] : 0.0;
 }
 
 /* ---------------------------------------------------------------- model API */
@@ -270,7 +283,6 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
 MODEL_SINGLE_BLOCK_LIFECYCLE
 
 ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
-    (void)x;
     model_reset(m); /* parameters may have changed: no cached transition survives */
     memset(m->x, 0, sizeof m->x);
     for (int i = 0; i < N_VEHICLE; i++) m->x[i] = v->x0[i];
@@ -280,9 +292,15 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     if (v->servo_tau == 0.0) m->x[X_DELTA] = m->u_applied; /* a servo starts at neutral (0) */
     m->cell_pos = 0.0;
     m->have_noise = 0;
+    m->start = x->start_time;
+    m->cell = 0;
     m->initialised = 1;
     set_outputs(m, v);
+#if MODEL_N_STATES > 0
+    return model_me_update(m, v, x->start_time); /* the derivatives too, for a Model Exchange importer */
+#else
     return MODEL_OK;
+#endif
 }
 
 ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) {
@@ -312,8 +330,55 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     return MODEL_OK;
 }
 
+/* ---------------------------------------------------------------- Model Exchange
+   (in a build whose wrapper offers it: FMI 2.0) */
+
+#if MODEL_N_STATES > 0
+ModelStatus model_me_update(ModelState *m, ModelVariables *v, double t) {
+    (void)t; /* time enters through the events alone */
+    const double state[NX] = { v->w, v->q, v->theta, v->z, v->wave_x1, v->wave_x2, v->strong_x1, v->strong_x2,
+                               v->servo_delta };
+    memcpy(m->x, state, sizeof state);
+    m->gate = v->strong;
+    m->u_applied = limited(v);
+    if (v->servo_tau == 0.0) m->x[X_DELTA] = m->u_applied; /* no servo: the plane is where commanded */
+    double f[NA][NA], in[NA];
+    augmented_matrix(v, m->gate, f);
+    memcpy(in, m->x, sizeof m->x);
+    in[V_U] = m->u_applied, in[V_NOISE_WAVE] = m->noise[0], in[V_NOISE_STRONG] = m->noise[1], in[V_ONE] = 1.0;
+    double der[NX];
+    for (int i = 0; i < NX; i++) {
+        double sum = 0.0;
+        for (int j = 0; j < NA; j++) sum += f[i][j] * in[j];
+        der[i] = sum;
+    }
+    v->der__w = der[X_W], v->der__q = der[X_Q], v->der__theta = der[X_THETA], v->der__z = der[X_Z];
+    v->der__wave_x1 = der[X_WAVE1], v->der__wave_x2 = der[X_WAVE2];
+    v->der__strong_x1 = der[X_STRONG1], v->der__strong_x2 = der[X_STRONG2];
+    v->der__servo_delta = v->servo_tau > 0.0 ? der[X_DELTA] : 0.0;
+    set_outputs(m, v);
+    return MODEL_OK;
+}
+
+ModelStatus model_me_event(ModelState *m, ModelVariables *v, double t, double *next_time) {
+    const double tol = MODEL_TIME_TOLERANCE * v->h_int; /* a cell's end reached by the master's sum of steps */
+    double cells = (t - m->start) / v->h_int - (double)m->cell;
+    if (cells > MAX_INTERNAL_STEPS) {
+        MODEL_FAIL(&m->host, "an event at t = %g s is %.3g noise cells of h_int = %g s ahead: too many", t, cells,
+                   v->h_int);
+    }
+    if (!m->have_noise) draw_cell(m, v); /* the first event: the first cell's samples */
+    while (t >= m->start + (double)(m->cell + 1) * v->h_int - tol) { /* each cell entered: its samples */
+        m->cell++;
+        draw_cell(m, v);
+    }
+    *next_time = m->start + (double)(m->cell + 1) * v->h_int;
+    return model_me_update(m, v, t);
+}
+#endif
+
 /* Blob share: u64 initialised; f64 x[NX]; u64 rng[RNG_WORDS]; f64 gate; f64 u_applied; f64 cell_pos;
-   u64 have_noise; f64 noise[2]. The cache is not part of the state: it is rebuilt on demand. */
+   u64 have_noise; f64 noise[2]; f64 start; u64 cell. The cache is not part of the state: it is rebuilt on demand. */
 
 void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_u64(w, (uint64_t)m->initialised);
@@ -324,6 +389,8 @@ void model_state_write(const ModelState *m, BlobWriter *w) {
     blob_put_f64(w, m->cell_pos);
     blob_put_u64(w, (uint64_t)m->have_noise);
     for (int i = 0; i < 2; i++) blob_put_f64(w, m->noise[i]);
+    blob_put_f64(w, m->start);
+    blob_put_u64(w, m->cell);
 }
 
 ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Experiment *x, BlobReader *r,
@@ -339,12 +406,15 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     cell_pos = blob_get_f64(r);
     have_noise = blob_get_u64(r);
     for (int i = 0; i < 2; i++) noise[i] = blob_get_f64(r);
+    double start = blob_get_f64(r);
+    uint64_t cell = blob_get_u64(r);
     const char *why = NULL;
     if (r->failed) why = "truncated";
     else if (initialised > 1) why = "a bad 'initialised' flag";
     else if (initialised && !(rng[0] | rng[1] | rng[2] | rng[3])) why = "an all-zero generator state";
     else if (!(gate >= 0.0 && gate <= 1.0) || !(fabs(u_applied) <= v->u_max)) why = "inputs out of range";
     else if (!(cell_pos >= 0.0 && cell_pos < v->h_int) || have_noise > 1) why = "a bad place in the noise cell";
+    else if (!isfinite(start) || cell > (uint64_t)1 << 53) why = "a bad noise cell";
     for (int i = 0; !why && i < NX; i++)
         if (!isfinite(state[i])) why = "a non-finite state";
     for (int i = 0; !why && i < 2; i++)
@@ -361,6 +431,8 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     m->cell_pos = cell_pos;
     m->have_noise = (int)have_noise;
     memcpy(m->noise, noise, sizeof noise);
+    m->start = start;
+    m->cell = cell;
     m->initialised = (int)initialised;
     return MODEL_OK;
 }

@@ -250,7 +250,9 @@ static void abuse_without_an_instance(double h) {
     FmiReal x = 0.0;
 #if MODEL_FMI_VERSION == 2
     CHECK(fmi2Instantiate("x", fmi2CoSimulation, "{wrong}", "", &callbacks, 0, 0) == NULL);
+#if MODEL_N_STATES == 0 /* a model without continuous states is co-simulation only */
     CHECK(fmi2Instantiate("x", fmi2ModelExchange, MODEL_GUID, "", &callbacks, 0, 0) == NULL);
+#endif
     CHECK(fmi2Instantiate("", fmi2CoSimulation, MODEL_GUID, "", &callbacks, 0, 0) == NULL);
     CHECK(fmi2Instantiate(NULL, fmi2CoSimulation, MODEL_GUID, "", &callbacks, 0, 0) == NULL);
     CHECK(fmi2Instantiate("x", fmi2CoSimulation, NULL, "", &callbacks, 0, 0) == NULL);
@@ -262,7 +264,9 @@ static void abuse_without_an_instance(double h) {
     CHECK(fmi3InstantiateCoSimulation("x", NULL, "", 0, 0, 0, 0, NULL, 0, NULL, logger, NULL) == NULL);
     CHECK(fmi3InstantiateCoSimulation("x", MODEL_GUID, "", 0, 0, 1, 0, NULL, 0, NULL, logger, NULL) == NULL);
     CHECK(fmi3InstantiateCoSimulation("x", MODEL_GUID, "", 0, 0, 0, 0, &vr, 1, NULL, logger, NULL) == NULL);
+#if MODEL_N_STATES == 0
     CHECK(fmi3InstantiateModelExchange("x", MODEL_GUID, "", 0, 0, NULL, logger) == NULL);
+#endif
     CHECK(fmi3InstantiateScheduledExecution("x", MODEL_GUID, "", 0, 0, NULL, logger, NULL, NULL, NULL) == NULL);
     fmi3Instance quiet = fmi3InstantiateCoSimulation("x", MODEL_GUID, "", 0, 0, 0, 0, NULL, 0, NULL, NULL, NULL);
     CHECK(quiet != NULL); /* no logger is allowed */
@@ -389,6 +393,103 @@ static void abuse_the_state(double h) {
     FREE_INSTANCE(c);
 }
 
+/* ---------------------------------------------------------------- Model Exchange
+   A model with continuous states: explicit Euler over its time events, an FMU state taken and
+   restored in continuous-time mode, and every bad argument of the Model Exchange calls. */
+
+#if MODEL_N_STATES > 0
+#if MODEL_FMI_VERSION == 2
+static FmiInstance instantiate_me(void) {
+    FmiInstance c = fmi2Instantiate("me", fmi2ModelExchange, MODEL_GUID, "", &callbacks, fmi2False, fmi2False);
+    CHECK(c && fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) == fmi2OK);
+    CHECK(fmi2EnterInitializationMode(c) == fmi2OK);
+    return c;
+}
+static double next_event(FmiInstance c) {
+    fmi2EventInfo info;
+    CHECK(fmi2NewDiscreteStates(c, &info) == fmi2OK && info.nextEventTimeDefined);
+    return info.nextEventTime;
+}
+static fmi2Status next_event_in(FmiInstance c) {
+    fmi2EventInfo info;
+    return fmi2NewDiscreteStates(c, &info);
+}
+#define ENTER_CONTINUOUS fmi2EnterContinuousTimeMode
+#define ENTER_EVENT fmi2EnterEventMode
+#define SET_TIME fmi2SetTime
+#define SET_STATES fmi2SetContinuousStates
+#define GET_STATES fmi2GetContinuousStates
+#define GET_DERIVATIVES fmi2GetDerivatives
+#define COMPLETED(c) fmi2CompletedIntegratorStep(c, fmi2True, &enter, &stop)
+static fmi2Boolean enter, stop;
+#else
+static FmiInstance instantiate_me(void) {
+    FmiInstance c = fmi3InstantiateModelExchange("me", MODEL_GUID, "", fmi3False, fmi3False, NULL, logger);
+    CHECK(c && fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0) == fmi3OK);
+    return c;
+}
+static double next_event(FmiInstance c) {
+    fmi3Boolean need, terminate, nominals, values, defined;
+    fmi3Float64 next;
+    CHECK(fmi3UpdateDiscreteStates(c, &need, &terminate, &nominals, &values, &defined, &next) == fmi3OK && defined);
+    return next;
+}
+static fmi3Status next_event_in(FmiInstance c) {
+    fmi3Boolean need, terminate, nominals, values, defined;
+    fmi3Float64 next;
+    return fmi3UpdateDiscreteStates(c, &need, &terminate, &nominals, &values, &defined, &next);
+}
+#define ENTER_CONTINUOUS fmi3EnterContinuousTimeMode
+#define ENTER_EVENT fmi3EnterEventMode
+#define SET_TIME fmi3SetTime
+#define SET_STATES fmi3SetContinuousStates
+#define GET_STATES fmi3GetContinuousStates
+#define GET_DERIVATIVES fmi3GetContinuousStateDerivatives
+#define COMPLETED(c) fmi3CompletedIntegratorStep(c, fmi3True, &enter, &stop)
+static fmi3Boolean enter, stop;
+#endif
+
+static void me_lifecycle(void) {
+    FmiInstance c = instantiate_me();
+    double x[MODEL_N_STATES], dx[MODEL_N_STATES], t = 0.0, dt = 0.001;
+    CHECK(EXIT_INITIALIZATION(c) == FMI_OK);
+    double event = next_event(c);
+    CHECK(ENTER_CONTINUOUS(c) == FMI_OK);
+    CHECK(GET_STATES(c, x, MODEL_N_STATES) == FMI_OK);
+    FmiState state = NULL;
+    for (int k = 0; k < 200; k++) {
+        CHECK(GET_DERIVATIVES(c, dx, MODEL_N_STATES) == FMI_OK);
+        for (int i = 0; i < MODEL_N_STATES; i++) x[i] += dt * dx[i];
+        t += dt;
+        CHECK(SET_TIME(c, t) == FMI_OK && SET_STATES(c, x, MODEL_N_STATES) == FMI_OK);
+        CHECK(COMPLETED(c) == FMI_OK);
+        if (t >= event - 1e-12) {
+            CHECK(ENTER_EVENT(c) == FMI_OK);
+            event = next_event(c);
+            CHECK(ENTER_CONTINUOUS(c) == FMI_OK);
+        }
+        if (k == 100) CHECK(GET_STATE(c, &state) == FMI_OK);
+    }
+    double bad[MODEL_N_STATES];
+    memcpy(bad, x, sizeof x);
+    bad[0] = NAN;
+    REFUSED(SET_STATES(c, bad, MODEL_N_STATES));
+    CHECK(SET_STATE(c, state) == FMI_OK);
+    REFUSED(SET_STATES(c, x, MODEL_N_STATES - 1));
+    CHECK(SET_STATE(c, state) == FMI_OK);
+    REFUSED(GET_DERIVATIVES(c, NULL, MODEL_N_STATES));
+    CHECK(SET_STATE(c, state) == FMI_OK);
+    REFUSED(STEP(c, 0.0, 0.01));                  /* co-simulation on a Model Exchange instance */
+    CHECK(SET_STATE(c, state) == FMI_OK);
+    REFUSED(next_event_in(c));                    /* an event update in continuous-time mode */
+    CHECK(SET_STATE(c, state) == FMI_OK);
+    CHECK(GET_DERIVATIVES(c, dx, MODEL_N_STATES) == FMI_OK);
+    CHECK(FREE_STATE(c, &state) == FMI_OK);
+    CHECK(TERMINATE(c) == FMI_OK);
+    FREE_INSTANCE(c);
+}
+#endif
+
 static void abuse(double h) {
     abuse_without_an_instance(h);
     abuse_an_instance(h);
@@ -403,6 +504,9 @@ int main(int argc, char **argv) {
     double h = step_size();
     abuse(h);
     for (int k = 0; k < cycles; k++) lifecycle(h, k % 2);
+#if MODEL_N_STATES > 0
+    for (int k = 0; k < cycles / 10 + 1; k++) me_lifecycle();
+#endif
     abuse(h);
     CHECK(live_blocks == 0);
     printf("%s%s: %d lifecycles, %ld allocations, %ld blocks still live; %ld checks, %ld failed\n",

@@ -18,6 +18,9 @@ STATES = (("w", "heave velocity", "m/s"), ("q", "pitch rate", "rad/s"),
           ("theta", "pitch angle", "rad"), ("z", "depth (positive down)", "m"))
 
 
+# The continuous states of Model Exchange, in plant.c's order of X (the wave filters, then the servo)
+MODEL_STATES = ("w", "q", "theta", "z", "wave_x1", "wave_x2", "strong_x1", "strong_x2", "servo_delta")
+
 NO_LIMIT = 1e60  # Modelica.Constants.inf: the finite number that means "no limit"
 
 
@@ -72,6 +75,15 @@ VARIABLES = (
     _param("seed", 1, "seed of the instance's noise generator", type="Integer", lo=0, hi=2**31 - 1),
     _param("current", 0.0, "constant vertical current added to dz/dt (positive down; on whatever `waves` says)",
            unit="m/s", lo=-10.0, hi=10.0),
+    # Model Exchange: the states beyond the vehicle's four outputs, then every state's derivative
+    *(Variable(name, "Real", "local", "continuous", description) for name, description in (
+        ("wave_x1", "conventional-wave filter state x1"), ("wave_x2", "conventional-wave filter state x2"),
+        ("strong_x1", "internal-wave filter state x1"), ("strong_x2", "internal-wave filter state x2"))),
+    Variable("servo_delta", "Real", "local", "continuous", "the servo's stern-plane angle (0 without a servo)",
+             unit="rad"),
+    *(Variable(f"der({name})", "Real", "local", "continuous",
+               f"time derivative of {name} (Model Exchange; a co-simulation instance does not update it)")
+      for name in MODEL_STATES),
 )
 
 PLANT = ModelDeclaration(
@@ -90,6 +102,9 @@ PLANT = ModelDeclaration(
     can_handle_variable_step=True,
     default_step=0.01,
     default_stop=120.0,
+    states=tuple((name, f"der({name})") for name in MODEL_STATES),
+    # in Model Exchange the command's limit, the gate and (without a servo) the plane act at once
+    feedthrough=(("d", ("strong",)), ("u_applied", ("u",)), ("delta", ("u",))),
     documentation=(
         "Integration: exact for the linear dynamics. A communication step is cut at the boundaries of the "
         "noise cells (h_int long, from the start time) inside it; over each piece the input u and the two "

@@ -34,8 +34,8 @@ def log_categories(events: str) -> tuple[tuple[str, str], ...]:
 
 def c_identifier(name: str) -> str:
     """A dotted name as one C identifier: `plant.A` becomes `plant__A` (a single underscore could
-    join two names that differ: `a_b.c` and `a.b_c`)."""
-    return name.replace(".", "__")
+    join two names that differ: `a_b.c` and `a.b_c`); `der(z)` becomes `der__z`."""
+    return name.replace(".", "__").replace("der(", "der__").replace(")", "")
 
 
 _TYPES = ("Real", "Integer", "Boolean")
@@ -43,7 +43,8 @@ _CAUSALITIES = ("parameter", "input", "output", "local")
 _VARIABILITIES = ("constant", "fixed", "tunable", "discrete", "continuous")
 # A structured FMI name: identifiers joined by dots (a part of a composed model: controller.k),
 # the last one optionally indexed (A[1,2]).
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[[0-9]+(,[0-9]+)*\])?$")
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*(\[[0-9]+(,[0-9]+)*\])?$"
+                   r"|^der\([A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*\)$")  # a state's derivative: der(z)
 _INDEXED = re.compile(r"^([\w.]+)\[([0-9,]+)\]$")
 
 
@@ -152,6 +153,12 @@ class ModelDeclaration:
     # sources are compiled, the headers only included (a model composed of others: vdsiflc.loop_fmu).
     generated_sources: tuple[tuple[str, str], ...] = ()
     generated_headers: tuple[tuple[str, str], ...] = ()
+    # Model Exchange: the continuous states as (state variable, its derivative variable), in the
+    # order of the state vector; none: co-simulation only. Part of the interface (the GUID).
+    states: tuple[tuple[str, str], ...] = ()
+    # Model Exchange: the outputs that depend on an input at the same instant, (output, inputs):
+    # every other output depends on the states only (its ModelStructure dependencies).
+    feedthrough: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
     def __post_init__(self) -> None:
         names = [v.name for v in self.variables]
@@ -164,6 +171,7 @@ class ModelDeclaration:
         if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", self.model_identifier):
             raise ValueError(f"model identifier {self.model_identifier!r} is not a C identifier")
         self.array_layout()  # raises if a declared array is not a uniform, row-major block
+        self._check_states()
         for rule in self.rules:
             self._check_rule(rule)
 
@@ -189,6 +197,31 @@ class ModelDeclaration:
                         or rule.over[0] - back < 1 or last > shape[0]):
                     raise ValueError(f"{self.model_identifier}: rule {rule.text!r}: {operand.text} is not an "
                                      "element of a parameter table for every k of its range")
+
+    def _check_states(self) -> None:
+        """A state is a continuous Real output or local, its derivative a continuous Real local,
+        each once; a feedthrough names outputs and inputs."""
+        known = {v.name: v for v in self.variables}
+        seen: set[str] = set()
+        for state, derivative in self.states:
+            s, d = known.get(state), known.get(derivative)
+            if (s is None or s.type != "Real" or s.variability != "continuous"
+                    or s.causality not in ("output", "local")):
+                raise ValueError(f"{self.model_identifier}: state {state!r} is not a continuous Real output or local")
+            if d is None or d.type != "Real" or d.variability != "continuous" or d.causality != "local":
+                raise ValueError(f"{self.model_identifier}: derivative {derivative!r} is not a continuous Real local")
+            if {state, derivative} & seen:
+                raise ValueError(f"{self.model_identifier}: {state!r} or {derivative!r} appears twice in the states")
+            seen |= {state, derivative}
+        for output, inputs in self.feedthrough:
+            if known.get(output) is None or known[output].causality != "output" or not all(
+                    known.get(i) is not None and known[i].causality == "input" for i in inputs):
+                raise ValueError(f"{self.model_identifier}: feedthrough {output!r} <- {inputs} names no output "
+                                 "or no input")
+
+    @property
+    def model_exchange(self) -> bool:
+        return bool(self.states)
 
     def tunable_rules(self) -> list[Rule]:
         """The rules among tunable parameters only: a master may change those between steps, so
@@ -288,6 +321,9 @@ class ModelDeclaration:
             "log_categories": self.log_categories,
             "can_handle_variable_step": self.can_handle_variable_step,
         }
+        if self.states:  # only then: the GUIDs of co-simulation-only models stay as they were
+            interface["states"] = self.states
+            interface["feedthrough"] = self.feedthrough
         text = json.dumps(interface, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 

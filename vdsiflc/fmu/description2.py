@@ -9,7 +9,7 @@ from vdsiflc.fmu.declaration import ModelDeclaration, Variable
 from vdsiflc.fmu.xml_common import default_experiment, log_categories, number, serialise, unit_definitions
 
 
-def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
+def _scalar_variable(parent: ET.Element, vr: int, v: Variable, derivative_of: int | None = None) -> None:
     attrs = {
         "name": v.name,
         "valueReference": str(vr),
@@ -21,6 +21,8 @@ def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
         attrs["initial"] = "calculated"
     sv = ET.SubElement(parent, "ScalarVariable", attrs)
     type_attrs: dict[str, str] = {}
+    if derivative_of is not None:  # Model Exchange: the 1-based index of the state it is the derivative of
+        type_attrs["derivative"] = str(derivative_of)
     if v.start is not None:
         type_attrs["start"] = number(v.start, v.type)
     if v.min is not None:
@@ -32,6 +34,51 @@ def _scalar_variable(parent: ET.Element, vr: int, v: Variable) -> None:
     if v.display_unit:
         type_attrs["displayUnit"] = v.display_unit
     ET.SubElement(sv, v.type, type_attrs)
+
+
+def _model_exchange(root: ET.Element, decl: ModelDeclaration, source_files: list[str]) -> None:
+    """The ModelExchange element of a model with continuous states (before CoSimulation)."""
+    if not decl.model_exchange:
+        return
+    me = ET.SubElement(root, "ModelExchange", {
+        "modelIdentifier": decl.model_identifier,
+        "needsExecutionTool": "false",
+        "completedIntegratorStepNotNeeded": "true",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    files = ET.SubElement(me, "SourceFiles")
+    for name in source_files:
+        ET.SubElement(files, "File", {"name": name})
+
+
+def _model_structure(root: ET.Element, decl: ModelDeclaration, index_of: dict[str, int],
+                     derivative_of: dict[int, int]) -> None:
+    """ModelStructure, by 1-based positions in ModelVariables. Co-simulation only: the outputs
+    are sampled values held between communication points, after fmi2DoStep they depend on no
+    input at the same instant (no direct feedthrough), so their dependency list is empty. With
+    Model Exchange an output depends on the states and on the inputs it is declared to follow at
+    once (decl.feedthrough). At initialisation every unknown is computed from inputs and
+    parameters: all knowns (no attribute)."""
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = ET.SubElement(ms, "Outputs")
+    states = sorted(index_of[x] for x, _ in decl.states)
+    through = dict(decl.feedthrough)
+    for index, v in enumerate(decl.variables, start=1):
+        if v.causality == "output":
+            deps = sorted({*states, *(index_of[i] for i in through.get(v.name, ()))})
+            ET.SubElement(outputs, "Unknown", {"index": str(index), "dependencies": " ".join(map(str, deps))})
+    if decl.model_exchange:
+        derivatives = ET.SubElement(ms, "Derivatives")
+        for index in sorted(derivative_of):
+            ET.SubElement(derivatives, "Unknown", {"index": str(index)})
+    initial = ET.SubElement(ms, "InitialUnknowns")
+    for index, v in enumerate(decl.variables, start=1):
+        if v.causality == "output" or (v.causality == "local" and (index in derivative_of or index in states)):
+            ET.SubElement(initial, "Unknown", {"index": str(index)})
 
 
 def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> bytes:
@@ -46,6 +93,7 @@ def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> by
         "variableNamingConvention": "structured",
         "numberOfEventIndicators": "0",
     })
+    _model_exchange(root, decl, source_files)
     cs = ET.SubElement(root, "CoSimulation", {
         "modelIdentifier": decl.model_identifier,
         "needsExecutionTool": "false",
@@ -68,19 +116,10 @@ def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> by
     default_experiment(root, decl)
 
     mv = ET.SubElement(root, "ModelVariables")
+    index_of = {v.name: i for i, v in enumerate(decl.variables, start=1)}
+    derivative_of = {index_of[d]: index_of[x] for x, d in decl.states}
     for vr, v in enumerate(decl.variables):
-        _scalar_variable(mv, vr, v)
+        _scalar_variable(mv, vr, v, derivative_of.get(vr + 1))
 
-    # ModelStructure indices are 1-based positions in ModelVariables. Outputs are sampled
-    # values held between communication points: after fmi2DoStep they depend on no input at
-    # the same instant (no direct feedthrough), so their dependency list is empty. At
-    # initialisation they are computed from inputs and parameters: all knowns (no attribute).
-    ms = ET.SubElement(root, "ModelStructure")
-    outputs = ET.SubElement(ms, "Outputs")
-    initial = ET.SubElement(ms, "InitialUnknowns")
-    for index, v in enumerate(decl.variables, start=1):
-        if v.causality == "output":
-            ET.SubElement(outputs, "Unknown", {"index": str(index), "dependencies": ""})
-            ET.SubElement(initial, "Unknown", {"index": str(index)})
-
+    _model_structure(root, decl, index_of, derivative_of)
     return serialise(root)

@@ -36,6 +36,10 @@ class FmiVersion:
     array_variables: bool  # a structured block declared an array is one variable (FMI 3.0 Dimension)
     renamed_calls: tuple[tuple[str, str], ...] = field(default=())  # FMI 2.0 calls in documentation -> this version's
     headers: tuple[str, ...] = ()  # the wrapper's own headers, beside WRAPPER_HEADERS
+    # whether this version's wrapper offers Model Exchange for a model with continuous states
+    # (FMI 2.0; FMI 3.0's waits: OMSimulator reads FMI 3.0 output dependencies as FMI 2.0 indices,
+    # docs/fmus.md "Plant: Model Exchange")
+    model_exchange: bool = False
 
     @property
     def name(self) -> str:
@@ -58,7 +62,7 @@ class FmiVersion:
 FMI2 = FmiVersion(2, "fmi2", "", {"linux": fmpy.platform, "win64": "win64"}, "fmi/fmi2_wrapper.c",
                   {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean"}, "GUID", "state",
                   lambda decl, c_files: {"modelDescription.xml": description2.model_description_xml(decl, c_files)},
-                  False, headers=("fmi/fmi2_prefix.h",))
+                  False, headers=("fmi/fmi2_prefix.h",), model_exchange=True)
 FMI3 = FmiVersion(3, "fmi3", "fmi3", {"linux": fmpy.platform_tuple, "win64": "x86_64-windows",
                                       "aarch64": "aarch64-linux"}, "fmi/fmi3_wrapper.c",
                   description3.FMI3_TYPES, "instantiation token", "State",

@@ -1,4 +1,5 @@
-/* The PartApi of one model (loop_part.h), included at the end of its generated <part id>_part.c,
+/* The PartApi of one model (loop_part.h), included at the end of its generated <part id>_part.c
+   (not a .c file: every .c file in an FMU's sources/ is compiled on its own),
    after the part's interface, sources and variable table: MODEL_IDENTIFIER, ModelVariables and
    model_variables are the part's here, and so is every external name (fmu_names.h). */
 #include <math.h>
