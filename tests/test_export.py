@@ -163,6 +163,34 @@ def test_the_readmes_libcosim_snippet_runs_quietly(tuning_export):
     assert len((done.stdout + done.stderr).splitlines()) < 20
 
 
+def test_the_readmes_fmpy_command_for_the_loop_fmu_runs(tuning_export):
+    """The README's lines for the loop as one FMU (fmpy here; OMSimulator, where installed, below,
+    with the FMI 3.0 archive OMSimulator reads), as a user pastes them, in the export folder."""
+    import re
+    import shlex
+
+    md = (tuning_export / "README.md").read_text()
+    fmpy_line = next(c for c in re.findall(r"```\n(.*?)```", md, re.S) if LOOP_FMUS[2] in c).strip().splitlines()[0]
+    done = subprocess.run([sys.executable, *shlex.split(fmpy_line)[1:]], cwd=tuning_export, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0 and "120.0" in done.stdout, done.stderr[-2000:]  # the last row: the stop time
+
+
+def test_the_readmes_omsimulator_commands_for_the_loop_fmu_and_the_compat_archive_run(tuning_export, tmp_path):
+    import re
+    import shlex
+
+    md = (tuning_export / "README.md").read_text()
+    oms_line = next(c for c in re.findall(r"```\n(.*?)```", md, re.S) if LOOP_FMUS[2] in c).strip().splitlines()[1]
+    oms = next(c for c in re.findall(r"```\n(.*?)```", md, re.S) if SSP2_COMPAT_NAME in c).strip()
+    for line in (oms_line, oms):
+        words = shlex.split(line)
+        assert words[0] == "OMSimulator" and (tuning_export / words[1]).is_file()
+        done = subprocess.run([str(peer("OMSimulator")), str(tuning_export / words[1]), *words[2:]], cwd=tmp_path,
+                              capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0 and "error" not in done.stdout, done.stdout[-2000:]
+
+
 def test_the_readme_names_every_file_and_how_to_run_the_archive(tuning_export):
     md, page = (tuning_export / "README.md").read_text(), (tuning_export / "README.html").read_text()
     for text in (md, page):

@@ -114,3 +114,29 @@ def test_the_aarch64_binaries_run_the_closed_loop_under_qemu_as_x86_64_does(fmus
         runs[platform] = np.array([[int(x, 16) for x in line.split()] for line in out.splitlines()], dtype=np.uint64)
     assert runs["x86_64-linux"].shape == (12000, 6)
     np.testing.assert_array_equal(runs["aarch64-linux"], runs["x86_64-linux"])
+
+
+@needs_aarch64
+def test_the_loop_fmus_aarch64_binary_runs_the_loop_under_qemu_as_x86_64_does(loop_fmus, tmp_path):
+    """The loop as one FMU (FMI 3.0) carries an aarch64-linux binary of its three linked models:
+    loaded as an importer loads it (tests/c/one_fmu.c), it gives the x86_64 binary's run bit for bit."""
+    headers = fmi_headers_dir()
+    exes = {"x86_64-linux": tmp_path / "one_x86_64", "aarch64-linux": tmp_path / "one_aarch64"}
+    for cc, exe in (("cc", exes["x86_64-linux"]), (aarch64_compiler(), exes["aarch64-linux"])):
+        subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", f"-I{headers}",
+                        str(C_DIR / "one_fmu.c"), "-ldl", "-o", str(exe)], check=True)
+    folder = Path(extract(str(loop_fmus[3]), str(tmp_path / "loop")))
+    md = read_model_description(str(folder))
+    vrs = ",".join(str(next(v.valueReference for v in md.modelVariables if v.name == n))
+                   for n in ("plant.z", "plant.q", "plant.theta", "controller.u", "mission.z_ref"))
+    runs = {}
+    for platform, exe in exes.items():
+        prefix = ["qemu-aarch64", "-L", str(AARCH64_SYSROOT)] if platform.startswith("aarch64") else []
+        out = subprocess.run([*prefix, str(exe), str(folder / "binaries" / platform / "uuv_depth_loop.so"),
+                              md.instantiationToken, vrs, "30", "0.01"], check=True, capture_output=True, text=True,
+                             env={**os.environ, "QEMU_LD_PREFIX": str(AARCH64_SYSROOT)}, timeout=300).stdout
+        runs[platform] = np.array([[int(x, 16) for x in line.split()] for line in out.splitlines()], dtype=np.uint64)
+    assert runs["x86_64-linux"].shape == (3000, 5)
+    np.testing.assert_array_equal(runs["aarch64-linux"], runs["x86_64-linux"])
+    z = runs["x86_64-linux"][:, 0].view(np.float64)
+    assert np.ptp(z) > 1.0  # the loop dives
