@@ -189,15 +189,17 @@ def test_an_fmu_the_archive_lacks_is_one_problem_not_one_per_connector(ssps, tmp
 def declare_everything(text: str, system) -> str:
     """The .ssd with every variable of each FMU declared as a connector (the parameters too), of
     the variable's type (SSP 1.0 has FMI 2.0's names, SSP 2.0 FMI 3.0's), but for FMI 3.0's
-    independent time, which no SSP connector kind fits."""
+    independent time, which no SSP connector kind fits, and in SSP 1.0 the locals (the plant's
+    Model Exchange states and derivatives), which its connector kinds do not name."""
     root = etree.fromstring(text.encode())
+    unfit = {"independent", "local"} if root.get("version") == "1.0" else {"independent"}
     ns = {"ssd": root.nsmap["ssd"], "ssc": root.nsmap["ssc"]}
     for comp in root.iterfind(".//ssd:Component", ns):
         connectors = comp.find("ssd:Connectors", ns)
         have = {c.get("name") for c in connectors}
         md = read_model_description(str(system.components[comp.get("name")].fmu))
         for v in md.modelVariables:
-            if v.name not in have and v.causality != "independent":
+            if v.name not in have and v.causality not in unfit:
                 c = etree.SubElement(connectors, f"{{{ns['ssd']}}}Connector", name=v.name, kind=v.causality)
                 etree.SubElement(c, f"{{{ns['ssc']}}}{v.type}")
     return etree.tostring(root, xml_declaration=True, encoding="UTF-8").decode()
