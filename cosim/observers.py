@@ -42,7 +42,8 @@ class Recorder:
         stopped early (its rows up to there), None when it ran to the end."""
         n_rows = len(frame) - 2 if points is None else (points + self.every - 1) // self.every
         rows, times = frame[:n_rows], times[::self.every][:n_rows]
-        result = np.zeros(n_rows, dtype=[("time", "f8")] + [(n, "f8") for n in self.names])
+        # every column is written below: no need to zero them first
+        result = np.empty(n_rows, dtype=[("time", "f8")] + [(n, "f8") for n in self.names])
         result["time"] = times
         for name in self.record_inputs:
             result[name] = inputs[name].sample(times)

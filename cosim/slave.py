@@ -45,6 +45,7 @@ class Slave:
         self.name, self.component = name, component
         self.log: deque = deque(maxlen=40)
         self.fmu = None
+        self._addresses: dict[str, int] | None = None  # of the set, step and get functions (kernel_entry)
 
     @staticmethod
     def of(name: str, component: Component, tmp: Path) -> Slave:
@@ -168,8 +169,11 @@ class Slave:
         """The compiled kernel's view of this component (cosim.kernel.Component): its version, its
         instance and the addresses of its set, step and get functions."""
         c.version, c.instance = self.version, self.fmu.component
-        for role in ("set", "step", "get"):
-            setattr(c, f"{role}{self.version}", ctypes.cast(self.fmu.dll[self.fn(role)], ctypes.c_void_p).value)
+        if self._addresses is None:  # the library's, for as long as it is loaded: looked up once
+            self._addresses = {role: ctypes.cast(self.fmu.dll[self.fn(role)], ctypes.c_void_p).value
+                               for role in ("set", "step", "get")}
+        for role, address in self._addresses.items():
+            setattr(c, f"{role}{self.version}", address)
 
 
 class Fmi2Slave(Slave):

@@ -96,3 +96,38 @@ def test_scenarios_load():
     assert load_scenario("tuning").stop_time == 120
     with pytest.raises(Refusal, match="known: paper_mission, tuning"):
         load_scenario("nope")
+
+
+def test_a_window_is_the_samples_a_boolean_mask_selects():
+    # the grids a run records (start + h * arange), bounds on, between and within the tolerance of
+    # grid points: the slice of a binary search selects exactly the samples of the mask
+    from cosim.timeline import time_tolerance
+    from vdsiflc.metrics import _window
+
+    rng = np.random.default_rng(7)
+    for start, h, n in ((0.0, 0.01, 12001), (3.0, 0.1, 501), (0.0, 1e-3, 4000)):
+        t = start + h * np.arange(n)
+        for _ in range(200):
+            i, j = sorted(rng.integers(0, n, 2))
+            a, b = t[i] + rng.choice([0.0, 0.5 * h, 1e-12, -1e-12]), t[j] + rng.choice([0.0, 0.5 * h, 1e-12, -1e-12])
+            for closed in (False, True):
+                ta, tb = time_tolerance(a), time_tolerance(b)
+                mask = (t >= a - ta) & ((t <= b + tb) if closed else (t < b - tb))
+                assert np.array_equal(t[_window(t, a, b, closed)], t[mask]), (start, h, a, b, closed)
+
+
+def test_a_candidates_metrics_are_those_of_the_mission_metrics():
+    from vdsiflc.metrics import step_metrics
+
+    t = np.arange(0, 200 + DT / 2, DT)
+    z = np.where(t < 100, 20 * (1 - np.exp(-t / 4)), 20 + 20 * (1 - np.exp(-(t - 100) / 8)))
+    r = np.zeros(len(t), dtype=[(n, "f8") for n in ("time", "mission.z_ref", "mission.strong", "plant.z", "plant.q",
+                                                    "plant.theta")])
+    r["time"], r["mission.z_ref"], r["plant.z"] = t, np.where(t < 100, 20.0, 40.0), z
+    r["plant.q"], r["plant.theta"] = np.sin(t / 3), 0.3 * np.cos(t / 7)
+    r["mission.strong"] = (t >= 60) & (t < 70)
+    full, lean = mission_metrics(r), step_metrics(r)
+    assert lean["itae"] == full["itae"]
+    keys = ("settling_time", "q_extremum", "theta_extremum_deg")
+    assert [{k: b[k] for k in keys} for b in lean["blocks"]] == [{k: b[k] for k in keys} for b in full["blocks"]]
+    assert full["blocks"][0]["theta_extremum_deg"] == pytest.approx(0.3 * 180 / math.pi)

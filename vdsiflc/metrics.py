@@ -31,10 +31,14 @@ from cosim.timeline import TIME_TOLERANCE, time_tolerance
 TIME_DIGITS = round(-math.log10(TIME_TOLERANCE))  # a duration is rounded to the time tolerance
 
 
-def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> np.ndarray:
-    """The samples of [a, b) (or [a, b]), bounds within cosim's time tolerance included."""
+def _window(t: np.ndarray, a: float, b: float, closed_end: bool = False) -> slice:
+    """The samples of [a, b) (or [a, b]), bounds within cosim's time tolerance included, as a
+    slice of t, which is ascending (every result's time column is): the same samples a boolean
+    mask would select, as a view (no copy, and a binary search instead of two passes)."""
     ta, tb = time_tolerance(a), time_tolerance(b)
-    return (t >= a - ta) & ((t <= b + tb) if closed_end else (t < b - tb))
+    first = int(np.searchsorted(t, a - ta, side="left"))
+    end = int(np.searchsorted(t, b + tb, side="right")) if closed_end else int(np.searchsorted(t, b - tb, side="left"))
+    return slice(first, max(first, end))
 
 
 def settling_time(t, e, t_step: float, t_end: float, step_height: float, band: float = 0.02) -> float:
@@ -61,8 +65,11 @@ def ise(t, x, a: float, b: float) -> float:
 
 
 def extremum(t, x, a: float, b: float) -> float:
-    m = _window(t, a, b)
-    seg = x[m]
+    return _largest(x[_window(t, a, b)])
+
+
+def _largest(seg: np.ndarray) -> float:
+    """The signed value of largest magnitude (the first, if several)."""
     return float(seg[np.argmax(np.abs(seg))])
 
 
@@ -97,6 +104,35 @@ def gate_windows(result) -> list[tuple[float, float]]:
     return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2], strict=False)]
 
 
+def _blocks(result, e: np.ndarray, windows: list[tuple[float, float]], band_of: str, readings: bool) -> list[dict]:
+    """Per reference step: its settling time (to the first internal-wave window inside it) and
+    the extrema of q and theta in degrees; with readings, also the settling time read to the
+    block's end."""
+    t, q, theta = result["time"], result["plant.q"], result["plant.theta"]
+    blocks = []
+    for b in reference_blocks(result):
+        response_end = min([b.t_end] + [a for a, _ in windows if b.t_start < a < b.t_end])
+        height = b.z_ref - (b.ref_before if band_of == "step" else 0.0)
+        block = {"block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
+                 "settling_time": (ts := settling_time(t, e, b.t_start, response_end, height))}
+        if readings:  # the same read to the block's end, through its internal wave: the other reading
+            block["settling_time_to_block_end"] = settling_time(t, e, b.t_start, b.t_end, height)
+        block["settled"] = bool(math.isfinite(ts))
+        block["q_extremum"] = extremum(t, q, b.t_start, b.t_end)
+        block["theta_extremum_deg"] = _largest(np.degrees(theta[_window(t, b.t_start, b.t_end)]))
+        blocks.append(block)
+    return blocks
+
+
+def step_metrics(result) -> dict:
+    """What a tuning candidate is judged by, the numbers mission_metrics gives for them: per
+    block its settling time (2 % of the step) and extrema of q and theta in degrees, and the
+    mission ITAE; without the other readings and the ISE (a tuning evaluation's cost)."""
+    e = result["mission.z_ref"] - result["plant.z"]
+    return {"blocks": _blocks(result, e, gate_windows(result), "step", readings=False),
+            "itae": itae(result["time"], e)}
+
+
 def mission_metrics(result, *, band_of: str = "step") -> dict:
     """Per-block settling time and extrema, mission ITAE, ISE of q per internal-wave window,
     from a result with columns time, mission.z_ref, mission.strong, plant.z, plant.q, plant.theta.
@@ -105,21 +141,8 @@ def mission_metrics(result, *, band_of: str = "step") -> dict:
         raise Refusal(f"band_of must be 'step' or 'final', not {band_of!r}")
     t = result["time"]
     e = result["mission.z_ref"] - result["plant.z"]
-    theta_deg = np.degrees(result["plant.theta"])
     windows = gate_windows(result)
-    blocks = []
-    for b in reference_blocks(result):
-        response_end = min([b.t_end] + [a for a, _ in windows if b.t_start < a < b.t_end])
-        height = b.z_ref - (b.ref_before if band_of == "step" else 0.0)
-        blocks.append({
-            "block": b.index + 1, "t_step": b.t_start, "ref_before": b.ref_before, "z_ref": b.z_ref,
-            "settling_time": (ts := settling_time(t, e, b.t_start, response_end, height)),
-            # the same read to the block's end, through its internal wave: the other reading
-            "settling_time_to_block_end": settling_time(t, e, b.t_start, b.t_end, height),
-            "settled": bool(math.isfinite(ts)),
-            "q_extremum": extremum(t, result["plant.q"], b.t_start, b.t_end),
-            "theta_extremum_deg": extremum(t, theta_deg, b.t_start, b.t_end),
-        })
+    blocks = _blocks(result, e, windows, band_of, readings=True)
     total = itae(t, e)
     return {
         "blocks": blocks,

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vdsiflc.metrics import mission_metrics
+from vdsiflc.metrics import step_metrics
 
 
 @dataclass(frozen=True)
@@ -43,8 +43,9 @@ def candidate_metrics(result) -> dict[str, float]:
     """The metrics of a run (keys METRIC_KEYS) from its mission metrics: t_s (2 %, the slowest
     step), ITAE (from the start; for a single-step scenario, t is measured from the step),
     |q|_max, and |theta|_max in degrees (for constraints). A one-step scenario is the paper's
-    set-up; a mission (several steps) works the same way."""
-    m = mission_metrics(result)
+    set-up; a mission (several steps) works the same way. The same numbers as
+    vdsiflc.metrics.mission_metrics, without its other readings."""
+    m = step_metrics(result)
     return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
             "itae": m["itae"],
             "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),

@@ -6,7 +6,9 @@
    usage: loop_floor STEPS H SEED C_LIB C_GUID P_LIB P_GUID M_LIB M_GUID VRS
      VRS: controller z_ref,z,u,alpha,scale; plant u,strong,seed,z,w,q,theta,d; mission
           z_ref,strong (15 value references, commas)
-   Prints: steps per second of the stepping loop, and the last depth (a check). */
+   Prints: steps per second of the stepping loop in this thread's CPU time (what the machine's other
+   work does not inflate: bench_master.py compares CPU times), in wall time, and the last depth (a
+   check). */
 
 #define _POSIX_C_SOURCE 199309L
 #include <dlfcn.h>
@@ -78,8 +80,9 @@ int main(int argc, char **argv) {
     if (c.get(c.c, c_out, 3, row) > fmi2Warning || pl.get(pl.c, p_out, 5, row + 3) > fmi2Warning ||
         m.get(m.c, m_out, 2, row + 8) > fmi2Warning)
         return 1;
-    struct timespec t0, t1;
+    struct timespec t0, t1, c0, c1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
     for (long i = 0; i < steps; i++) {
         double t = i * h, *prev = row;
         row += 10;
@@ -93,9 +96,11 @@ int main(int argc, char **argv) {
             return 1;
         if (m.step(m.c, t, h, fmi2True) > fmi2Warning || m.get(m.c, m_out, 2, row + 8) > fmi2Warning) return 1;
     }
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     clock_gettime(CLOCK_MONOTONIC, &t1);
     double elapsed = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-    printf("%.1f %.17g\n", steps / elapsed, row[3]);
+    double cpu = (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec);
+    printf("%.1f %.1f %.17g\n", steps / cpu, steps / elapsed, row[3]);
     free(rec);
     return 0;
 }
