@@ -54,6 +54,18 @@ class Recorder:
         return result
 
 
+    def columns(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline]) -> dict[str, np.ndarray]:
+        """The result of a complete run as {column name: array}, the recorded variables as views
+        into the frame (no copy: what a caller that reads a few columns once, such as a tuning
+        evaluation, would otherwise pay for the structured array, 3 % of its run). The same names
+        and values as result()'s fields."""
+        rows, times = frame[:len(frame) - 2], times[::self.every][:len(frame) - 2]
+        out = {"time": times, **{name: inputs[name].sample(times) for name in self.record_inputs}}
+        out.update({".".join(port): rows[:, self.plan.column[port]] for port in self.record})
+        out.update({delivered_name(port): rows[:, col] for port, col in self.plan.delivered.items()})
+        return out
+
+
 def delivered_name(port: Port) -> str:
     """The result column of what a fault on port delivers."""
     return "delivered:" + ".".join(port)

@@ -140,7 +140,7 @@ class Simulation:
 
     def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
             start_values: dict[str, float | int | bool] | None = None,
-            progress: Callable[[float], None] | None = None, faults=()) -> np.ndarray:
+            progress: Callable[[float], None] | None = None, faults=(), columns: bool = False):
         """Run from start_time to stop_time; returns a structured array with a 'time' column,
         one column per recorded system input (by its name) and one column 'component.variable'
         per recorded variable. inputs: a Timeline or a constant per system input (a missing one
@@ -148,7 +148,8 @@ class Simulation:
         for this run only. progress(fraction) is called as the run goes (cosim.base.progress).
         faults: cosim.manipulators.Fault, for this run only; what each delivers is recorded as
         'delivered:component.variable'. A CosimError carries `partial`, the result up to the last
-        complete communication point."""
+        complete communication point. columns: return {column name: array} instead
+        (Recorder.columns: views into the run's frame, no structured array made)."""
         n_steps = step_count(start_time, stop_time, self.step)
         signals = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
         missing = sorted(set(self.system.inputs) - set(signals))
@@ -179,7 +180,7 @@ class Simulation:
         except CosimError as exc:  # the loops say how far they came (exc.points)
             exc.partial = recorder.result(frame, times, signals, getattr(exc, "points", complete))
             raise
-        return recorder.result(frame, times, signals)
+        return recorder.columns(frame, times, signals) if columns else recorder.result(frame, times, signals)
 
     def _overrides(self, start_values: dict) -> dict[str, dict]:
         merged = {n: dict(c.start_values) for n, c in self.system.components.items()}
@@ -220,9 +221,12 @@ class Simulation:
             for function, call, args in slave.initialization_calls(start_time, stop_time, start_values[name],
                                                                     reset=self._runs > 1):
                 self._call(slave, function, t, call, *args)
-        for _ in range(len(self.order)):  # connections at the start time: each pass one more link of a chain
-            for name in self.order:
-                self._propagate(plan, name, t, bufs, armed)
+        # connections at the start time: each pass one more link of a chain, until a pass sets nothing new
+        # (then every output is what its inputs give, and more passes would repeat the same calls)
+        for n_pass in range(len(self.order)):
+            changed = [self._propagate(plan, name, t, bufs, armed, first=n_pass == 0) for name in self.order]
+            if not any(changed):
+                break
         for fault in armed:  # the passes above were trials: the run's faults start from nothing
             fault.reset()
         for name in self.order:
@@ -240,10 +244,13 @@ class Simulation:
                 raise Loop.nonfinite_output(self._slaves[spec.owner], fault, clean, t)
             frame[0, fault.c.col] = fault.deliver(0, clean)
 
-    def _propagate(self, plan: Plan, name: str, t: float, bufs, armed) -> None:
+    def _propagate(self, plan: Plan, name: str, t: float, bufs, armed, first: bool) -> bool:
         """The component's connected inputs set from its sources' outputs at t (initialisation),
-        through the faults on the way."""
+        through the faults on the way; after the first pass, only if a value changed (a set marks
+        the outputs stale, and an FMU in initialisation mode computes them again at the next get).
+        Whether it set them."""
         slave, inputs = self._slaves[name], plan.inputs[name]
+        before = list(bufs[name])
         for slot, (src, var) in plan.feeds[name]:
             source = self._slaves[src]
             value = self._call(source, source.fn("get"), t, source.get_reals, [source.variables[var].valueReference])[0]
@@ -254,9 +261,11 @@ class Simulation:
             for index in chain:
                 value = armed[index].deliver(0, value)
             bufs[name][slot] = value
-        if inputs:
-            vrs = [slave.variables[v].valueReference for _, v in inputs]
-            self._call(slave, slave.fn("set"), t, slave.set_reals, vrs, list(bufs[name])[:len(vrs)])
+        if not inputs or (not first and list(bufs[name]) == before):
+            return False
+        vrs = [slave.variables[v].valueReference for _, v in inputs]
+        self._call(slave, slave.fn("set"), t, slave.set_reals, vrs, list(bufs[name])[:len(vrs)])
+        return True
 
     # ------------------------------------------------------------ clean-up
 

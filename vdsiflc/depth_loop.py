@@ -11,7 +11,8 @@ default) or FMI 3.0: the same model, the same numbers.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
+from functools import lru_cache
 from pathlib import Path
 
 from cosim.algorithm import GAUSS_SEIDEL
@@ -127,6 +128,13 @@ class ParameterRuleError(Refusal):
     """Start values that break a declared rule between parameters (vdsiflc.fmu.rules.Rule)."""
 
 
+@lru_cache(maxsize=256)
+def _broken_rules(comp: str, values: tuple) -> tuple[str, ...]:
+    """COMPONENTS[comp].broken_rules, remembered: a tuning run checks the same mission and plant
+    values for every candidate (the mission's array rules alone took 0.07 ms a run)."""
+    return tuple(COMPONENTS[comp].broken_rules(dict(values)))
+
+
 def scenario_start_values(scenario: Scenario, parameters: dict | None = None, plant: dict | None = None) -> dict:
     """'component.name' -> value: the scenario's mission, plant and start depth, then the plant
     values and the controller parameters given; ParameterRuleError if the values, over the
@@ -137,9 +145,11 @@ def scenario_start_values(scenario: Scenario, parameters: dict | None = None, pl
               **{f"plant.{k}": v for k, v in (plant or {}).items()},
               **qualified(parameters or {})}
     broken = []
-    for comp, decl in COMPONENTS.items():
-        mine = {k.partition(".")[2]: v for k, v in values.items() if k.startswith(comp + ".")}
-        broken += [f"{comp}: {why}" for why in decl.broken_rules(mine)]
+    for comp in COMPONENTS:
+        mine = tuple((k.partition(".")[2], v) for k, v in values.items() if k.startswith(comp + "."))
+        found = _broken_rules(comp, mine) if all(isinstance(v, Hashable) for _, v in mine) else \
+            COMPONENTS[comp].broken_rules(dict(mine))
+        broken += [f"{comp}: {why}" for why in found]
     if broken:
         raise ParameterRuleError("the parameters break a rule the FMUs enforce:\n  " + "\n  ".join(broken))
     return values
@@ -153,9 +163,11 @@ class DepthLoop:
         self.sim = Simulation(depth_loop_system(fmu_dir, fmi_version), step, method=method, record=record,
                               record_every=record_every, kernel=kernel)
 
-    def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None):
+    def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None,
+            columns: bool = False):
+        """The scenario's run: a structured array, or with columns {name: array} (Simulation.run)."""
         return self.sim.run(scenario.stop_time, start_values=scenario_start_values(scenario, parameters, plant),
-                            progress=progress)
+                            progress=progress, columns=columns)
 
     def close(self) -> None:
         self.sim.close()

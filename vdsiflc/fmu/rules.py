@@ -18,6 +18,7 @@ import operator
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cache
 
 _OPERATORS: dict[str, Callable[[float, float], bool]] = {
     "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq}
@@ -27,11 +28,21 @@ _FIELD = re.compile(r"\{(\w+)\}")
 Comparison = tuple[str, str, str]  # (left, operator, right)
 
 
+@cache  # an operand's text is parsed once: a tuning run checks the rules for every candidate
 def _number(text: str) -> float | None:
     try:
         return float(text)
     except ValueError:
         return None
+
+
+@cache
+def _parsed(text: str) -> tuple[str, int | None]:
+    match = _OPERAND.match(text)
+    if not match:
+        raise ValueError(f"rule operand {text!r} is not a number, a parameter or table[k] / table[k-1]")
+    index = match["index"]
+    return match["name"], None if index is None else (1 if "-1" in index else 0)
 
 
 @dataclass(frozen=True)
@@ -47,11 +58,7 @@ class Operand:
     @property
     def parsed(self) -> tuple[str, int | None]:
         """(name, None) for a parameter, (table, 0) for table[k], (table, 1) for table[k-1]."""
-        match = _OPERAND.match(self.text)
-        if not match:
-            raise ValueError(f"rule operand {self.text!r} is not a number, a parameter or table[k] / table[k-1]")
-        index = match["index"]
-        return match["name"], None if index is None else (1 if "-1" in index else 0)
+        return _parsed(self.text)
 
     def value(self, values: Mapping, k: int | None) -> float:
         if self.number is not None:

@@ -67,7 +67,7 @@ class CandidateEvaluator:
 
     def _one_sea(self, values: dict[str, float], plant: dict | None = None) -> Evaluation:
         try:
-            result = self.loop.run(self.scenario, {**self.base, **values}, plant)
+            result = self.loop.run(self.scenario, {**self.base, **values}, plant, columns=True)
         except ParameterRuleError as exc:  # refused before the run, in the FMU's words
             return self.penalised(f"run refused: {'; '.join(str(exc).splitlines()[1:])}")
         except CosimError as exc:  # its first line says where, and why in the FMU's own words
