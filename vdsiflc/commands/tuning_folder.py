@@ -1,10 +1,11 @@
 """A tuning run in its folder, as `vdsiflc tune` and `vdsiflc reproduce` make one.
 
-The run folder is written in place (a checkpoint after every generation, the outputs at the
-end), so it carries cosim.base.result_folders' marker from the start, naming every file the run writes
-before it is written: --force replaces a previous run by removing only those, and a folder
-holding anything else is refused. Nothing is created until every setting has been checked
-and the workers are up; a run interrupted before its first generation leaves no folder.
+The run folder is written in place (a checkpoint after every generation, or as often as it
+costs at most 5 % of the run; the outputs at the end), so it carries cosim.base.result_folders'
+marker from the start, naming every file the run writes before it is written: --force replaces
+a previous run by removing only those, and a folder holding anything else is refused. Nothing
+is created until every setting has been checked and the workers are up; a run interrupted
+before its first generation leaves no folder.
 
 The outputs: pareto.csv (the columns of the paper's Table 5), pareto.png, hypervolume.csv and
 .png, failures.csv, and solutions/solution_NN.ssv, one full controller parameter set per Pareto
@@ -26,7 +27,7 @@ from vdsiflc.plots import front_figure, hypervolume_figure
 from vdsiflc.product_fmus import DEFAULT_OUT, build_all
 from vdsiflc.tuning.backends import make_backend
 from vdsiflc.tuning.config import load_config
-from vdsiflc.tuning.nsga2 import CHECKPOINT, RunState, load_checkpoint, new_run, run, save_checkpoint
+from vdsiflc.tuning.nsga2 import CHECKPOINT, Checkpoints, RunState, load_checkpoint, new_run, run
 from vdsiflc.tuning.pareto import columns, pareto_rows
 
 WRITER = "vdsiflc tune"
@@ -98,13 +99,15 @@ def _run(state, backend, out: Path, progress) -> None:
     progress(f"NSGA-II on {c.name}: {len(c.variables)} variables ({', '.join(c.names)}), population "
              f"{state.pop_size}, {state.generations} generations, seed {state.seed}, "
              f"{backend.name} with {backend.workers} worker(s)")
+    checkpoints = Checkpoints(out)
+    checkpoints.saved = len(state.history)  # a resumed run's checkpoint holds what it resumed from
     try:
         with terminate_as_interrupt():
-            run(state, backend, after_generation=lambda s: save_checkpoint(s, out), progress=progress)
+            run(state, backend, after_generation=checkpoints, progress=progress)
     except KeyboardInterrupt as exc:
         backend.terminate()  # the workers stop now, whatever they were doing
         signum = interrupt_signal(exc)
-        done = len(state.history)
+        done = checkpoints.saved
         where = (f"the checkpoint {out / CHECKPOINT} holds {done} of {state.generations} generations"
                  if done else "no generation was finished, so there is no checkpoint yet")
         raise Interrupted(f"{interrupt_text(exc)}; {where}. "

@@ -1,8 +1,8 @@
 """The NSGA-II run (pymoo's ask/tell): one generation at a time, evaluated by a backend,
-checkpointed after each generation so that a killed run resumes losing at most the
-generation in flight, and ends with the same result as an uninterrupted one (the
-algorithm's random generator is part of the checkpoint, which is data: vdsiflc.tuning.checkpoint;
-evaluations are deterministic)."""
+checkpointed after each generation (in a long run, as often as a checkpoint costs at most 5 %
+of it: Checkpoints) so that a killed run resumes losing at most the generations since, and
+ends with the same result as an uninterrupted one (the algorithm's random generator is part of
+the checkpoint, which is data: vdsiflc.tuning.checkpoint; evaluations are deterministic)."""
 
 from __future__ import annotations
 
@@ -66,6 +66,33 @@ def save_checkpoint(state: RunState, out: Path) -> None:
                      "seed": state.seed, "history": state.history, "failures": state.failures,
                      "elapsed": state.elapsed, "algorithm": checkpoint.algorithm_data(state.algorithm)}, out,
                     texts={"evaluated": state.evaluated_text.text(state.evaluated)})
+
+
+class Checkpoints:
+    """The run's checkpoint saved after a generation, unless the last save is too recent for what
+    a save costs. A save writes the whole state, every evaluation included: 5 ms at the paper's
+    10,000 candidates, 0.3-0.45 s at the 125,000 of a million robust runs, where saving after each
+    1.6 s generation would have cost a fifth of the run while the workers waited. After a save
+    that took s seconds, the next waits until SPACING * s seconds have passed (so saving costs at
+    most 1 / (1 + SPACING) of the run); a save under CHEAP seconds, every generation's below a
+    few tens of thousands of evaluations, never waits, and the last generation is always saved.
+    A run killed between saves resumes from the last one and, evaluations being deterministic,
+    ends with the same front to the bit."""
+
+    SPACING = 20.0
+    CHEAP = 0.05
+
+    def __init__(self, out: Path):
+        self.out, self.saved, self.not_before = out, 0, 0.0
+
+    def __call__(self, state: RunState) -> None:
+        if time.perf_counter() < self.not_before and state.algorithm.has_next():
+            return
+        started = time.perf_counter()
+        save_checkpoint(state, self.out)
+        self.saved = len(state.history)
+        cost = time.perf_counter() - started
+        self.not_before = 0.0 if cost < self.CHEAP else time.perf_counter() + self.SPACING * cost
 
 
 def load_checkpoint(out: Path) -> RunState:
