@@ -17,6 +17,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "model.h"
@@ -61,12 +62,16 @@ struct ModelState {
     double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum; 64-byte aligned */
     double *weight_blocks[N_ORDERS]; /* the allocations they lie in */
     double k_seen, k_norm;     /* sqrt(1 + k^2) of the k last seen (k is tunable) */
+    double pwm_seen[2], pwm_high; /* D_PWM / 100 * T_PWM of the D_PWM, T_PWM last seen (both tunable) */
+    double lag;                /* 1 - exp(-h / scale_tau), when scale_tau > 0 (both fixed) */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
     size_t n_live[N_ORDERS];   /* the last j <= n_mem with w_j(alpha_i) != 0: an integer order's weights
                                   vanish past alpha, and the zeros' products add nothing to the sum */
     double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
     double *hist;              /* 2 ring_len values: e(t_n) at slot(n) and slot(n) + ring_len */
     double *hist_fd;           /* the derivative's input: hist itself, or -z(t_n) in the same layout */
+    size_t pos;                /* slot(n): kept as the samples advance (a 64-bit n % ring_len each of the
+                                  five look-ups a sample makes was a tenth of its time) */
     GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
     GlTail tail;               /* the sum past GL_HEAD by exponentials (gl_tail.h), if tail.n > 0 */
     TailKey made_for;          /* what `made` was set up for (an initialisation costs ~80 us: a */
@@ -77,24 +82,53 @@ struct ModelState {
 
 /* ---------------------------------------------------------------- pieces of docs/models.md 2 */
 
+/* The end sets' exp. Under the glibc floor (glibc_floor.h) exp is exp@GLIBC_2.2.5 (aarch64:
+   @GLIBC_2.17), a compatibility wrapper around glibc's exp that adds the old SVID error handling:
+   a call and a few tests more, about 1.5 ns of each of the two a sample. __exp_finite (GLIBC_2.15,
+   aarch64 GLIBC_2.17: under the floor) is that same exp without the wrapper, on every glibc since
+   2.15 (__ieee754_exp; on glibc 2.28 on, an alias of the new exp itself): the same value for every
+   argument (overflow gives inf and underflow 0 either way), only without errno. Elsewhere (mingw-w64,
+   musl, a build without the floor) it is exp. */
+#if defined(GLIBC_FLOOR_VERSION) && defined(__x86_64__)
+#define EXP_FINITE_VERSION "GLIBC_2.15"
+#elif defined(GLIBC_FLOOR_VERSION) && defined(__aarch64__)
+#define EXP_FINITE_VERSION "GLIBC_2.17"
+#endif
+#ifdef EXP_FINITE_VERSION
+double __exp_finite(double x);
+__asm__(".symver __exp_finite,__exp_finite@" EXP_FINITE_VERSION);
+#define end_set_exp __exp_finite
+#else
+#define end_set_exp exp
+#endif
+
 /* fmax and fmin without the libm call, for the finite values they get here. */
 static double larger(double a, double b) { return a > b ? a : b; }
 static double smaller(double a, double b) { return a < b ? a : b; }
 
-/* 2.3: seven input sets, singleton outputs, weighted-average defuzzification. */
+/* 2.3: seven input sets, singleton outputs, weighted-average defuzzification: num = sum_i mu_i
+   (i - 3) / 3 and den = sum_i mu_i, each added in increasing i from 0.0. Of the five triangles at
+   most two overlap xi, and a set with mu_i = 0 adds a zero, which leaves num and den as they are
+   (neither is ever -0: each starts as 0.0, and a sum is -0 only of two -0), so only the nonzero
+   ones are added; the middle singleton (i = 3) adds mu_3 * 0, a zero for any finite xi (a NaN xi
+   makes the end sets NaN, and den > 0 is then false either way). That leaves at most four of the
+   seven divisions by 3. The centres (i - 3) / 3 are constants, rounded as the division rounds. */
 static double fuzzy_output(double xi) {
-    double mu[7];
-    mu[0] = 1.0 / (1.0 + exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)));  /* LNL */
-    mu[6] = 1.0 / (1.0 + exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* LPL */
-    for (int i = 1; i <= 5; i++) {                                 /* LNM .. LPM */
-        double centre = (i - 3) / 3.0;
-        mu[i] = larger(0.0, 1.0 - 3.0 * fabs(xi - centre));
-    }
+    static const double centre[6] = { 0.0, -2 / 3.0, -1 / 3.0, 0 / 3.0, 1 / 3.0, 2 / 3.0 }; /* [i], i = 1..5 */
+    const double lnl = 1.0 / (1.0 + end_set_exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)));  /* mu_0, LNL */
+    const double lpl = 1.0 / (1.0 + end_set_exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* mu_6, LPL */
     double num = 0.0, den = 0.0;
-    for (int i = 0; i < 7; i++) {
-        num += mu[i] * (i - 3) / 3.0; /* singletons at -1, -2/3, ..., 1 */
-        den += mu[i];
+    num += lnl * (0 - 3) / 3.0; /* singletons at -1, -2/3, ..., 1 */
+    den += lnl;
+    for (int i = 1; i <= 5; i++) { /* LNM .. LPM */
+        const double mu = larger(0.0, 1.0 - 3.0 * fabs(xi - centre[i]));
+        if (mu != 0.0) {
+            if (i != 3) num += mu * (i - 3) / 3.0;
+            den += mu;
+        }
     }
+    num += lpl * (6 - 3) / 3.0;
+    den += lpl;
     return den > 0.0 ? num / den : 0.0;
 }
 
@@ -113,9 +147,16 @@ static size_t slot(const ModelState *m, uint64_t n) {
     return m->plan.ring_len - 1 - (size_t)(n % m->plan.ring_len);
 }
 
-static void remember(double *ring, const ModelState *m, uint64_t n, double value) {
-    size_t s = slot(m, n);
-    ring[s] = ring[s + m->plan.ring_len] = value;
+/* slot(m->n - back) for back <= ring_len (and m->n >= back) from the kept position, m->pos =
+   slot(m->n): the slot of a sample `back` samples earlier is `back` further on, modulo ring_len. */
+static size_t slot_back(const ModelState *m, size_t back) {
+    const size_t s = m->pos + back; /* < 2 ring_len: pos < ring_len */
+    return s >= m->plan.ring_len ? s - m->plan.ring_len : s;
+}
+
+/* Sample m->n's value into a ring. */
+static void remember(double *ring, const ModelState *m, double value) {
+    ring[m->pos] = ring[m->pos + m->plan.ring_len] = value;
 }
 
 /* 2.2: h^-alpha * sum_{j=0..min(n, N)} w_j e_{n-j}, summed over whole blocks: the weights
@@ -124,7 +165,7 @@ static void remember(double *ring, const ModelState *m, uint64_t n, double value
    sum stops at n_live, past which an integer order's weights are all zero (order 1 sums two
    terms, not N). */
 static double gl_derivative(const ModelState *m, int idx, double tail_sum) {
-    const double *x = m->hist_fd + slot(m, m->n);
+    const double *x = m->hist_fd + m->pos;
     if (m->tail.n > 0 && m->tail.used[idx]) /* the first GL_HEAD terms, and the rest by exponentials */
         return m->h_pow[idx] * (m->gl_sum(m->weights[idx], x, GL_HEAD) + tail_sum);
     const size_t terms = (m->n < m->n_live[idx] ? (size_t)m->n : m->n_live[idx]) + 1;
@@ -148,20 +189,58 @@ static void follow_reference(const ModelState *m, const ModelVariables *v, Bookk
 static void record(ModelState *m, const ModelVariables *v, uint64_t n, double e, double *x_head, double *x_out) {
     *x_head = *x_out = 0.0;
     if (m->tail.n > 0) {
-        if (n >= GL_HEAD) *x_head = m->hist_fd[slot(m, n - GL_HEAD)];
-        if (n > m->plan.n_mem) *x_out = m->hist_fd[slot(m, n - m->plan.n_mem - 1)];
+        if (n >= GL_HEAD) *x_head = m->hist_fd[slot_back(m, GL_HEAD)];
+        if (n > m->plan.n_mem) *x_out = m->hist_fd[slot_back(m, m->plan.n_mem + 1)];
     }
-    remember(m->hist, m, n, e);
-    if (m->hist_fd != m->hist) remember(m->hist_fd, m, n, -v->z);
+    remember(m->hist, m, e);
+    if (m->hist_fd != m->hist) remember(m->hist_fd, m, -v->z);
+}
+
+/* fmod(x, y) for 0 <= x and 0 < y, exactly as fmod (whose result is exact: x - n y for the n that
+   leaves it in [0, y), with fmod's +0 for a zero), in integers: for x, y normal, x = mx 2^ex and
+   y = my 2^ey with 53-bit integers mx, my, so fmod(x, y) = ((mx 2^(ex - ey)) mod my) 2^ey, with
+   the shift taken 11 bits at a time so that it stays in 64 bits. The PWM phase asks it every
+   sample, with x = k h growing past y = T_PWM by a few hundred periods: glibc's fmod (before 2.38)
+   takes one branchy iteration per bit of x / y, and a phase below one period is x itself. */
+static double phase_mod(double x, double y) {
+    if (x < y) return x; /* fmod(x, y) = x: n = 0 */
+    const uint64_t mantissa = ((uint64_t)1 << 52) - 1;
+    uint64_t bx, by;
+    memcpy(&bx, &x, sizeof bx);
+    memcpy(&by, &y, sizeof by);
+    const int ex = (int)(bx >> 52), ey = (int)(by >> 52); /* biased: x, y > 0, so no sign bit */
+    if (ey <= 64 || ex == 0x7ff) return fmod(x, y); /* y tiny (below 2^-958: the scaling below
+                                                       would leave the normal range), or x infinite */
+    uint64_t r = (bx & mantissa) | ((uint64_t)1 << 52);
+    const uint64_t my = (by & mantissa) | ((uint64_t)1 << 52);
+    for (int d = ex - ey;; d -= 11) { /* d >= 0: x >= y */
+        r = (r << (d < 11 ? d : 11)) % my; /* r < 2^53 before the shift */
+        if (d <= 11) break;
+    }
+    if (r == 0) return 0.0;
+    uint64_t scale_bits = (uint64_t)(ey - 52) << 52; /* 2^(ey - 1075): normal, as ey > 64 */
+    double scale;
+    memcpy(&scale, &scale_bits, sizeof scale);
+    return (double)r * scale; /* r < my < 2^53 is exact as a double, and so is the product */
+}
+
+/* The PWM wave's high phase, D_PWM / 100 * T_PWM, for the tunables as they are now: computed
+   again only when one of them changed. */
+static double pwm_high(ModelState *m, const ModelVariables *v) {
+    if (v->D_PWM != m->pwm_seen[0] || v->T_PWM != m->pwm_seen[1]) {
+        m->pwm_seen[0] = v->D_PWM, m->pwm_seen[1] = v->T_PWM;
+        m->pwm_high = v->D_PWM / 100.0 * v->T_PWM;
+    }
+    return m->pwm_high;
 }
 
 /* 2.4: a rising edge of r > r_min more than tau after t_c is a large disturbance (a new t_c);
    for tau after t_c the PWM wave picks alpha1 (high) or alpha2 (low), then alpha3. Returns
    the order's index and sets the wave's value. */
-static int choose_order(const ModelState *m, const ModelVariables *v, Bookkeeping *b, uint64_t n, double e,
+static int choose_order(ModelState *m, const ModelVariables *v, Bookkeeping *b, uint64_t n, double e,
                         double dz, int commit, double *pwm) {
     const size_t n_tau = m->plan.n_tau;
-    const double e_tau = n >= n_tau ? m->hist[slot(m, n - n_tau)] : 0.0;
+    const double e_tau = n >= n_tau ? m->hist[slot_back(m, n_tau)] : 0.0;
     const double r = dz > 0.0 ? fabs(fabs(e) - fabs(e_tau)) / dz : 0.0;
     const uint64_t above = r > v->r_min;
     if (above && !b->r_above && (!b->have_event || n - b->n_c > n_tau)) {
@@ -174,15 +253,15 @@ static int choose_order(const ModelState *m, const ModelVariables *v, Bookkeepin
     }
     b->r_above = above;
     const uint64_t k = n - b->n_c; /* samples since t_c (since the start if none) */
-    *pwm = fmod((double)k * v->h, v->T_PWM) < v->D_PWM / 100.0 * v->T_PWM ? 1.0 : 0.0;
+    *pwm = phase_mod((double)k * v->h, v->T_PWM) < pwm_high(m, v) ? 1.0 : 0.0;
     return (b->have_event && k <= n_tau) ? (*pwm > 0.0 ? 0 : 1) : 2;
 }
 
 /* 2.5, and the scale factor's first-order lag when scale_tau > 0. */
-static double choose_scale(const ModelVariables *v, Bookkeeping *b, double e, double dz) {
+static double choose_scale(const ModelState *m, const ModelVariables *v, Bookkeeping *b, double e, double dz) {
     double rc = scale_factor(v, dz > 0.0 ? fabs(e) / dz : 0.0);
     if (v->scale_tau > 0.0) {
-        b->rc_lag += (1.0 - exp(-v->h / v->scale_tau)) * (rc - b->rc_lag);
+        b->rc_lag += m->lag * (rc - b->rc_lag);
         rc = b->rc_lag;
     }
     return rc;
@@ -219,7 +298,7 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
     int idx = 0;
     if (v->mode != 1) {
         idx = choose_order(m, v, &b, n, e, dz, commit, &pwm);
-        scale = choose_scale(v, &b, e, dz);
+        scale = choose_scale(m, v, &b, e, dz);
     }
     const double d_fd = fractional_distance(m, v, idx, e, x_head, x_out, &frac);
     const double y = fuzzy_output(d_fd / v->d_range);
@@ -235,6 +314,7 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
     if (commit) {
         m->bk = b;
         m->n = n + 1;
+        m->pos = m->pos > 0 ? m->pos - 1 : m->plan.ring_len - 1; /* slot(n + 1) */
         m->tail.cur = 1 - m->tail.cur;
     }
 }
@@ -368,6 +448,7 @@ static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, cons
         m->n_live[i] = fill_weights(w[i], order[i], p);
         m->h_pow[i] = pow(v->h, -order[i]);
     }
+    m->lag = v->scale_tau > 0.0 ? 1.0 - exp(-v->h / v->scale_tau) : 0.0; /* h and scale_tau are fixed */
     for (int i = 0; i < N_ORDERS; i++) {
         m->weights[i] = w[i]; /* NULL past n_orders */
         m->weight_blocks[i] = block[i];
@@ -397,6 +478,7 @@ ModelState *model_new(const Host *host) {
         m->host = *host;
         m->gl_sum = gl_sum_choose();
         m->k_seen = NAN; /* no k seen yet: the first sample computes sqrt(1 + k^2) */
+        m->pwm_seen[0] = m->pwm_seen[1] = NAN; /* and D_PWM / 100 * T_PWM */
     }
     return m;
 }
@@ -410,6 +492,7 @@ void model_free(ModelState *m) {
 void model_reset(ModelState *m) {
     release_buffers(m);
     m->n = 0;
+    m->pos = 0;
     memset(&m->bk, 0, sizeof m->bk);
 }
 
@@ -417,6 +500,7 @@ ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment 
     Plan p;
     if (plan_run(m, v, x, &p) != MODEL_OK || allocate_buffers(m, v, &p) != MODEL_OK) return MODEL_ERROR;
     m->n = 0;
+    m->pos = slot(m, 0);
     m->t0 = x->start_time;
     m->bk = initial_bookkeeping(v);
     take_sample(m, v, 0);
@@ -542,6 +626,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     if (m->hist_fd != m->hist) restore_ring(m->hist_fd, hist_fd, p.ring_len);
     m->t0 = x->start_time;
     m->n = n;
+    m->pos = slot(m, n);
     m->bk = b;
     return MODEL_OK;
 }
