@@ -184,13 +184,24 @@ static const VariableInfo *lookup(Instance *s, const char *fn, fmi2ValueReferenc
     return info;
 }
 
+/* Whether vr is a Real variable that may be written now with x: lookup's and check_write's
+   checks, without their messages, inline in fmi2SetReal's loop (the call of each was a fifth of
+   the setter's cost); a refusal takes lookup and check_write for its reason. */
+static int real_write_allowed(const Instance *s, fmi2ValueReference vr, double x) {
+    if (vr >= MODEL_N_VARIABLES) return 0;
+    const VariableInfo *info = &model_variables[vr];
+    if (info->type != VT_REAL || (s->core.state == ST_CONTINUOUS && info->causality != CAUS_INPUT)) return 0;
+    return core_write_allowed(info, x, (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0);
+}
+
 /* May the importer write this variable now, and is the value valid? */
 static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *info, double x) {
-    char why[MSG_LEN];
     int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
     if (s->core.state == ST_CONTINUOUS && info->causality != CAUS_INPUT)
         return fail(s, fn, "'%s' cannot be set in continuous-time mode: only inputs can (a tunable parameter in "
                     "event mode)", info->name);
+    if (core_write_allowed(info, x, fixed_settable)) return fmi2OK; /* the reason is only made for a refusal */
+    char why[MSG_LEN];
     if (!core_check_write(info, x, fixed_settable, state_name((FmiState)s->core.state), "fmi2Reset", why, sizeof why))
         return fail(s, fn, "%s", why);
     return fmi2OK;
@@ -335,7 +346,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     ENTER(__func__, MASK_Get);
     CHECK_ARRAYS(__func__);
     for (size_t i = 0; i < nvr; i++)
-        if (!lookup(s, __func__, vr[i], VT_REAL)) return fmi2Error;
+        if ((vr[i] >= MODEL_N_VARIABLES || model_variables[vr[i]].type != VT_REAL) && !lookup(s, __func__, vr[i], VT_REAL))
+            return fmi2Error; /* lookup only for the message */
     fmi2Status st = refresh(s, __func__);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
@@ -379,7 +391,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     ENTER(__func__, MASK_Set);
     CHECK_ARRAYS(__func__);
     for (size_t i = 0; i < nvr; i++) {
-        const VariableInfo *info = lookup(s, __func__, vr[i], VT_REAL);
+        if (real_write_allowed(s, vr[i], value[i])) continue;
+        const VariableInfo *info = lookup(s, __func__, vr[i], VT_REAL); /* the refusal and its reason */
         if (!info || check_write(s, __func__, info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)

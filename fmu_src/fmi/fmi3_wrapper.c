@@ -142,11 +142,18 @@ static size_t lookup(Instance *s, const char *fn, fmi3ValueReference vr, int typ
     return model_fmi3_size[vr];
 }
 
-/* Check every value reference and that nValues is what they address together. */
+/* Check every value reference and that nValues is what they address together. A variable of the
+   type asked is counted inline (lookup's checks; the call for each was a fifth of a setter's
+   cost); anything else takes lookup, for its count or its refusal. */
 static int count_values(Instance *s, const char *fn, const fmi3ValueReference vr[], size_t nvr, size_t nValues,
                         VarType type, int writing) {
     size_t total = 0;
     for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] != MODEL_FMI3_TIME_VR && vr[i] < MODEL_N_VARIABLES && model_fmi3_size[vr[i]] != 0 &&
+            model_variables[vr[i]].type == type) {
+            total += model_fmi3_size[vr[i]];
+            continue;
+        }
         size_t n = lookup(s, fn, vr[i], (int)type, type_name(type), writing);
         if (!n) return 0;
         total += n;
@@ -160,8 +167,9 @@ static int count_values(Instance *s, const char *fn, const fmi3ValueReference vr
 
 /* May the importer write this variable now, and is the value valid? */
 static int check_write(Instance *s, const char *fn, size_t row, double x) {
-    char why[MSG_LEN];
     int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
+    if (core_write_allowed(&model_variables[row], x, fixed_settable)) return 1; /* the reason only for a refusal */
+    char why[MSG_LEN];
     if (core_check_write(&model_variables[row], x, fixed_settable, state_name(s->core.state), "fmi3Reset", why,
                          sizeof why))
         return 1;

@@ -44,9 +44,15 @@ int core_fail(Core *c, const char *fn, const char *fmt, ...) {
 }
 
 void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) {
+    Core *c = (Core *)ctx;
+    /* a category that is off costs a test, not the va_list and core_vlog's call (the controller
+       logs every reference change: every sample, under a ramped reference) */
+    if (!(category == LOG_CATEGORY_logStatusError || category == LOG_CATEGORY_logStatusWarning ||
+          c->category_on[category]))
+        return;
     va_list ap;
     va_start(ap, fmt);
-    core_vlog((Core *)ctx, (int)status, category, fmt, ap);
+    core_vlog(c, (int)status, category, fmt, ap);
     va_end(ap);
 }
 
@@ -64,11 +70,6 @@ int core_init(Core *c, CoreEmit emit, void *owner, CoreStates states, int loggin
     c->host = host;
     c->model = model_new(&c->host);
     return c->model != NULL;
-}
-
-int core_model_status(Core *c, const char *fn, ModelStatus st) {
-    if (st == MODEL_OK || st == MODEL_WARNING) return (int)st;
-    return core_fail(c, fn, "the model reported an error (see the message before this one)");
 }
 
 int core_set_experiment(Core *c, const char *fn, double start, int stop_defined, double stop) {
@@ -102,10 +103,6 @@ int core_do_step(Core *c, const char *fn, double t, double h) {
 }
 
 /* ---------------------------------------------------------------- variables */
-
-unsigned char *core_field(Core *c, size_t i) {
-    return (unsigned char *)&c->v + model_variables[i].offset;
-}
 
 void core_apply_start_values(ModelVariables *v) {
     for (size_t i = 0; i < MODEL_N_VARIABLES; i++) {
@@ -168,10 +165,6 @@ int core_set_log_categories(Core *c, int on, size_t n, const char *const categor
         if (named) c->category_on[k] = on ? 1 : 0;
     }
     return 1;
-}
-
-int core_time_matches(double a, double b) {
-    return fabs(a - b) <= MODEL_TIME_TOLERANCE * fmax(1.0, fabs(b));
 }
 
 double core_value(const ModelVariables *v, size_t i) {

@@ -5,6 +5,7 @@
 #ifndef WRAPPER_CORE_H
 #define WRAPPER_CORE_H
 
+#include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -58,8 +59,13 @@ int core_fail(Core *c, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
 /* The model's Host.log: ctx is the Core. */
 void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
 
-/* A model status as the wrapper's: an error (which the model has logged) through core_fail. */
-int core_model_status(Core *c, const char *fn, ModelStatus st);
+/* A model status as the wrapper's: an error (which the model has logged) through core_fail.
+   Inline, as the per-step helpers below are: they run on every fmi2DoStep and fmi2SetReal (and
+   their FMI 3.0 counterparts), where a call each was a measurable part of the controller's step. */
+static inline int core_model_status(Core *c, const char *fn, ModelStatus st) {
+    if (st == MODEL_OK || st == MODEL_WARNING) return (int)st;
+    return core_fail(c, fn, "the model reported an error (see the message before this one)");
+}
 
 /* The experiment from fmi2SetupExperiment / fmi3EnterInitializationMode: a finite start time,
    a finite stop time >= start if defined; the time moves to the start. */
@@ -73,7 +79,9 @@ int core_refresh_initial_outputs(Core *c, const char *fn);
 int core_do_step(Core *c, const char *fn, double t, double h);
 
 /* Where row i of the variable table lives in c's variables. */
-unsigned char *core_field(Core *c, size_t i);
+static inline unsigned char *core_field(Core *c, size_t i) {
+    return (unsigned char *)&c->v + model_variables[i].offset;
+}
 
 void core_apply_start_values(ModelVariables *v);
 
@@ -82,6 +90,15 @@ void core_reset(Core *c);
 
 /* The declared [min, max], inclusive as FMI's bounds are; no variable takes an infinity. */
 int core_in_domain(const VariableInfo *info, double x);
+
+/* Whether core_check_write allows the write, without its message: the same checks, for the
+   wrappers' setters to ask first (the common case), and core_check_write only for the reason. */
+static inline int core_write_allowed(const VariableInfo *info, double x, int fixed_settable) {
+    if (info->causality == CAUS_OUTPUT || info->causality == CAUS_LOCAL || info->variability == VAR_CONSTANT)
+        return 0;
+    if (info->causality == CAUS_PARAMETER && info->variability == VAR_FIXED && !fixed_settable) return 0;
+    return isfinite(x) && x >= info->min && x <= info->max;
+}
 
 /* 1 if the variable may be written now with x; else 0 and the reason in why. fixed_settable:
    whether the wrapper's state still allows fixed parameters (before the end of initialisation).
@@ -93,8 +110,12 @@ int core_check_write(const VariableInfo *info, double x, int fixed_settable, con
    ask. Returns 1; or 0, the unknown name in why, and nothing changed. */
 int core_set_log_categories(Core *c, int on, size_t n, const char *const categories[], char *why, size_t len);
 
-/* Two times that are one instant (MODEL_TIME_TOLERANCE, relative above 1 s). */
-int core_time_matches(double a, double b);
+/* Two times that are one instant (MODEL_TIME_TOLERANCE, relative above 1 s). The larger of 1
+   and |b| without fmax's library call: the same value, 1 for a NaN b as fmax gives. */
+static inline int core_time_matches(double a, double b) {
+    const double scale = fabs(b) > 1.0 ? fabs(b) : 1.0;
+    return fabs(a - b) <= MODEL_TIME_TOLERANCE * scale;
+}
 
 /* The value of row i of the variable table in v, as a double (Integer and Boolean widened). */
 double core_value(const ModelVariables *v, size_t i);
