@@ -5,20 +5,25 @@ Each FMU binary is loaded with dlopen by tests/c/fmu_binary_timing.c (no project
 in: an importer's view) and stepped alone, 200,000 steps of 0.01 s, the first input ramped;
 the binaries of one run are timed in turn, round after round, and the medians compared:
   - now:    the shipped binaries of the working tree (vdsiflc build);
-  - before: the same FMUs with the model sources of REV (default: the last commit before the
-            controller's speed work), compiled with today's wrapper and flags;
+  - before: the same FMUs with every source of fmu_src/ at REV (the model, its headers and the
+            wrapper; default: d1ba9ed, before the per-step work on the controller's sample and
+            the wrapper; 04a5ef8 is the last commit before the GL sum in lanes and its tail),
+            compiled with the builder's flags; only the generated model interface is today's;
   - floor:  the controller's Grunwald-Letnikov sum alone at the defaults (1001 terms), as the FMU
             computes it now (gl_tail.h: 32 terms directly and the rest by 48 exponential states,
             for alpha3 of solution 1), as the direct 16-lane sum it replaces (gl_sum.h), and as a
             plain C dot product with one accumulator (what the same flags make of the naive loop).
-Usage: python tests/benchmarks/bench_fmu_floor.py [--rev REV] [--rounds N]"""
+Usage: python tests/benchmarks/bench_fmu_floor.py [--rev REV] [--rounds N]
+  (--rev 04a5ef8: the comparison of docs/performance.md's first table)"""
 
 from __future__ import annotations
 
 import argparse
+import io
 import statistics
 import subprocess
 import sys
+import tarfile
 import tempfile
 from pathlib import Path
 
@@ -31,8 +36,8 @@ from vdsiflc.fmu.builder import CFLAGS, compile_binary, fmi_headers_dir  # noqa:
 from vdsiflc.product_fmus import build_all  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-BEFORE = "04a5ef8"  # the last commit before the GL sum in lanes and its exponential tail
-MODEL_SOURCES = {"vdsiflc_controller": "controller/controller.c", "vdsiflc_plant": "plant/plant.c"}
+BEFORE = "d1ba9ed"  # before the controller's per-step work (the sample's arithmetic and the wrapper's path)
+MODELS = ("vdsiflc_controller", "vdsiflc_plant")
 FLOOR_C = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
@@ -82,14 +87,29 @@ def _timing_exe(tmp: Path) -> Path:
     return exe
 
 
-def _before(fmu: Path, rev: str, tmp: Path) -> Path:
-    """fmu's sources with its model source at rev, compiled as the builder compiles (linux64)."""
+def _rev_sources(rev: str) -> dict[str, bytes]:
+    """Every file of fmu_src/ at rev, by its name (the FMU's sources/ is flat)."""
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "fmu_src"], check=True,
+                         capture_output=True).stdout
+    files: dict[str, bytes] = {}
+    with tarfile.open(fileobj=io.BytesIO(tar)) as tf:
+        for member in tf.getmembers():
+            if member.isfile():
+                name = Path(member.name).name
+                if name in files:
+                    raise SystemExit(f"two files named {name} in fmu_src/ at {rev}")
+                files[name] = tf.extractfile(member).read()
+    return files
+
+
+def _before(fmu: Path, old: dict[str, bytes], tmp: Path) -> Path:
+    """fmu with every source that fmu_src/ holds at the revision (old) replaced by that revision's
+    (the generated model interface stays), compiled as the builder compiles (linux64)."""
     ident = fmu.stem
     root = Path(extract(str(fmu), str(tmp / "before" / f"{ident}.fmu")))
-    source = MODEL_SOURCES[ident]
-    old = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:fmu_src/{source}"], check=True,
-                         capture_output=True).stdout
-    (root / "sources" / Path(source).name).write_bytes(old)
+    for path in (root / "sources").iterdir():
+        if path.name in old:
+            path.write_bytes(old[path.name])
     c_files = sorted(p.name for p in (root / "sources").glob("*.c"))
     compile_binary(ident, "cc", CFLAGS, root / "sources", c_files, root / "binaries" / "linux64" / f"{ident}.so")
     return root
@@ -108,11 +128,11 @@ def main() -> int:
     fmus = build_all()
     with tempfile.TemporaryDirectory() as t:
         tmp = Path(t)
-        exe, runs, labels = _timing_exe(tmp), [], []
-        for ident in MODEL_SOURCES:
+        exe, runs, labels, old = _timing_exe(tmp), [], [], _rev_sources(args.rev)
+        for ident in MODELS:
             md = read_model_description(str(fmus[ident]))
             now = Path(extract(str(fmus[ident]), str(tmp / "now" / f"{ident}.fmu")))
-            for label, folder in (("before", _before(fmus[ident], args.rev, tmp)), ("now", now)):
+            for label, folder in (("before", _before(fmus[ident], old, tmp)), ("now", now)):
                 runs += [*_args(folder, md), "--"]
                 labels.append((ident, label))
         out = subprocess.run([str(exe), "200000", "0.01", str(args.rounds), *runs[:-1]], check=True,
@@ -123,13 +143,14 @@ def main() -> int:
         floor = tmp / "floor"
         (tmp / "floor.c").write_text(FLOOR_C)
         subprocess.run(["cc", *[f for f in CFLAGS if f not in ("-shared", "-fPIC", "-fvisibility=hidden")],
-                        f"-I{ROOT / 'fmu_src' / 'controller'}", str(tmp / "floor.c"), "-o", str(floor), "-lm"],
+                        f"-I{ROOT / 'fmu_src' / 'controller'}", f"-I{ROOT / 'fmu_src' / 'fmi'}", str(tmp / "floor.c"),
+                        "-o", str(floor), "-lm"],
                        check=True)
         sums = [line.split() for line in subprocess.run([str(floor), "1001", str(args.rounds)], check=True,
                                                          capture_output=True, text=True).stdout.splitlines()]
     median = {k: statistics.median(v) for k, v in times.items()}
     print(f"ns per fmi2SetReal + fmi2DoStep, median of {args.rounds} rounds of 200,000 steps (before = {args.rev}):")
-    for ident in MODEL_SOURCES:
+    for ident in MODELS:
         b, n = median[(ident, "before")], median[(ident, "now")]
         print(f"  {ident:20s} before {b:7.1f}   now {n:7.1f}   before/now {b / n:5.2f}x")
     gl, plain, tail = (statistics.median(float(s[i]) for s in sums) for i in range(3))
