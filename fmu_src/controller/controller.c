@@ -106,28 +106,36 @@ __asm__(".symver __exp_finite,__exp_finite@" EXP_FINITE_VERSION);
 static double larger(double a, double b) { return a > b ? a : b; }
 static double smaller(double a, double b) { return a < b ? a : b; }
 
+/* One triangle's share: mu_i = max(0, 1 - 3 |xi - centre|) into den, and mu_i singleton / 3 into
+   num unless it is the middle one (singleton 0), both only if mu_i != 0. */
+static void add_triangle(double xi, double centre, double singleton, double *num, double *den) {
+    const double mu = larger(0.0, 1.0 - 3.0 * fabs(xi - centre));
+    if (mu != 0.0) {
+        if (singleton != 0.0) *num += mu * singleton / 3.0;
+        *den += mu;
+    }
+}
+
 /* 2.3: seven input sets, singleton outputs, weighted-average defuzzification: num = sum_i mu_i
    (i - 3) / 3 and den = sum_i mu_i, each added in increasing i from 0.0. Of the five triangles at
    most two overlap xi, and a set with mu_i = 0 adds a zero, which leaves num and den as they are
    (neither is ever -0: each starts as 0.0, and a sum is -0 only of two -0), so only the nonzero
    ones are added; the middle singleton (i = 3) adds mu_3 * 0, a zero for any finite xi (a NaN xi
    makes the end sets NaN, and den > 0 is then false either way). That leaves at most four of the
-   seven divisions by 3. The centres (i - 3) / 3 are constants, rounded as the division rounds. */
+   seven divisions by 3. The centres (i - 3) / 3 are constants, rounded as the division rounds, and
+   the singletons' factors i - 3 the same doubles that the int converts to. */
 static double fuzzy_output(double xi) {
-    static const double centre[6] = { 0.0, -2 / 3.0, -1 / 3.0, 0 / 3.0, 1 / 3.0, 2 / 3.0 }; /* [i], i = 1..5 */
     const double lnl = 1.0 / (1.0 + end_set_exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)));  /* mu_0, LNL */
     const double lpl = 1.0 / (1.0 + end_set_exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* mu_6, LPL */
     double num = 0.0, den = 0.0;
-    num += lnl * (0 - 3) / 3.0; /* singletons at -1, -2/3, ..., 1 */
+    num += lnl * -3.0 / 3.0; /* singletons at -1, -2/3, ..., 1: (i - 3) / 3 */
     den += lnl;
-    for (int i = 1; i <= 5; i++) { /* LNM .. LPM */
-        const double mu = larger(0.0, 1.0 - 3.0 * fabs(xi - centre[i]));
-        if (mu != 0.0) {
-            if (i != 3) num += mu * (i - 3) / 3.0;
-            den += mu;
-        }
-    }
-    num += lpl * (6 - 3) / 3.0;
+    add_triangle(xi, -2 / 3.0, -2.0, &num, &den); /* LNM .. LPM, centres (i - 3) / 3 */
+    add_triangle(xi, -1 / 3.0, -1.0, &num, &den);
+    add_triangle(xi, 0.0, 0.0, &num, &den);
+    add_triangle(xi, 1 / 3.0, 1.0, &num, &den);
+    add_triangle(xi, 2 / 3.0, 2.0, &num, &den);
+    num += lpl * 3.0 / 3.0;
     den += lpl;
     return den > 0.0 ? num / den : 0.0;
 }
