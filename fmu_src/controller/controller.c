@@ -276,12 +276,16 @@ static double choose_scale(const ModelState *m, const ModelVariables *v, Bookkee
 }
 
 /* 2.2-2.3: the fractional distance (frac + k e) / sqrt(1 + k^2) with the derivative of order
-   index idx. The tail's states advance every sample, whichever order is in force (the untailed
-   orders' c are 0), into the spare buffer, which a committed sample takes over. */
+   index idx. The tail's states advance every sample, whichever order is in force, into the spare
+   buffer, which a committed sample takes over; their sum only for an order that uses it. */
 static double fractional_distance(ModelState *m, const ModelVariables *v, int idx, double e, double x_head,
                                   double x_out, double *frac) {
     GlTail *tl = &m->tail;
-    const double tail_sum = tl->n > 0 ? tl->step(tl, tl->s[tl->cur], x_head, x_out, tl->c[idx], tl->s[1 - tl->cur]) : 0.0;
+    double tail_sum = 0.0;
+    if (tl->n > 0 && tl->used[idx])
+        tail_sum = tl->step(tl, tl->s[tl->cur], x_head, x_out, tl->c[idx], tl->s[1 - tl->cur]);
+    else if (tl->n > 0)
+        tl->advance(tl, tl->s[tl->cur], x_head, x_out, tl->s[1 - tl->cur]);
     *frac = gl_derivative(m, idx, tail_sum);
     if (v->k != m->k_seen) {
         m->k_seen = v->k;

@@ -47,10 +47,14 @@ typedef struct GlTail GlTail;
    return sum_k c_k out_k, summed in gl_sum's order. */
 typedef double (*GlTailStep)(const GlTail *t, const double *s, double x_head, double x_out, const double *c,
                              double *out);
+/* The same advance without the sum, for a sample whose order keeps its direct sum (an integer
+   order: alpha1 = 1 in the variable-order window) and would discard it: the same states. */
+typedef void (*GlTailAdvance)(const GlTail *t, const double *s, double x_head, double x_out, double *out);
 
 struct GlTail {
     size_t n;                     /* states in use, padded to whole blocks; 0 = the direct sum */
     GlTailStep step;              /* for this CPU: the same bits on every one */
+    GlTailAdvance advance;        /* the same, without the sum */
     int used[GL_TAIL_ORDERS];     /* the order's sum takes its tail from the states */
     double u[GL_TAIL_MAX];        /* r_k = e^(-u_k) */
     double r[GL_TAIL_MAX], r_head[GL_TAIL_MAX], r_out[GL_TAIL_MAX]; /* r_k, r_k^J, r_k^(N+1); 0 padding */
@@ -83,6 +87,10 @@ static double gl_tail_step_c(const GlTail *t, const double *s, double x_head, do
     return gl_finish(acc);
 }
 
+static void gl_tail_advance_c(const GlTail *t, const double *s, double x_head, double x_out, double *out) {
+    for (size_t k = 0; k < t->n; k++) out[k] = t->r[k] * s[k] + (t->r_head[k] * x_head - t->r_out[k] * x_out);
+}
+
 #if defined(__x86_64__) && defined(__GNUC__)
 #define GL_TAIL_SSE2(q)                                                                                          \
     do {                                                                                                         \
@@ -105,6 +113,19 @@ static double gl_tail_step_sse2(const GlTail *t, const double *s, double x_head,
     return gl_finish_sse2(a0, a1, a2, a3, a4, a5, a6, a7);
 }
 
+#define GL_ADVANCE_SSE2(i)                                                                          \
+    _mm_storeu_pd(out + (i), _mm_add_pd(_mm_mul_pd(_mm_loadu_pd(t->r + (i)), _mm_loadu_pd(s + (i))), \
+                                        _mm_sub_pd(_mm_mul_pd(_mm_loadu_pd(t->r_head + (i)), xh),    \
+                                                   _mm_mul_pd(_mm_loadu_pd(t->r_out + (i)), xo))))
+
+static void gl_tail_advance_sse2(const GlTail *t, const double *s, double x_head, double x_out, double *out) {
+    const __m128d xh = _mm_set1_pd(x_head), xo = _mm_set1_pd(x_out);
+    for (size_t k = 0; k < t->n; k += GL_LANES) { /* whole blocks, as the step's loop */
+        GL_ADVANCE_SSE2(k); GL_ADVANCE_SSE2(k + 2); GL_ADVANCE_SSE2(k + 4); GL_ADVANCE_SSE2(k + 6);
+        GL_ADVANCE_SSE2(k + 8); GL_ADVANCE_SSE2(k + 10); GL_ADVANCE_SSE2(k + 12); GL_ADVANCE_SSE2(k + 14);
+    }
+}
+
 #define GL_TAIL_AVX(q)                                                                                           \
     do {                                                                                                         \
         const size_t i = k + 4 * (q);                                                                            \
@@ -125,12 +146,32 @@ __attribute__((target("avx"))) static double gl_tail_step_avx(const GlTail *t, c
     return gl_finish_avx(a0, a1, a2, a3);
 }
 
+#define GL_ADVANCE_AVX(i)                                                                                     \
+    _mm256_storeu_pd(out + (i), _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(t->r + (i)), _mm256_loadu_pd(s + (i))), \
+                                              _mm256_sub_pd(_mm256_mul_pd(_mm256_loadu_pd(t->r_head + (i)), xh),    \
+                                                            _mm256_mul_pd(_mm256_loadu_pd(t->r_out + (i)), xo))))
+
+__attribute__((target("avx"))) static void gl_tail_advance_avx(const GlTail *t, const double *s, double x_head,
+                                                                double x_out, double *out) {
+    const __m256d xh = _mm256_set1_pd(x_head), xo = _mm256_set1_pd(x_out);
+    for (size_t k = 0; k < t->n; k += GL_LANES) {
+        GL_ADVANCE_AVX(k); GL_ADVANCE_AVX(k + 4); GL_ADVANCE_AVX(k + 8); GL_ADVANCE_AVX(k + 12);
+    }
+    _mm256_zeroupper(); /* as gl_finish_avx: the rest of the FMU is SSE code */
+}
+
 static GlTailStep gl_tail_step_choose(void) {
     (void)gl_tail_step_c; /* the definition, which tests/c/gl_tail_check.c holds the vector ones to */
     return gl_cpu_has_avx() ? gl_tail_step_avx : gl_tail_step_sse2;
 }
+
+static GlTailAdvance gl_tail_advance_choose(void) {
+    (void)gl_tail_advance_c;
+    return gl_cpu_has_avx() ? gl_tail_advance_avx : gl_tail_advance_sse2;
+}
 #else
 static GlTailStep gl_tail_step_choose(void) { return gl_tail_step_c; }
+static GlTailAdvance gl_tail_advance_choose(void) { return gl_tail_advance_c; }
 #endif
 
 /* a x = b for the GL_TAIL_MERGED x GL_TAIL_MERGED system (Gaussian elimination, partial pivots). */
@@ -264,6 +305,7 @@ static void gl_tail_setup(GlTail *t, const double *orders, const int *tailed, in
     }
     t->n = gl_blocks(n_states);
     t->step = gl_tail_step_choose();
+    t->advance = gl_tail_advance_choose();
 }
 
 #endif /* GL_TAIL_H */
