@@ -152,7 +152,9 @@ def main() -> int:
     print(f"ns per fmi2SetReal + fmi2DoStep, median of {args.rounds} rounds of 200,000 steps (before = {args.rev}):")
     for ident in MODELS:
         b, n = median[(ident, "before")], median[(ident, "now")]
-        print(f"  {ident:20s} before {b:7.1f}   now {n:7.1f}   before/now {b / n:5.2f}x")
+        fastest = min(times[(ident, "before")]), min(times[(ident, "now")])  # the least disturbed round of each
+        print(f"  {ident:20s} before {b:7.1f}   now {n:7.1f}   before/now {b / n:5.2f}x   "
+              f"(fastest rounds {fastest[0]:.1f} / {fastest[1]:.1f})")
     gl, plain, tail = (statistics.median(float(s[i]) for s in sums) for i in range(3))
     step = median[("vdsiflc_controller", "now")]
     print(f"floor: the 1001-term GL sum alone {tail:.1f} ns as the FMU computes it now (32 terms and 48 "
