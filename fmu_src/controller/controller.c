@@ -29,6 +29,8 @@
 #define MAX_HISTORY 10000000u /* samples: 3 weight arrays of 80 MB and a history of 160 MB at most */
 #define MAX_SAMPLES_PER_STEP 1e8 /* a step longer than this many samples is refused, not a hang */
 #define SIGMOID_SLOPE 27.6    /* end sets: mu = 0.01 at |xi| = 2/3, 0.99 at |xi| = 1 */
+#define END_SHIFT 0x1.226af33b1fdd3p+33 /* exp(SIGMOID_SLOPE * (5.0 / 6.0)) = e^23.000000000000004,
+                                           correctly rounded: the end sets' centres as a factor */
 
 /* Sizes that follow from the parameters and the experiment. */
 typedef struct {
@@ -61,7 +63,8 @@ struct ModelState {
     Plan plan;
     double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum; 64-byte aligned */
     double *weight_blocks[N_ORDERS]; /* the allocations they lie in */
-    double k_seen, k_norm;     /* sqrt(1 + k^2) of the k last seen (k is tunable) */
+    double k_seen, k_scale;    /* 1 / sqrt(1 + k^2) of the k last seen (k is tunable) */
+    double d_range_seen, d_scale; /* 1 / d_range of the d_range last seen (tunable) */
     double pwm_seen[2], pwm_high; /* D_PWM / 100 * T_PWM of the D_PWM, T_PWM last seen (both tunable) */
     double lag;                /* 1 - exp(-h / scale_tau), when scale_tau > 0 (both fixed) */
     double h_pow[N_ORDERS];    /* h^-alpha_i */
@@ -106,12 +109,13 @@ __asm__(".symver __exp_finite,__exp_finite@" EXP_FINITE_VERSION);
 static double larger(double a, double b) { return a > b ? a : b; }
 static double smaller(double a, double b) { return a < b ? a : b; }
 
-/* One triangle's share: mu_i = max(0, 1 - 3 |xi - centre|) into den, and mu_i singleton / 3 into
-   num unless it is the middle one (singleton 0), both only if mu_i != 0. */
+/* One triangle's share: mu_i = max(0, 1 - 3 |xi - centre|) into den, and mu_i times its
+   singleton (i - 3) / 3 into num unless it is the middle one (singleton 0), both only if
+   mu_i != 0. */
 static void add_triangle(double xi, double centre, double singleton, double *num, double *den) {
     const double mu = larger(0.0, 1.0 - 3.0 * fabs(xi - centre));
     if (mu != 0.0) {
-        if (singleton != 0.0) *num += mu * singleton / 3.0;
+        if (singleton != 0.0) *num += mu * singleton;
         *den += mu;
     }
 }
@@ -121,21 +125,24 @@ static void add_triangle(double xi, double centre, double singleton, double *num
    most two overlap xi, and a set with mu_i = 0 adds a zero, which leaves num and den as they are
    (neither is ever -0: each starts as 0.0, and a sum is -0 only of two -0), so only the nonzero
    ones are added; the middle singleton (i = 3) adds mu_3 * 0, a zero for any finite xi (a NaN xi
-   makes the end sets NaN, and den > 0 is then false either way). That leaves at most four of the
-   seven divisions by 3. The centres (i - 3) / 3 are constants, rounded as the division rounds, and
-   the singletons' factors i - 3 the same doubles that the int converts to. */
+   makes the end sets NaN, and den > 0 is then false either way). The end sets' two exponentials
+   are one, E = exp(SLOPE xi): exp(SLOPE (xi + 5/6)) = E END_SHIFT and exp(-SLOPE (xi - 5/6)) =
+   END_SHIFT / E; the singletons are factors, the doubles nearest (i - 3) / 3 (the end sets' -mu_0
+   and mu_6 exactly), not a multiplication and a division by 3. Not the literal formula's bits: y
+   moves by a few units in the last place (tests/test_fuzzy_one_exp.py bounds it over the mission). */
 static double fuzzy_output(double xi) {
-    const double lnl = 1.0 / (1.0 + end_set_exp(SIGMOID_SLOPE * (xi + 5.0 / 6.0)));  /* mu_0, LNL */
-    const double lpl = 1.0 / (1.0 + end_set_exp(-SIGMOID_SLOPE * (xi - 5.0 / 6.0))); /* mu_6, LPL */
+    const double ex = end_set_exp(SIGMOID_SLOPE * xi);
+    const double lnl = 1.0 / (1.0 + ex * END_SHIFT); /* mu_0, LNL: 1 / (1 + exp(SLOPE (xi + 5/6))) */
+    const double lpl = 1.0 / (1.0 + END_SHIFT / ex); /* mu_6, LPL: 1 / (1 + exp(-SLOPE (xi - 5/6))) */
     double num = 0.0, den = 0.0;
-    num += lnl * -3.0 / 3.0; /* singletons at -1, -2/3, ..., 1: (i - 3) / 3 */
+    num += -lnl; /* singletons at -1, -2/3, ..., 1 */
     den += lnl;
-    add_triangle(xi, -2 / 3.0, -2.0, &num, &den); /* LNM .. LPM, centres (i - 3) / 3 */
-    add_triangle(xi, -1 / 3.0, -1.0, &num, &den);
+    add_triangle(xi, -2 / 3.0, -2 / 3.0, &num, &den); /* LNM .. LPM, centres and singletons (i - 3) / 3 */
+    add_triangle(xi, -1 / 3.0, -1 / 3.0, &num, &den);
     add_triangle(xi, 0.0, 0.0, &num, &den);
-    add_triangle(xi, 1 / 3.0, 1.0, &num, &den);
-    add_triangle(xi, 2 / 3.0, 2.0, &num, &den);
-    num += lpl * 3.0 / 3.0;
+    add_triangle(xi, 1 / 3.0, 1 / 3.0, &num, &den);
+    add_triangle(xi, 2 / 3.0, 2 / 3.0, &num, &den);
+    num += lpl;
     den += lpl;
     return den > 0.0 ? num / den : 0.0;
 }
@@ -276,7 +283,7 @@ static double choose_scale(const ModelState *m, const ModelVariables *v, Bookkee
 }
 
 /* 2.2-2.3: the fractional distance (frac + k e) / sqrt(1 + k^2) with the derivative of order
-   index idx. The tail's states advance every sample, whichever order is in force, into the spare
+   index idx, as a product with 1 / sqrt(1 + k^2) (taken when k changes). The tail's states advance every sample, whichever order is in force, into the spare
    buffer, which a committed sample takes over; their sum only for an order that uses it. */
 static double fractional_distance(ModelState *m, const ModelVariables *v, int idx, double e, double x_head,
                                   double x_out, double *frac) {
@@ -289,9 +296,9 @@ static double fractional_distance(ModelState *m, const ModelVariables *v, int id
     *frac = gl_derivative(m, idx, tail_sum);
     if (v->k != m->k_seen) {
         m->k_seen = v->k;
-        m->k_norm = sqrt(1.0 + v->k * v->k);
+        m->k_scale = 1.0 / sqrt(1.0 + v->k * v->k);
     }
-    return (*frac + v->k * e) / m->k_norm;
+    return (*frac + v->k * e) * m->k_scale;
 }
 
 /* One sample at t_n = start + n h from the inputs in v: every output is set. With commit,
@@ -313,7 +320,11 @@ static void take_sample(ModelState *m, ModelVariables *v, int commit) {
         scale = choose_scale(m, v, &b, e, dz);
     }
     const double d_fd = fractional_distance(m, v, idx, e, x_head, x_out, &frac);
-    const double y = fuzzy_output(d_fd / v->d_range);
+    if (v->d_range != m->d_range_seen) {
+        m->d_range_seen = v->d_range;
+        m->d_scale = 1.0 / v->d_range;
+    }
+    const double y = fuzzy_output(d_fd * m->d_scale);
 
     v->e = e;
     v->frac_derivative = frac;
@@ -489,7 +500,7 @@ ModelState *model_new(const Host *host) {
     if (m) {
         m->host = *host;
         m->gl_sum = gl_sum_choose();
-        m->k_seen = NAN; /* no k seen yet: the first sample computes sqrt(1 + k^2) */
+        m->k_seen = m->d_range_seen = NAN; /* none seen yet: the first sample computes 1 / sqrt(1 + k^2), 1 / d_range */
         m->pwm_seen[0] = m->pwm_seen[1] = NAN; /* and D_PWM / 100 * T_PWM */
     }
     return m;
