@@ -177,6 +177,19 @@ static int check_write(Instance *s, const char *fn, size_t row, double x) {
     return 0;
 }
 
+/* Whether every value reference is a scalar Float64 of the model (not 'time', not an array's
+   first element): the co-simulation step's case, copied in one pass with lookup's and
+   count_values' checks inline (their calls were a third of a getter's cost); any other call,
+   and every refusal with its reason, takes the general path. */
+static int scalar_reals(const fmi3ValueReference vr[], size_t nvr, size_t nValues) {
+    if (nvr != nValues) return 0;
+    for (size_t i = 0; i < nvr; i++)
+        if (vr[i] == MODEL_FMI3_TIME_VR || vr[i] >= MODEL_N_VARIABLES || model_fmi3_size[vr[i]] != 1 ||
+            model_variables[vr[i]].type != VT_REAL)
+            return 0;
+    return 1;
+}
+
 /* ---------------------------------------------------------------- model glue */
 
 
@@ -333,6 +346,13 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           fmi3Float64 values[], size_t nValues) {
     ENTER(__func__, MASK_Get);
     CHECK_ARRAYS(__func__);
+    if (scalar_reals(valueReferences, nValueReferences, nValues)) {
+        fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, __func__);
+        if (st > fmi3Warning) return st;
+        for (size_t i = 0; i < nValueReferences; i++)
+            values[i] = *(const double *)core_field(&s->core, valueReferences[i]);
+        return st;
+    }
     if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 0))
         return fmi3Error;
     fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, __func__);
@@ -384,6 +404,18 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
                           const fmi3Float64 values[], size_t nValues) {
     ENTER(__func__, MASK_Set);
     CHECK_ARRAYS(__func__);
+    if (scalar_reals(valueReferences, nValueReferences, nValues)) { /* check every value, then write them all */
+        const int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
+        size_t i = 0;
+        while (i < nValueReferences && core_write_allowed(&model_variables[valueReferences[i]], values[i],
+                                                          fixed_settable))
+            i++;
+        if (i == nValueReferences) {
+            for (i = 0; i < nValueReferences; i++) *(double *)core_field(&s->core, valueReferences[i]) = values[i];
+            if (nValueReferences) s->core.outputs_stale = 1;
+            return fmi3OK;
+        }
+    } /* a refusal, or another case: the general path, which says why */
     if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 1))
         return fmi3Error;
     size_t k = 0;
