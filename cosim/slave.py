@@ -121,21 +121,37 @@ class Slave:
         return calls
 
     def start_value_calls(self, values: dict) -> list[tuple[str, Callable, tuple]]:
-        """One call per scalar, one per FMI 3.0 array (its declared start values with the named
-        elements A[i,j] replaced)."""
-        calls, arrays = [], {}
+        """One call per type for the scalars (their value references and values in one array: a
+        call through fmpy costs about 7 us, and a tuning run sets fifteen), one per FMI 3.0 array
+        (its declared start values with the named elements A[i,j] replaced)."""
+        calls, arrays, scalars = [], {}, {}
         for name, value in values.items():
             v, position = self.component.element(name)
             if position is None and not v.dimensions:
-                calls.append((f"setting start values ({name} = {value})", self._set_typed, (v, [value])))
+                scalars.setdefault(kind(v), []).append((v, value))
                 continue
             if position is None:
                 raise SystemDescriptionError([f"{self.name}.{name} is an array: give its elements, {name}[1, ...]"])
             _, elements = arrays.setdefault(v.name, (v, str(v.start).split()))
             elements[position] = value
+        for k, pairs in scalars.items():
+            names = ", ".join(f"{v.name} = {value}" for v, value in pairs)
+            calls.append((f"setting start values ({names})", self._set_scalars, (k, pairs)))
         for name, (v, elements) in arrays.items():
             calls.append((f"setting start values ({name}[...])", self._set_typed, (v, elements)))
         return calls
+
+    def _set_scalars(self, k: str, pairs: list) -> None:
+        """Scalars of one type (cosim.system.kind) in one call."""
+        vrs = [v.valueReference for v, _ in pairs]
+        if k == "Real":
+            self.set_reals(vrs, [float(x) for _, x in pairs])
+        elif k == "Integer":
+            self._set_integers(vrs, [int(x) for _, x in pairs])
+        elif k == "Boolean":
+            self.fmu.setBoolean(vrs, [bool(x) for _, x in pairs])
+        else:
+            raise SystemDescriptionError([f"{self.name}.{pairs[0][0].name}: type {pairs[0][0].type} is not supported"])
 
     def _set_typed(self, v, values: list) -> None:
         # an array's declared starts are text, as its model description writes them
