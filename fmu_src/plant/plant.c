@@ -57,15 +57,18 @@ enum { V_U = NX, V_NOISE_WAVE, V_NOISE_STRONG, V_ONE, NA };
 
 typedef struct {
     int used;
+    int fixed; /* every nonzero lies in the default vehicle's pattern: step_fixed takes it */
     double gate, dt;
     uint64_t last_use;
-    /* Each row of [Phi | Gamma's first NV - 1 columns] without its exact zeros, in column
-       order: a zero times a finite value adds a zero, which leaves a sum as it is, so the
-       step below gives the dense product's bits with a third of its work (the vehicle's,
-       the two wave filters' blocks and the disturbance's column are all that is not zero). */
+    /* [Phi | Gamma's first NV - 1 columns], and each row's columns without its exact zeros, in
+       column order: a zero times a finite value adds a zero, which leaves a sum as it is (a sum
+       that starts at +0 is never -0), so the step gives the dense product's bits with a third of
+       its work (the vehicle's, the two wave filters' blocks and the disturbance's column are all
+       that is not zero): written out for the default vehicle's pattern (step_fixed), through the
+       column lists for any other. */
+    double e[NX][V_ONE];
     int nonzero[NX];
     unsigned char column[NX][V_ONE];
-    double value[NX][V_ONE];
     double current[NX]; /* Gamma's last column: the current's input is 1 */
 } Transition;
 
@@ -82,7 +85,16 @@ struct ModelState {
     double start;     /* Model Exchange: the start time, from which the cells are counted */
     uint64_t cell;    /* Model Exchange: the current cell's index */
     uint64_t clock;   /* for the cache's least-recently-used choice */
+    Transition *last; /* the transition used last: a step's pieces are mostly whole cells */
     Transition cache[N_CACHE];
+    /* Derived once from the parameters, which are fixed after initialisation (model_initialize,
+       and model_state_read, whose variables are the ones the run goes on with): the same
+       expressions the step evaluated each time, so the same bits. */
+    double noise_sd;          /* sqrt(noise_psd / h_int): a cell sample's standard deviation, or 0 */
+    double k_wave, k_strong;  /* the filters' output gains K (0 without waves) */
+    double tol;               /* MODEL_TIME_TOLERANCE * h_int: the round-off of the master's times */
+    int servo;                /* servo_tau > 0 */
+    int has_current;          /* current != 0: Gamma's last column is added */
 };
 
 /* ---------------------------------------------------------------- random numbers */
@@ -193,13 +205,32 @@ static void augmented_matrix(const ModelVariables *v, double gate, double m[NA][
     m[X_Z][V_ONE] = v->current; /* with current = 0 the column is zero, and so is its Gamma column */
 }
 
-static const Transition *transition(ModelState *m, const ModelVariables *v, double gate, double dt) {
+/* The nonzeros a row of [Phi | Gamma's first NV - 1 columns] has for the default vehicle, whose
+   A has a zero z column (w, q and theta do not depend on the depth): the vehicle's rows take w,
+   q, theta, delta (with a servo) and u; the depth's row everything but the current's column;
+   each filter's rows its own two states and its noise; delta's row itself (1 without a servo: the
+   exponential of a zero row; the row is then u_applied) and, with a servo, u.
+   A transition whose nonzeros lie in it (gate off, no waves, no servo: fewer) takes step_fixed. */
+#define BIT(j) (1u << (j))
+static unsigned fixed_pattern(int row, int servo) {
+    const unsigned delta = servo ? BIT(X_DELTA) : 0u;
+    switch (row) {
+    case X_W: case X_Q: case X_THETA: return BIT(X_W) | BIT(X_Q) | BIT(X_THETA) | delta | BIT(V_U);
+    case X_Z: return (BIT(X_DELTA) - 1u) | delta | BIT(V_U) | BIT(V_NOISE_WAVE) | BIT(V_NOISE_STRONG);
+    case X_WAVE1: case X_WAVE2: return BIT(X_WAVE1) | BIT(X_WAVE2) | BIT(V_NOISE_WAVE);
+    case X_STRONG1: case X_STRONG2: return BIT(X_STRONG1) | BIT(X_STRONG2) | BIT(V_NOISE_STRONG);
+    default: return BIT(X_DELTA) | (servo ? BIT(V_U) : 0u);
+    }
+}
+
+/* The cached transition for (gate, dt), or a new one in the least recently used slot. */
+static Transition *transition_lookup(ModelState *m, const ModelVariables *v, double gate, double dt) {
     Transition *slot = &m->cache[0];
     for (int i = 0; i < N_CACHE; i++) {
         Transition *c = &m->cache[i];
         if (c->used && c->gate == gate && c->dt == dt) {
             c->last_use = ++m->clock;
-            return c;
+            return m->last = c;
         }
         if (!c->used || c->last_use < slot->last_use) slot = c;
     }
@@ -208,14 +239,15 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
     for (int i = 0; i < NA; i++)
         for (int j = 0; j < NA; j++) mat[i][j] *= dt;
     expm(mat, e);
+    slot->fixed = 1;
     for (int i = 0; i < NX; i++) {
         slot->current[i] = e[i][V_ONE];
         slot->nonzero[i] = 0;
         for (int j = 0; j < V_ONE; j++) { /* e's columns: Phi's, then Gamma's */
-            double a = e[i][j];
+            double a = slot->e[i][j] = e[i][j];
             if (a != 0.0) {
-                slot->column[i][slot->nonzero[i]] = (unsigned char)j;
-                slot->value[i][slot->nonzero[i]++] = a;
+                slot->column[i][slot->nonzero[i]++] = (unsigned char)j;
+                if (!(fixed_pattern(i, m->servo) & BIT(j))) slot->fixed = 0;
             }
         }
     }
@@ -225,39 +257,105 @@ static const Transition *transition(ModelState *m, const ModelVariables *v, doub
     slot->last_use = ++m->clock;
     m->host.log(m->host.ctx, MODEL_OK, LOG_CATEGORY_logEvents,
                 "transition for dt = %.17g s, strong = %g computed", dt, gate);
-    return slot;
+    return m->last = slot;
+}
+
+static inline const Transition *transition(ModelState *m, const ModelVariables *v, double gate, double dt) {
+    Transition *last = m->last;
+    if (last && last->gate == gate && last->dt == dt) { /* the common case: as the last piece */
+        last->last_use = ++m->clock;
+        return last;
+    }
+    return transition_lookup(m, v, gate, dt);
 }
 
 /* The current cell's noise samples, drawn on entering it. */
 static void draw_cell(ModelState *m, const ModelVariables *v) {
     m->noise[0] = m->noise[1] = 0.0;
     if (v->waves) {
-        double sd = sqrt(v->noise_psd / v->h_int);
         normal_pair(m->rng, &m->noise[0], &m->noise[1]);
-        m->noise[0] *= sd;
-        m->noise[1] *= sd;
+        m->noise[0] *= m->noise_sd;
+        m->noise[1] *= m->noise_sd;
     }
     m->have_noise = 1;
+}
+
+/* The rows of step_fixed, each sum in column order from +0 (as the sparse loop's). */
+static inline double vehicle_row(const double r[V_ONE], const double x[NX], double u, const int servo) {
+    double sum = 0.0 + r[X_W] * x[X_W];
+    sum += r[X_Q] * x[X_Q];
+    sum += r[X_THETA] * x[X_THETA];
+    if (servo) sum += r[X_DELTA] * x[X_DELTA];
+    return sum + r[V_U] * u;
+}
+
+static inline double depth_row(const double r[V_ONE], const double x[NX], double u, double n_wave, double n_strong,
+                               const int servo) {
+    double sum = 0.0 + r[X_W] * x[X_W];
+    sum += r[X_Q] * x[X_Q];
+    sum += r[X_THETA] * x[X_THETA];
+    sum += r[X_Z] * x[X_Z];
+    sum += r[X_WAVE1] * x[X_WAVE1];
+    sum += r[X_WAVE2] * x[X_WAVE2];
+    sum += r[X_STRONG1] * x[X_STRONG1];
+    sum += r[X_STRONG2] * x[X_STRONG2];
+    if (servo) sum += r[X_DELTA] * x[X_DELTA];
+    sum += r[V_U] * u;
+    sum += r[V_NOISE_WAVE] * n_wave;
+    return sum + r[V_NOISE_STRONG] * n_strong;
+}
+
+static inline double filter_row(const double r[V_ONE], const double x[NX], int first, int noise, double n) {
+    return 0.0 + r[first] * x[first] + r[first + 1] * x[first + 1] + r[noise] * n;
+}
+
+/* next = Phi x + Gamma [u, n_wave, n_strong] over fixed_pattern's entries, written out: the sums
+   of the sparse loop in internal_step with the pattern's entries a transition lacks (e.g. the
+   internal wave's with the gate off) added as zeros, which leave them as they are. Inlined with
+   servo a constant, once for each case; without a servo delta's row is left to the caller. */
+#if defined(__GNUC__)
+__attribute__((always_inline))
+#endif
+static inline void step_fixed(const double e[NX][V_ONE], const double x[NX], double u, double n_wave,
+                              double n_strong, const int servo, double next[NX]) {
+    next[X_W] = vehicle_row(e[X_W], x, u, servo);
+    next[X_Q] = vehicle_row(e[X_Q], x, u, servo);
+    next[X_THETA] = vehicle_row(e[X_THETA], x, u, servo);
+    next[X_Z] = depth_row(e[X_Z], x, u, n_wave, n_strong, servo);
+    next[X_WAVE1] = filter_row(e[X_WAVE1], x, X_WAVE1, V_NOISE_WAVE, n_wave);
+    next[X_WAVE2] = filter_row(e[X_WAVE2], x, X_WAVE1, V_NOISE_WAVE, n_wave);
+    next[X_STRONG1] = filter_row(e[X_STRONG1], x, X_STRONG1, V_NOISE_STRONG, n_strong);
+    next[X_STRONG2] = filter_row(e[X_STRONG2], x, X_STRONG1, V_NOISE_STRONG, n_strong);
+    next[X_DELTA] = servo ? 0.0 + e[X_DELTA][X_DELTA] * x[X_DELTA] + e[X_DELTA][V_U] * u : 0.0;
 }
 
 /* dt of the current cell, its samples and u held. */
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double in[V_ONE], next[NX]; /* the state, then the held inputs u and the two noise samples */
-    memcpy(in, m->x, sizeof m->x);
-    in[V_U] = m->u_applied, in[V_NOISE_WAVE] = m->noise[0], in[V_NOISE_STRONG] = m->noise[1];
-    const int current = v->current != 0.0; /* its input is 1: Gamma's last column, added as it is */
-    for (int i = 0; i < NX; i++) {
-        double sum = 0.0;
-        for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->value[i][k] * in[tr->column[i][k]];
-        next[i] = current ? sum + tr->current[i] : sum;
+    double next[NX];
+    if (tr->fixed && m->servo) step_fixed(tr->e, m->x, m->u_applied, m->noise[0], m->noise[1], 1, next);
+    else if (tr->fixed) step_fixed(tr->e, m->x, m->u_applied, m->noise[0], m->noise[1], 0, next);
+    else { /* another vehicle: the rows' nonzeros as they are */
+        double in[V_ONE]; /* the state, then the held inputs u and the two noise samples */
+        memcpy(in, m->x, sizeof m->x);
+        in[V_U] = m->u_applied, in[V_NOISE_WAVE] = m->noise[0], in[V_NOISE_STRONG] = m->noise[1];
+        for (int i = 0; i < NX; i++) {
+            double sum = 0.0;
+            for (int k = 0; k < tr->nonzero[i]; k++) sum += tr->e[i][tr->column[i][k]] * in[tr->column[i][k]];
+            next[i] = sum;
+        }
     }
-    if (v->servo_tau == 0.0) next[X_DELTA] = m->u_applied; /* no servo: the plane is where commanded */
+    if (m->has_current) /* its input is 1: Gamma's last column, added as it is */
+        for (int i = 0; i < NX; i++) next[i] += tr->current[i];
+    if (!m->servo) next[X_DELTA] = m->u_applied; /* no servo: the plane is where commanded */
     memcpy(m->x, next, sizeof next);
 }
 
+/* fmax(-u_max, fmin(u_max, u)) for the finite u and u_max >= 0 the wrapper lets through, signed
+   zeros included, without two calls into libm a step. */
 static double limited(const ModelVariables *v) {
-    return fmax(-v->u_max, fmin(v->u_max, v->u));
+    const double upper = v->u_max < v->u ? v->u_max : v->u;
+    return -v->u_max > upper ? -v->u_max : upper;
 }
 
 static void set_outputs(const ModelState *m, ModelVariables *v) {
@@ -266,8 +364,8 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->theta = m->x[X_THETA];
     v->theta_deg = m->x[X_THETA] * (180.0 / MODEL_PI);
     v->z = m->x[X_Z];
-    v->d_wave = wave_gain(v, v->sigma_w) * m->x[X_WAVE2];
-    v->d_strong = wave_gain(v, v->sigma_w_strong) * m->x[X_STRONG2];
+    v->d_wave = m->k_wave * m->x[X_WAVE2];
+    v->d_strong = m->k_strong * m->x[X_STRONG2];
     v->d = v->d_wave + m->gate * v->d_strong + v->current;
     v->u_applied = m->u_applied;
     v->delta = m->x[X_DELTA];
@@ -275,7 +373,17 @@ static void set_outputs(const ModelState *m, ModelVariables *v) {
     v->wave_x2 = m->x[X_WAVE2];
     v->strong_x1 = m->x[X_STRONG1];
     v->strong_x2 = m->x[X_STRONG2];
-    v->servo_delta = v->servo_tau > 0.0 ? m->x[X_DELTA] : 0.0;
+    v->servo_delta = m->servo ? m->x[X_DELTA] : 0.0;
+}
+
+/* What the step takes from the parameters, once (the fields' comment in ModelState). */
+static void derive(ModelState *m, const ModelVariables *v) {
+    m->noise_sd = v->waves ? sqrt(v->noise_psd / v->h_int) : 0.0;
+    m->k_wave = wave_gain(v, v->sigma_w);
+    m->k_strong = wave_gain(v, v->sigma_w_strong);
+    m->tol = MODEL_TIME_TOLERANCE * v->h_int;
+    m->servo = v->servo_tau > 0.0;
+    m->has_current = v->current != 0.0;
 }
 
 /* ---------------------------------------------------------------- model API */
@@ -284,6 +392,7 @@ MODEL_SINGLE_BLOCK_LIFECYCLE
 
 ModelStatus model_initialize(ModelState *m, ModelVariables *v, const Experiment *x) {
     model_reset(m); /* parameters may have changed: no cached transition survives */
+    derive(m, v);
     memset(m->x, 0, sizeof m->x);
     for (int i = 0; i < N_VEHICLE; i++) m->x[i] = v->x0[i];
     seed_rng(m->rng, (uint64_t)v->seed);
@@ -309,7 +418,7 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double h) 
     if (ratio > MAX_INTERNAL_STEPS) {
         MODEL_FAIL(&m->host, "a step of %g s is %.3g internal steps of h_int = %g s: too many", h, ratio, v->h_int);
     }
-    const double tol = MODEL_TIME_TOLERANCE * v->h_int; /* the round-off of the master's times (header) */
+    const double tol = m->tol; /* the round-off of the master's times (header) */
     m->gate = v->strong;
     m->u_applied = limited(v);
     for (double left = h; left > tol;) {
@@ -424,6 +533,7 @@ ModelStatus model_state_read(ModelState *m, const ModelVariables *v, const Exper
     }
     if (!apply) return MODEL_OK;
     model_reset(m);
+    derive(m, v);
     memcpy(m->x, state, sizeof state);
     memcpy(m->rng, rng, sizeof rng);
     m->gate = gate;
