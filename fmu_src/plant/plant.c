@@ -309,15 +309,18 @@ static inline double filter_row(const double r[V_ONE], const double x[NX], int f
     return 0.0 + r[first] * x[first] + r[first + 1] * x[first + 1] + r[noise] * n;
 }
 
-/* next = Phi x + Gamma [u, n_wave, n_strong] over fixed_pattern's entries, written out: the sums
+/* x = Phi x + Gamma [u, n_wave, n_strong] over fixed_pattern's entries, written out: the sums
    of the sparse loop in internal_step with the pattern's entries a transition lacks (e.g. the
    internal wave's with the gate off) added as zeros, which leave them as they are. Inlined with
-   servo a constant, once for each case; without a servo delta's row is left to the caller. */
+   servo a constant, once for each case; without a servo delta's row is left to the caller. The
+   rows go straight into the state, from a copy of its old values (no second copy back). */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
-static inline void step_fixed(const double e[NX][V_ONE], const double x[NX], double u, double n_wave,
-                              double n_strong, const int servo, double next[NX]) {
+static inline void step_fixed(const double e[NX][V_ONE], double state[NX], double u, double n_wave,
+                              double n_strong, const int servo) {
+    double x[NX], *next = state;
+    for (int i = 0; i < NX; i++) x[i] = state[i];
     next[X_W] = vehicle_row(e[X_W], x, u, servo);
     next[X_Q] = vehicle_row(e[X_Q], x, u, servo);
     next[X_THETA] = vehicle_row(e[X_THETA], x, u, servo);
@@ -332,9 +335,9 @@ static inline void step_fixed(const double e[NX][V_ONE], const double x[NX], dou
 /* dt of the current cell, its samples and u held. */
 static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     const Transition *tr = transition(m, v, m->gate, dt);
-    double next[NX];
-    if (tr->fixed && m->servo) step_fixed(tr->e, m->x, m->u_applied, m->noise[0], m->noise[1], 1, next);
-    else if (tr->fixed) step_fixed(tr->e, m->x, m->u_applied, m->noise[0], m->noise[1], 0, next);
+    double *next = m->x; /* each path reads the state before it writes it */
+    if (tr->fixed && m->servo) step_fixed(tr->e, next, m->u_applied, m->noise[0], m->noise[1], 1);
+    else if (tr->fixed) step_fixed(tr->e, next, m->u_applied, m->noise[0], m->noise[1], 0);
     else { /* another vehicle: the rows' nonzeros as they are */
         double in[V_ONE]; /* the state, then the held inputs u and the two noise samples */
         memcpy(in, m->x, sizeof m->x);
@@ -348,7 +351,6 @@ static void internal_step(ModelState *m, const ModelVariables *v, double dt) {
     if (m->has_current) /* its input is 1: Gamma's last column, added as it is */
         for (int i = 0; i < NX; i++) next[i] += tr->current[i];
     if (!m->servo) next[X_DELTA] = m->u_applied; /* no servo: the plane is where commanded */
-    memcpy(m->x, next, sizeof next);
 }
 
 /* fmax(-u_max, fmin(u_max, u)) for the finite u and u_max >= 0 the wrapper lets through, signed
