@@ -280,56 +280,54 @@ static void draw_cell(ModelState *m, const ModelVariables *v) {
     m->have_noise = 1;
 }
 
-/* The rows of step_fixed, each sum in column order from +0 (as the sparse loop's). */
-static inline double vehicle_row(const double r[V_ONE], const double x[NX], double u, const int servo) {
-    double sum = 0.0 + r[X_W] * x[X_W];
-    sum += r[X_Q] * x[X_Q];
-    sum += r[X_THETA] * x[X_THETA];
-    if (servo) sum += r[X_DELTA] * x[X_DELTA];
+/* The rows of step_fixed, each sum in column order from +0 (as the sparse loop's). The state
+   comes in as scalars (ModelState's x, read once): read through an array, the compiler copied it
+   in 16-byte blocks, loads that wait for the last step's 8-byte stores of the same state. */
+static inline double vehicle_row(const double r[V_ONE], double w, double q, double theta, double delta, double u,
+                                 const int servo) {
+    double sum = 0.0 + r[X_W] * w;
+    sum += r[X_Q] * q;
+    sum += r[X_THETA] * theta;
+    if (servo) sum += r[X_DELTA] * delta;
     return sum + r[V_U] * u;
 }
 
-static inline double depth_row(const double r[V_ONE], const double x[NX], double u, double n_wave, double n_strong,
-                               const int servo) {
-    double sum = 0.0 + r[X_W] * x[X_W];
-    sum += r[X_Q] * x[X_Q];
-    sum += r[X_THETA] * x[X_THETA];
-    sum += r[X_Z] * x[X_Z];
-    sum += r[X_WAVE1] * x[X_WAVE1];
-    sum += r[X_WAVE2] * x[X_WAVE2];
-    sum += r[X_STRONG1] * x[X_STRONG1];
-    sum += r[X_STRONG2] * x[X_STRONG2];
-    if (servo) sum += r[X_DELTA] * x[X_DELTA];
-    sum += r[V_U] * u;
-    sum += r[V_NOISE_WAVE] * n_wave;
-    return sum + r[V_NOISE_STRONG] * n_strong;
-}
-
-static inline double filter_row(const double r[V_ONE], const double x[NX], int first, int noise, double n) {
-    return 0.0 + r[first] * x[first] + r[first + 1] * x[first + 1] + r[noise] * n;
+static inline double filter_row(const double r[V_ONE], int first, double x1, double x2, int noise, double n) {
+    return 0.0 + r[first] * x1 + r[first + 1] * x2 + r[noise] * n;
 }
 
 /* x = Phi x + Gamma [u, n_wave, n_strong] over fixed_pattern's entries, written out: the sums
    of the sparse loop in internal_step with the pattern's entries a transition lacks (e.g. the
    internal wave's with the gate off) added as zeros, which leave them as they are. Inlined with
-   servo a constant, once for each case; without a servo delta's row is left to the caller. The
-   rows go straight into the state, from a copy of its old values (no second copy back). */
+   servo a constant, once for each case; without a servo delta's row is left to the caller. */
 #if defined(__GNUC__)
 __attribute__((always_inline))
 #endif
-static inline void step_fixed(const double e[NX][V_ONE], double state[NX], double u, double n_wave,
-                              double n_strong, const int servo) {
-    double x[NX], *next = state;
-    for (int i = 0; i < NX; i++) x[i] = state[i];
-    next[X_W] = vehicle_row(e[X_W], x, u, servo);
-    next[X_Q] = vehicle_row(e[X_Q], x, u, servo);
-    next[X_THETA] = vehicle_row(e[X_THETA], x, u, servo);
-    next[X_Z] = depth_row(e[X_Z], x, u, n_wave, n_strong, servo);
-    next[X_WAVE1] = filter_row(e[X_WAVE1], x, X_WAVE1, V_NOISE_WAVE, n_wave);
-    next[X_WAVE2] = filter_row(e[X_WAVE2], x, X_WAVE1, V_NOISE_WAVE, n_wave);
-    next[X_STRONG1] = filter_row(e[X_STRONG1], x, X_STRONG1, V_NOISE_STRONG, n_strong);
-    next[X_STRONG2] = filter_row(e[X_STRONG2], x, X_STRONG1, V_NOISE_STRONG, n_strong);
-    next[X_DELTA] = servo ? 0.0 + e[X_DELTA][X_DELTA] * x[X_DELTA] + e[X_DELTA][V_U] * u : 0.0;
+static inline void step_fixed(const double e[NX][V_ONE], double x[NX], double u, double n_wave, double n_strong,
+                              const int servo) {
+    const double w = x[X_W], q = x[X_Q], theta = x[X_THETA], z = x[X_Z], wave1 = x[X_WAVE1], wave2 = x[X_WAVE2],
+                 strong1 = x[X_STRONG1], strong2 = x[X_STRONG2], delta = x[X_DELTA];
+    const double *r = e[X_Z];
+    double depth = 0.0 + r[X_W] * w;
+    depth += r[X_Q] * q;
+    depth += r[X_THETA] * theta;
+    depth += r[X_Z] * z;
+    depth += r[X_WAVE1] * wave1;
+    depth += r[X_WAVE2] * wave2;
+    depth += r[X_STRONG1] * strong1;
+    depth += r[X_STRONG2] * strong2;
+    if (servo) depth += r[X_DELTA] * delta;
+    depth += r[V_U] * u;
+    depth += r[V_NOISE_WAVE] * n_wave;
+    x[X_Z] = depth + r[V_NOISE_STRONG] * n_strong;
+    x[X_W] = vehicle_row(e[X_W], w, q, theta, delta, u, servo);
+    x[X_Q] = vehicle_row(e[X_Q], w, q, theta, delta, u, servo);
+    x[X_THETA] = vehicle_row(e[X_THETA], w, q, theta, delta, u, servo);
+    x[X_WAVE1] = filter_row(e[X_WAVE1], X_WAVE1, wave1, wave2, V_NOISE_WAVE, n_wave);
+    x[X_WAVE2] = filter_row(e[X_WAVE2], X_WAVE1, wave1, wave2, V_NOISE_WAVE, n_wave);
+    x[X_STRONG1] = filter_row(e[X_STRONG1], X_STRONG1, strong1, strong2, V_NOISE_STRONG, n_strong);
+    x[X_STRONG2] = filter_row(e[X_STRONG2], X_STRONG1, strong1, strong2, V_NOISE_STRONG, n_strong);
+    x[X_DELTA] = servo ? 0.0 + e[X_DELTA][X_DELTA] * delta + e[X_DELTA][V_U] * u : 0.0;
 }
 
 /* dt of the current cell, its samples and u held. */
