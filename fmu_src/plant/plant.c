@@ -23,9 +23,9 @@
    Noise: the sea is a function of time and seed alone, whatever the importer's step. Time
    from the start is cut into cells of h_int; each cell holds one N(0, noise_psd / h_int)
    sample per filter, both from one Box-Muller pair of the instance's xoshiro256** generator
-   (seeded by splitmix64 from `seed`), drawn in cell order whether or not the internal wave is
-   gated on, so the sea depends neither on the mission timeline nor on the communication
-   step. A communication step is integrated exactly piece by piece: up to each cell boundary
+   (seeded by splitmix64 from `seed`; the pair's sine and cosine without libm, sincos_turn),
+   drawn in cell order whether or not the internal wave is gated on, so the sea depends
+   neither on the mission timeline nor on the communication step. A communication step is integrated exactly piece by piece: up to each cell boundary
    inside it, then the part of the last cell it reaches (the instance keeps where in its cell
    it stands, and that cell's sample). A step that is a multiple of h_int is whole cells:
    one piece of h_int each, the results of integrating by h_int. A piece that ends within
@@ -123,14 +123,60 @@ static void seed_rng(uint64_t s[RNG_WORDS], uint64_t seed) {
     for (int i = 0; i < RNG_WORDS; i++) s[i] = splitmix64(&seed);
 }
 
-/* Two independent standard normals (Box-Muller); u1 in (0, 1] keeps the log finite. */
+/* sin(2 pi u) and cos(2 pi u) for u = k 2^-53 (0 <= k < 2^53), without libm and without a
+   branch: k's top two bits are the quadrant and the next one the half of it, so that the angle
+   left, pi/2 x with x = (that half's own bits or their complement) 2^-51 in [0, 1/2], is exact;
+   sin(pi/2 x) / x and cos(pi/2 x) are their Taylor series in x^2 (to x^22) economised on
+   [0, 1/4] by Chebyshev polynomials to 7 and 8 terms, which moves them by less than 5e-18 and
+   3e-20 (exact rational arithmetic, then each coefficient rounded), evaluated by Horner;
+   the quadrant and the half swap the two and set their signs. The result is within 1.7 units in
+   the last place of the exact value (1.54 measured), and the same bits on every platform (no
+   libm). It replaced libm's sincos of the rounded angle 2 pi u, which is off by up to half a unit
+   of the angle (4.4e-16 near 2 pi) and by the rounding of 2 pi (2.4e-16): the two differ by less
+   than 1e-15 (7.2e-16 measured; tests/c/plant_noise_check.c). libm's sincos branches on the
+   angle's range and quadrant, which a random angle leaves the branch predictor to guess: 27 ns a
+   call on this project's machine (14 ns with the angles sorted; sorting a cell batch's angles
+   cost what it saved), against about 8 ns for these (tests/benchmarks/bench_plant_floor.py). */
+static void sincos_turn(uint64_t k, double *sin_out, double *cos_out) {
+    const uint64_t quadrant = k >> 51, r = k & ((UINT64_C(1) << 51) - 1), upper = r >> 50;
+    const uint64_t mask = (uint64_t)0 - upper; /* all ones in the upper half: mirrored, x = 1 - t */
+    const double x = (double)((((UINT64_C(1) << 51) - r) & mask) | (r & ~mask)) * 0x1.0p-51;
+    const double x2 = x * x;
+    double s = 5.633936132273835e-08; /* the x^13 coefficient, down to x's (pi/2) */
+    s = s * x2 - 3.5986433706134926e-06;
+    s = s * x2 + 0.00016044115074714992;
+    s = s * x2 - 0.004681754132341619;
+    s = s * x2 + 0.07969262624604304;
+    s = s * x2 - 0.6459640975062443;
+    s = (s * x2 + 1.5707963267948966) * x;
+    double c = -6.32125892103571e-09; /* the x^14 coefficient, down to 1 */
+    c = c * x2 + 4.710609744708149e-07;
+    c = c * x2 - 2.5202036771077323e-05;
+    c = c * x2 + 0.0009192602741832609;
+    c = c * x2 - 0.02086348076331122;
+    c = c * x2 + 0.2536695079010467;
+    c = c * x2 - 1.2337005501361697;
+    c = c * x2 + 1.0;
+    /* the quadrant q's angle q pi/2 + theta: sin is +-sin(theta) or +-cos(theta), swapped in an odd
+       quadrant and again in a mirrored half; sin negative in quadrants 2 and 3, cos in 1 and 2 */
+    uint64_t sb, cb;
+    memcpy(&sb, &s, sizeof sb);
+    memcpy(&cb, &c, sizeof cb);
+    const uint64_t swap = (uint64_t)0 - ((upper ^ quadrant) & 1);
+    const uint64_t sin_bits = ((cb & swap) | (sb & ~swap)) ^ ((quadrant >> 1) << 63);
+    const uint64_t cos_bits = ((sb & swap) | (cb & ~swap)) ^ (((quadrant ^ (quadrant >> 1)) & 1) << 63);
+    memcpy(sin_out, &sin_bits, sizeof sin_bits);
+    memcpy(cos_out, &cos_bits, sizeof cos_bits);
+}
+
+/* Two independent standard normals (Box-Muller): u1 in (0, 1] keeps the log finite, u2 = k 2^-53. */
 static void normal_pair(uint64_t s[RNG_WORDS], double *a, double *b) {
-    const double two_pi = 6.283185307179586476925286766559;
     double u1 = ((xoshiro256ss(s) >> 11) + 1) * 0x1.0p-53;
-    double u2 = (xoshiro256ss(s) >> 11) * 0x1.0p-53;
-    double r = sqrt(-2.0 * log(u1));
-    *a = r * cos(two_pi * u2);
-    *b = r * sin(two_pi * u2);
+    uint64_t k = xoshiro256ss(s) >> 11;
+    double r = sqrt(-2.0 * log(u1)), sin_2pi_u2, cos_2pi_u2;
+    sincos_turn(k, &sin_2pi_u2, &cos_2pi_u2);
+    *a = r * cos_2pi_u2;
+    *b = r * sin_2pi_u2;
 }
 
 /* ---------------------------------------------------------------- exact discretisation */
