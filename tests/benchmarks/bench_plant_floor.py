@@ -8,7 +8,7 @@
       step      model_do_step alone (no wrapper), a ramped u;
       products  two internal steps' products (step_fixed) chained through the state, as a step's are;
       free      the same two products on states that do not depend on each other (throughput);
-      flops     70 multiplications and 70 additions in independent chains (the products' count);
+      flops     70 multiplications and 70 additions in 10 chains of 7 (the products' count), in registers;
       rng       the generator's four outputs of a step (two cells);
       logsqrt   two sqrt(-2 log u1);
       sincos    two libm sincos of random angles 2 pi u2 (what the Box-Muller pair used before);
@@ -80,12 +80,16 @@ int main(int argc, char **argv) {
             step_fixed(tr->e, b, 0.1, 0.2, 0.3, 0);
         }
         t[3] = now();
-        for (long i = 0; i < n; i++) { /* 70 products and 70 sums in 10 independent chains */
-            double p[10];
-            for (int k = 0; k < 10; k++) p[k] = (double)(i + k);
-            for (int j = 0; j < 7; j++)
-                for (int k = 0; k < 10; k++) p[k] = p[k] * c[10 * j + k] + c[70 + 10 * j + k];
-            for (int k = 0; k < 10; k++) acc += p[k];
+        for (long i = 0; i < n; i++) { /* 70 products and 70 sums in 10 chains of 7, in registers */
+            double p0 = (double)i, p1 = p0 + 1, p2 = p0 + 2, p3 = p0 + 3, p4 = p0 + 4, p5 = p0 + 5, p6 = p0 + 6,
+                   p7 = p0 + 7, p8 = p0 + 8, p9 = p0 + 9;
+            for (int j = 0; j < 7; j++) {
+                const double *m = c + 20 * j % 120;
+                p0 = p0 * m[0] + m[10], p1 = p1 * m[1] + m[11], p2 = p2 * m[2] + m[12], p3 = p3 * m[3] + m[13];
+                p4 = p4 * m[4] + m[14], p5 = p5 * m[5] + m[15], p6 = p6 * m[6] + m[16], p7 = p7 * m[7] + m[17];
+                p8 = p8 * m[8] + m[18], p9 = p9 * m[9] + m[19];
+            }
+            acc += ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)) + (p8 + p9);
         }
         t[4] = now();
         for (long i = 0; i < n; i++) acc += (double)(xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s));
