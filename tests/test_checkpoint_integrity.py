@@ -129,3 +129,38 @@ def test_a_checkpoint_of_other_library_versions_is_refused(tuning_run, tmp_path,
     monkeypatch.undo()
     with pytest.raises(checkpoint.CheckpointError, match=r"written with pymoo 0\.0\.1; this is pymoo .*new run"):
         load_checkpoint(run)
+
+
+def test_spaced_checkpoints_keep_the_first_and_last_generation_and_resume_to_the_same_front(tmp_path, monkeypatch):
+    """A long run saves as often as a save costs at most 1 / (1 + SPACING) of it (Checkpoints): with
+    every save counted as expensive and the spacing endless, the first generation and the last are
+    saved and none between, and a run resumed from the first generation's checkpoint ends on the
+    front of the uninterrupted run, to the bit (real FMU runs, a small population)."""
+    from vdsiflc.tuning import backends, nsga2
+    from vdsiflc.tuning.config import load_config
+
+    saved: list[int] = []
+    save = nsga2.save_checkpoint
+
+    def recording(state, out):
+        save(state, out)
+        saved.append(len(state.history))
+        if len(state.history) == 1:
+            shutil.copy(out / nsga2.CHECKPOINT, tmp_path / "first.json")
+
+    monkeypatch.setattr(nsga2, "save_checkpoint", recording)
+    monkeypatch.setattr(nsga2.Checkpoints, "CHEAP", 0.0)
+    monkeypatch.setattr(nsga2.Checkpoints, "SPACING", 1e9)
+    config = load_config("paper")
+    backend = backends.serial(config)
+    try:
+        whole = nsga2.run(nsga2.new_run(config, 8, 4, 5), backend, after_generation=nsga2.Checkpoints(tmp_path))
+        assert saved == [1, 4]
+        (tmp_path / "resume").mkdir()
+        shutil.copy(tmp_path / "first.json", tmp_path / "resume" / nsga2.CHECKPOINT)
+        resumed = nsga2.run(nsga2.load_checkpoint(tmp_path / "resume"), backend)
+    finally:
+        backend.close()
+    for a, b in zip(nsga2.front(whole), nsga2.front(resumed), strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert resumed.evaluated == whole.evaluated

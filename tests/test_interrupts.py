@@ -17,12 +17,12 @@ from process_tools import descendants, mentioning, running
 
 
 def test_sigterm_is_handled_as_ctrl_c_is(tmp_path, loop_ssp):
-    """`cosim` on a slow run (the plant integrating by 1e-5 s), killed with SIGTERM: exit 143,
+    """`cosim` on a slow run (the plant integrating by 1e-6 s: about 20 s), killed with SIGTERM: exit 143,
     no result file, no temporary folder (the unpacked archive and FMUs are removed)."""
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     out = tmp_path / "out.csv"
-    p = subprocess.Popen([sys.executable, "-m", "cosim", str(loop_ssp), "--start", "plant.h_int=0.00001", "--step",
+    p = subprocess.Popen([sys.executable, "-m", "cosim", str(loop_ssp), "--start", "plant.h_int=0.000001", "--step",
                           "1", "--stop-time", "600", "--output-file", str(out)], stderr=subprocess.PIPE, text=True,
                          env={**os.environ, "TMPDIR": str(tmp)})
     for line in p.stderr:

@@ -98,8 +98,10 @@ def reference_blocks(result) -> list[Block]:
 def gate_windows(result) -> list[tuple[float, float]]:
     """The internal-wave windows as recorded: [first time mission.strong is on, first time it is
     off again] (the end of the run if it stays on)."""
-    t = result["time"]
-    on = np.concatenate([[False], result["mission.strong"] > 0, [False]])
+    t, gate = result["time"], result["mission.strong"] > 0
+    if not gate.any():  # no window (a tuning run's case): one pass instead of four
+        return []
+    on = np.concatenate([[False], gate, [False]])
     edges = np.flatnonzero(np.diff(on.astype(np.int8)))
     return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2], strict=False)]
 

@@ -92,7 +92,8 @@ int main(int argc, char **argv) {
             acc += ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)) + (p8 + p9);
         }
         t[4] = now();
-        for (long i = 0; i < n; i++) acc += (double)(xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s));
+        for (long i = 0; i < n; i++)
+            acc += (double)(xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s) ^ xoshiro256ss(s));
         t[5] = now();
         for (long i = 0; i < n; i++)
             for (int k = 0; k < 2; k++) acc += sqrt(-2.0 * log(((xoshiro256ss(s) >> 11) + 1) * 0x1.0p-53));
