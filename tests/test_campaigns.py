@@ -177,8 +177,8 @@ def test_a_worst_case_block_reproduces_its_margin_to_the_bit(tmp_path, loop_ssp)
 
 
 def test_a_plan_over_max_time_is_refused_with_its_estimate(tmp_path, loop_ssp):
-    plan = _plan(tmp_path, loop_ssp, count=20000, stop=100.0)
-    done = cosim("verify", str(plan), "--out", str(tmp_path / "out"), "--max-time", "30s")  # ~3 min here
+    plan = _plan(tmp_path, loop_ssp, count=100000, stop=100.0)
+    done = cosim("verify", str(plan), "--out", str(tmp_path / "out"), "--max-time", "30s")  # minutes here
     assert done.returncode == 2 and "would take about" in done.stderr and "--max-time" in done.stderr
     assert "nothing was written" in done.stderr and not (tmp_path / "out").exists()
     bad = cosim("verify", str(plan), "--max-time", "soon")
@@ -203,3 +203,33 @@ def test_a_case_cannot_expect_a_verdict_of_a_statistical_requirement(tmp_path, l
     plan.write_text(plan.read_text() + '\n[[case]]\nname = "one"\n[case.expect]\nDEPTH = "violated"\n')
     done = cosim("verify", str(plan), "--out", str(tmp_path / "out"))
     assert done.returncode == 2 and "expect.DEPTH" in done.stderr and "judged over the cases" in done.stderr
+
+
+def test_the_estimate_takes_the_fastest_of_a_short_cases_repeated_runs(monkeypatch):
+    """A short case runs again while its runs stay within the budget, and the fastest run after the
+    first is the estimate's (the second alone was about twice a worker's steady case); one that
+    stopped on an error runs once."""
+    from cosim.verify import estimate
+
+    clock, calls, plan = [0.0], [], {}
+
+    def run_case(folder, job):
+        calls.append(job)
+        clock[0] += next(plan["durations"])
+        return type("Outcome", (), {"error": plan["error"]})()
+
+    monkeypatch.setattr(estimate, "run_case", run_case)
+    monkeypatch.setattr(estimate, "simulation", lambda folder, settings: None)
+    monkeypatch.setattr(estimate, "release", lambda: None)
+    monkeypatch.setattr(estimate.time, "perf_counter", lambda: clock[0])
+    job = type("Job", (), {"settings": None})
+
+    def first(durations, error=None):
+        plan.update(durations=iter(durations), error=error)
+        calls.clear()
+        return estimate.first_case("folder", job)[2], len(calls)
+
+    # a short case: five repeats in 0.28 s, the fastest of them
+    assert first([0.3, 0.08, 0.05, 0.06, 0.04, 0.05, 0.05]) == (pytest.approx(0.04), 6)
+    assert first([2.0, 0.9, 0.8]) == (pytest.approx(0.9), 2)  # a long case: timed once after the first
+    assert first([0.1], error="failed") == (pytest.approx(0.1), 1)  # stopped on an error: once

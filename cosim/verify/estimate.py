@@ -36,22 +36,33 @@ class Estimate:
         return f"about {duration_text(self.seconds)} ({a_case} a case here)"
 
 
+REPEAT_BUDGET = 0.5  # s: a short case is timed again while its runs stay within this
+MAX_REPEATS = 5
+
+
 def first_case(folder: str, job: Job) -> tuple[Outcome, float, float]:
     """The first case run here: (its outcome, seconds to load the system, seconds a case takes).
-    The case runs twice, and the second is timed: the first pays for cold caches and first
-    calls (twice the time of the others, measured on the UUV loop). Its instances are freed
-    afterwards: pool workers forked from here build their own."""
+    The case runs at least twice, and the runs after the first are timed: the first pays for cold
+    caches and first calls (twice the time of the others, measured on the UUV loop). A short case
+    runs again while its runs take under REPEAT_BUDGET in all (at most MAX_REPEATS times), and the
+    fastest is the estimate's: the second run alone was still about 2x a worker's steady case (the
+    UUV loop's 120 s case: 11.8 ms against 5.6), which doubled a campaign's estimate. Its instances
+    are freed afterwards: pool workers forked from here build their own."""
     started = time.perf_counter()
     simulation(folder, job.settings)
     loaded = time.perf_counter()
     try:
         outcome = run_case(folder, job)
-        again = time.perf_counter()
-        if outcome.error is None:  # a case that stopped on an error rebuilt its Simulation: once is enough
+        if outcome.error is not None:  # a case that stopped on an error rebuilt its Simulation: once is enough
+            return outcome, loaded - started, time.perf_counter() - loaded
+        times: list[float] = []
+        while not times or (len(times) < MAX_REPEATS and sum(times) + times[-1] < REPEAT_BUDGET):
+            again = time.perf_counter()
             run_case(folder, job)
+            times.append(time.perf_counter() - again)
     finally:
         release()
-    return outcome, loaded - started, time.perf_counter() - (again if outcome.error is None else loaded)
+    return outcome, loaded - started, min(times)
 
 
 def max_time(text: str) -> float:

@@ -18,8 +18,9 @@ What keeps it from misleading on a shared 2-core machine:
     initialisation, result array), so that a ratio never sets a whole run against a bare loop;
   - a warm-up round that is not counted, then rounds whose order rotates, so that no master is
     always the one after the Python loop or libcosim (which evict the caches);
-  - every run listed, and the spread of each master's runs ((max - min) / median) checked
-    against 10 %.
+  - every run listed, and the spread of each master's runs (their interquartile range over the
+    median) checked against 10 %, with the runs over 1.2x the median counted: this VM's host has
+    slow phases that no clock inside it can leave out.
 Prints microseconds per macro step (the median of the rounds) and the ratios.
 Usage: python tests/benchmarks/bench_master.py [--repeat N] [--profile]"""
 
@@ -207,12 +208,16 @@ def keep_freed_memory() -> bool:
 
 
 def spread(values: list[float]) -> float:
-    return (max(values) - min(values)) / statistics.median(values)
+    """The interquartile range of a master's runs over their median. Not (max - min): this VM's
+    host has slow phases (up to 1.5x, with no steal time recorded) that hit one run in five or so,
+    whichever master is running, and one such run would stand for the whole benchmark."""
+    q1, _, q3 = statistics.quantiles(values, n=4, method="inclusive")
+    return (q3 - q1) / statistics.median(values)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=5, help="counted rounds (after one warm-up round)")
+    parser.add_argument("--repeat", type=int, default=7, help="counted rounds (after one warm-up round)")
     parser.add_argument("--profile", action="store_true", help="also profile one native and one Python run")
     parser.add_argument("--libcosim-child", nargs=2, help=argparse.SUPPRESS)  # libcosim_run's child process
     args = parser.parse_args()
@@ -278,9 +283,11 @@ def main() -> None:
     print(f"  {'':28s} {'us/step (CPU)':>13s} {'spread':>7s} {'us/step (wall)':>15s}   runs, us/step (CPU)")
     for label, rate in cpu.items():
         runs = [r for r, _ in rates[label]]
-        flag = "" if len(runs) < 2 or spread(runs) <= 0.10 else "  > 10 %"
-        print(f"  {label:28s} {1e6 / rate:13.3f} {spread(runs):7.1%} {1e6 / wall[label]:15.3f}   "
-              f"{', '.join(f'{1e6 / r:.3f}' for r in runs)}{flag}")
+        width = spread(runs) if len(runs) > 1 else 0.0
+        slow = sum(r < rate / 1.2 for r in runs)  # runs over 1.2x the median's time
+        note = ("  > 10 %" if width > 0.10 else "") + (f"  ({slow} slow)" if slow else "")
+        print(f"  {label:28s} {1e6 / rate:13.3f} {width:7.1%} {1e6 / wall[label]:15.3f}   "
+              f"{', '.join(f'{1e6 / r:.3f}' for r in runs)}{note}")
     same = {k: bool(v == last_z["native"]) for k, v in last_z.items()}
     print(f"  last depth equal to the native run's: {same}")
     ratios = [("cost of a step, FMI 3.0 / FMI 2.0 (kernel)", cpu["native, kernel"] / cpu["native, FMI 3.0, kernel"],
