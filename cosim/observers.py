@@ -53,7 +53,6 @@ class Recorder:
             result[delivered_name(port)] = rows[:, col]
         return result
 
-
     def columns(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline]) -> dict[str, np.ndarray]:
         """The result of a complete run as {column name: array}, the recorded variables as views
         into the frame (no copy: what a caller that reads a few columns once, such as a tuning

@@ -18,6 +18,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Literal, overload
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -138,9 +139,22 @@ class Simulation:
         """Bytes a run of n_steps allocates (cosim.observers.Recorder.memory_needed)."""
         return self.layout(faults)[1].memory_needed(n_steps)
 
+    @overload
     def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
             start_values: dict[str, float | int | bool] | None = None,
-            progress: Callable[[float], None] | None = None, faults=(), columns: bool = False):
+            progress: Callable[[float], None] | None = None, faults=(),
+            columns: Literal[False] = False) -> np.ndarray: ...
+
+    @overload
+    def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
+            start_values: dict[str, float | int | bool] | None = None,
+            progress: Callable[[float], None] | None = None, faults=(), *,
+            columns: Literal[True]) -> dict[str, np.ndarray]: ...
+
+    def run(self, stop_time: float, start_time: float = 0.0, inputs: dict[str, Timeline | float] | None = None,
+            start_values: dict[str, float | int | bool] | None = None,
+            progress: Callable[[float], None] | None = None, faults=(),
+            columns: bool = False) -> np.ndarray | dict[str, np.ndarray]:
         """Run from start_time to stop_time; returns a structured array with a 'time' column,
         one column per recorded system input (by its name) and one column 'component.variable'
         per recorded variable. inputs: a Timeline or a constant per system input (a missing one

@@ -166,8 +166,10 @@ class DepthLoop:
     def run(self, scenario: Scenario, parameters: dict | None = None, plant: dict | None = None, progress=None,
             columns: bool = False):
         """The scenario's run: a structured array, or with columns {name: array} (Simulation.run)."""
-        return self.sim.run(scenario.stop_time, start_values=scenario_start_values(scenario, parameters, plant),
-                            progress=progress, columns=columns)
+        values = scenario_start_values(scenario, parameters, plant)
+        if columns:
+            return self.sim.run(scenario.stop_time, start_values=values, progress=progress, columns=True)
+        return self.sim.run(scenario.stop_time, start_values=values, progress=progress)
 
     def close(self) -> None:
         self.sim.close()
