@@ -53,8 +53,9 @@ def test_workers_are_capped_at_the_cores(tmp_path):
 def test_a_slow_run_says_so_and_shows_progress_without_a_terminal(tmp_path):
     """A run of a minute or more: the plant integrating by 1e-6 s (the issue's h = 1e-4 s for the
     controller now runs in 1.6 s, its sum's tail by exponentials; 1e-5 s, since the plant's step
-    got faster, in under 10 s), 1.44e9 internal steps a run of the paper mission. It says so within seconds, then reports its progress every 10 s though
-    stderr is a pipe; Ctrl-C stops it and leaves no folder, not even a temporary one."""
+    got faster, in under 10 s), 1.44e9 internal steps a run of the paper mission. It says so
+    within seconds, then reports its progress every 10 s though stderr is a pipe; Ctrl-C stops it
+    and leaves no folder, not even a temporary one."""
     out, tmp = tmp_path / "D", tmp_path / "tmp"
     tmp.mkdir()
     p = subprocess.Popen([*VDSIFLC, "simulate", "--set", "plant.h_int=0.000001", "--step", "1", "--out", str(out)],
