@@ -143,26 +143,21 @@ class Slave:
 
     def _set_scalars(self, k: str, pairs: list) -> None:
         """Scalars of one type (cosim.system.kind) in one call."""
-        vrs = [v.valueReference for v, _ in pairs]
-        if k == "Real":
-            self.set_reals(vrs, [float(x) for _, x in pairs])
-        elif k == "Integer":
-            self._set_integers(vrs, [int(x) for _, x in pairs])
-        elif k == "Boolean":
-            self.fmu.setBoolean(vrs, [bool(x) for _, x in pairs])
-        else:
-            raise SystemDescriptionError([f"{self.name}.{pairs[0][0].name}: type {pairs[0][0].type} is not supported"])
+        self._set_values(k, pairs[0][0], [v.valueReference for v, _ in pairs], [x for _, x in pairs])
 
     def _set_typed(self, v, values: list) -> None:
         # an array's declared starts are text, as its model description writes them
         values = [parse_value(kind(v), x) if isinstance(x, str) else x for x in values]
-        vr, k = [v.valueReference], kind(v)
+        self._set_values(kind(v), v, [v.valueReference], values)
+
+    def _set_values(self, k: str, v, vrs: list[int], values: list) -> None:
+        """values at vrs, all of kind k, in one call; v names the type in the refusal of another."""
         if k == "Real":
-            self.set_reals(vr, [float(x) for x in values])
+            self.set_reals(vrs, [float(x) for x in values])
         elif k == "Integer":
-            self._set_integers(vr, [int(x) for x in values])
+            self._set_integers(vrs, [int(x) for x in values])
         elif k == "Boolean":
-            self.fmu.setBoolean(vr, [bool(x) for x in values])
+            self.fmu.setBoolean(vrs, [bool(x) for x in values])
         else:
             raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
 

@@ -40,17 +40,23 @@ def _model_exchange(root: ET.Element, decl: ModelDeclaration, source_files: list
     """The ModelExchange element of a model with continuous states (before CoSimulation)."""
     if not decl.model_exchange:
         return
-    me = ET.SubElement(root, "ModelExchange", {
+    _interface(root, "ModelExchange", decl, source_files, {"completedIntegratorStepNotNeeded": "true"})
+
+
+def _interface(root: ET.Element, tag: str, decl: ModelDeclaration, source_files: list[str], own: dict) -> None:
+    """A ModelExchange or CoSimulation element: its own attributes (`own`) between the two that
+    lead and the capabilities both interfaces share, then the SourceFiles."""
+    element = ET.SubElement(root, tag, {
         "modelIdentifier": decl.model_identifier,
         "needsExecutionTool": "false",
-        "completedIntegratorStepNotNeeded": "true",
+        **own,
         "canBeInstantiatedOnlyOncePerProcess": "false",
         "canNotUseMemoryManagementFunctions": "false",
         "canGetAndSetFMUstate": "true",
         "canSerializeFMUstate": "true",
         "providesDirectionalDerivative": "false",
     })
-    files = ET.SubElement(me, "SourceFiles")
+    files = ET.SubElement(element, "SourceFiles")
     for name in source_files:
         ET.SubElement(files, "File", {"name": name})
 
@@ -94,22 +100,12 @@ def model_description_xml(decl: ModelDeclaration, source_files: list[str]) -> by
         "numberOfEventIndicators": "0",
     })
     _model_exchange(root, decl, source_files)
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": decl.model_identifier,
-        "needsExecutionTool": "false",
+    _interface(root, "CoSimulation", decl, source_files, {
         "canHandleVariableCommunicationStepSize": "true" if decl.can_handle_variable_step else "false",
         "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0",
         "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
     })
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in source_files:
-        ET.SubElement(files, "File", {"name": name})
 
     unit_definitions(root, decl)
     log_categories(root, decl)
