@@ -36,37 +36,27 @@ EXTENSIONS = {"cosim/_kernel.c": ["-std=c99", "-O2", "-ffp-contract=off"], "cosi
 def child(config_name: str, n: int) -> None:
     """In a tree's own process: n candidates evaluated serially; prints the CPU seconds per
     evaluation, in all and in the kernel's calls."""
-    sys.path.insert(0, str(Path.cwd() / "tests" / "benchmarks"))
+    sys.path.insert(0, str(Path(__file__).resolve().parent))  # this script's own: the same for both trees
+    from bench_master import KernelClock
     from bench_tuning import candidates
 
-    from cosim import kernel
     from vdsiflc.product_fmus import build_all
     from vdsiflc.tuning import backends
     from vdsiflc.tuning.config import load_config
 
     build_all()
-    real, spent = kernel.load(), [0.0]
-
-    def timed(*args):
-        started = time.thread_time()
-        try:
-            return real(*args)
-        finally:
-            spent[0] += time.thread_time() - started
-
-    kernel.load = lambda: timed
     config = load_config(config_name)
     cands = candidates(config, n + 8)
     backend = backends.serial(config)
     try:
         backend.evaluate(cands[:8])  # warm-up: instances, first runs, caches
-        spent[0] = 0.0
-        started = time.thread_time()
-        evaluations = backend.evaluate(cands[8:])
-        total = time.thread_time() - started
+        with KernelClock() as clock:
+            started = time.thread_time()
+            evaluations = backend.evaluate(cands[8:])
+            total = time.thread_time() - started
     finally:
         backend.close()
-    print(json.dumps({"total": total / n, "kernel": spent[0] / n,
+    print(json.dumps({"total": total / n, "kernel": clock.cpu / n,
                       "objectives": [list(e.objectives) for e in evaluations[:5]]}))
 
 
