@@ -20,8 +20,12 @@ set the mission's breakpoints or the start depth (a scenario, --set, a parameter
 
 from __future__ import annotations
 
+import ctypes
+import importlib.util
 import math
 from dataclasses import dataclass
+from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -155,3 +159,86 @@ def mission_metrics(result, *, band_of: str = "step") -> dict:
         "ise_q_blocks": [{"window": [b["t_step"], end], "ise": ise(t, result["plant.q"], b["t_step"], end)}
                          for b, end in zip(blocks, [*(b["t_step"] for b in blocks[1:]), float(t[-1])], strict=True)],
     }
+
+
+class StepSummary(NamedTuple):
+    """What a tuning evaluation reads of a run: max |z_ref - z| over it (nan if one is nan), and
+    step_metrics' numbers for the candidate: the slowest block's settling time, the ITAE, and
+    the largest |q| and |theta| in degrees of any block."""
+
+    max_error: float
+    settling_time: float
+    itae: float
+    q_max: float
+    theta_max_deg: float
+
+
+SUMMARY_COLUMNS = ("time", "mission.z_ref", "mission.strong", "plant.z", "plant.q", "plant.theta")
+
+
+def step_summary(result) -> StepSummary:
+    """The StepSummary of a run, in one compiled pass over its columns (vdsiflc/_metrics.c: the
+    bits of step_metrics, 0.3 ms less of a 4 ms tuning run); by step_metrics itself wherever
+    the pass cannot stand for it: not built, a column not float64, a NaN among q or theta, a
+    grid finer than the time tolerance, a step at the last sample."""
+    fast = _compiled_summary(result)
+    return fast if fast is not None else _reference_summary(result)
+
+
+def _reference_summary(result) -> StepSummary:
+    m = step_metrics(result)
+    return StepSummary(float(np.max(np.abs(result["mission.z_ref"] - result["plant.z"]))),
+                       max(b["settling_time"] for b in m["blocks"]), m["itae"],
+                       max(abs(b["q_extremum"]) for b in m["blocks"]),
+                       max(abs(b["theta_extremum_deg"]) for b in m["blocks"]))
+
+
+@cache
+def _compiled_pass():
+    """vdsiflc_step_metrics of the installed extension vdsiflc._metrics, or None."""
+    spec = importlib.util.find_spec("vdsiflc._metrics")
+    if spec is None or not spec.origin:
+        return None
+    run = ctypes.CDLL(spec.origin).vdsiflc_step_metrics
+    i64, p = ctypes.c_int64, ctypes.POINTER
+    run.argtypes = [i64, p(ctypes.c_void_p), p(i64), ctypes.c_double, ctypes.c_double, i64, p(i64), p(i64),
+                    p(ctypes.c_double)]
+    run.restype = i64
+    return run
+
+
+_SETTLED_AT_ONCE, _NEVER_SETTLED = -1, -2  # _metrics.c's settle codes
+_ITAE_FROM = 0.0 - TIME_TOLERANCE  # itae()'s window from t0 = 0: t >= t0 - time_tolerance(t0)
+
+
+def _compiled_summary(result) -> StepSummary | None:
+    run = _compiled_pass()
+    if run is None:
+        return None
+    cols = [result[name] for name in SUMMARY_COLUMNS]
+    t, n = cols[0], len(cols[0])
+    if n < 2 or any(c.dtype != np.float64 or c.ndim != 1 or len(c) != n for c in cols):
+        return None
+    pointers = (ctypes.c_void_p * len(cols))(*(c.ctypes.data for c in cols))
+    strides = (ctypes.c_int64 * len(cols))(*(c.strides[0] for c in cols))
+    out = (ctypes.c_double * 5)()
+    cap = 16
+    while True:
+        starts, settles = (ctypes.c_int64 * cap)(), (ctypes.c_int64 * cap)()
+        blocks = run(n, pointers, strides, 0.0, _ITAE_FROM, cap, starts, settles, out)
+        if blocks <= cap:
+            break
+        cap = blocks
+    max_error, itae_value, q_max, theta_max, min_dt = out
+    t_first, t_last = float(t[0]), float(t[-1])
+    finest = 2 * TIME_TOLERANCE * max(1.0, abs(t_first), abs(t_last))  # time_tolerance at either end, twice
+    if blocks < 1 or math.isnan(q_max) or math.isnan(theta_max) or not min_dt > finest:
+        return None
+
+    def settled(start: int, code: int) -> float:
+        if code == _SETTLED_AT_ONCE:
+            return 0.0
+        return math.inf if code == _NEVER_SETTLED else round(float(t[code] - t[start]), TIME_DIGITS)
+
+    settling = max(settled(starts[k], settles[k]) for k in range(blocks))
+    return StepSummary(max_error, settling, itae_value, q_max, theta_max)

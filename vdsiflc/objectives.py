@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vdsiflc.metrics import step_metrics
+from vdsiflc.metrics import StepSummary, step_summary
 
 
 @dataclass(frozen=True)
@@ -45,11 +45,13 @@ def candidate_metrics(result) -> dict[str, float]:
     |q|_max, and |theta|_max in degrees (for constraints). A one-step scenario is the paper's
     set-up; a mission (several steps) works the same way. The same numbers as
     vdsiflc.metrics.mission_metrics, without its other readings."""
-    m = step_metrics(result)
-    return {"settling_time": max(b["settling_time"] for b in m["blocks"]),
-            "itae": m["itae"],
-            "q_max": max(abs(b["q_extremum"]) for b in m["blocks"]),
-            "theta_max_deg": max(abs(b["theta_extremum_deg"]) for b in m["blocks"])}
+    return summary_metrics(step_summary(result))
+
+
+def summary_metrics(summary: StepSummary) -> dict[str, float]:
+    """candidate_metrics of a run from its StepSummary (vdsiflc.metrics.step_summary)."""
+    return {"settling_time": summary.settling_time, "itae": summary.itae, "q_max": summary.q_max,
+            "theta_max_deg": summary.theta_max_deg}
 
 
 def pareto_columns(metrics: dict[str, float]) -> dict[str, float]:

@@ -30,7 +30,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 BEFORE = "d1ba9ed"
-EXTENSIONS = {"cosim/_kernel.c": ["-std=c99", "-O2", "-ffp-contract=off"], "cosim/_csv.c": ["-std=c99", "-O2"]}
+EXTENSIONS = {"cosim/_kernel.c": ["-std=c99", "-O2", "-ffp-contract=off"], "cosim/_csv.c": ["-std=c99", "-O2"],
+              "vdsiflc/_metrics.c": ["-std=c99", "-O2", "-ffp-contract=off"]}  # pyproject.toml's, where REV has them
 
 
 def child(config_name: str, n: int) -> None:
@@ -61,11 +62,13 @@ def child(config_name: str, n: int) -> None:
 
 
 def before_tree(rev: str, folder: Path) -> Path:
-    """REV's files in folder, with cosim's C extensions compiled as pyproject.toml has pip compile them."""
+    """REV's files in folder, with its C extensions compiled as pyproject.toml has pip compile them."""
     archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
     include, suffix = sysconfig.get_paths()["include"], sysconfig.get_config_var("EXT_SUFFIX")
     for source, flags in EXTENSIONS.items():
+        if not (folder / source).is_file():
+            continue
         out = folder / source.replace(".c", suffix)
         subprocess.run(["cc", *flags, "-fPIC", "-shared", "-fvisibility=hidden", f"-I{include}", str(folder / source),
                         "-o", str(out)], check=True)

@@ -14,12 +14,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from cosim.errors import CosimError
 from cosim.simulation import NATIVE
 from vdsiflc.depth_loop import DepthLoop, ParameterRuleError
-from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, candidate_metrics, combined, worst_key
+from vdsiflc.metrics import step_summary
+from vdsiflc.objectives import METRIC_KEYS, OBJECTIVES, combined, summary_metrics, worst_key
 from vdsiflc.product_fmus import DEFAULT_OUT
 from vdsiflc.scenario import load_scenario
 from vdsiflc.tuning.config import TuningConfig
@@ -72,11 +71,11 @@ class CandidateEvaluator:
             return self.penalised(f"run refused: {'; '.join(str(exc).splitlines()[1:])}")
         except CosimError as exc:  # its first line says where, and why in the FMU's own words
             return self.penalised(f"run failed: {str(exc).splitlines()[0]}")
-        error = result["mission.z_ref"] - result["plant.z"]
+        summary = step_summary(result)  # one pass: the divergence check's max |e| and the metrics
         bound = self.config.max_depth_error
-        if not np.all(np.isfinite(error)) or np.max(np.abs(error)) > bound:
-            return self.penalised(f"diverged: |z_ref - z| reached {np.max(np.abs(error)):.3g} m (bound {bound:g} m)")
-        m = candidate_metrics(result)
+        if not math.isfinite(summary.max_error) or summary.max_error > bound:
+            return self.penalised(f"diverged: |z_ref - z| reached {summary.max_error:.3g} m (bound {bound:g} m)")
+        m = summary_metrics(summary)
         if math.isinf(m["settling_time"]):
             return self.penalised("did not settle within the scenario", m)
         g = tuple(m[k] - limit for k, limit in self.config.constraints.items())
