@@ -11,7 +11,7 @@ default) or FMI 3.0: the same model, the same numbers.
 from __future__ import annotations
 
 import difflib
-from collections.abc import Hashable, Sequence
+from collections.abc import Sequence
 from functools import lru_cache
 from pathlib import Path
 
@@ -144,11 +144,16 @@ def scenario_start_values(scenario: Scenario, parameters: dict | None = None, pl
               **{f"plant.{k}": v for k, v in scenario.plant_start_values().items()},
               **{f"plant.{k}": v for k, v in (plant or {}).items()},
               **qualified(parameters or {})}
+    mine: dict[str, list] = {comp: [] for comp in COMPONENTS}  # every key has a component's prefix (qualified)
+    for key, value in values.items():
+        comp, _, name = key.partition(".")
+        mine[comp].append((name, value))
     broken = []
-    for comp in COMPONENTS:
-        mine = tuple((k.partition(".")[2], v) for k, v in values.items() if k.startswith(comp + "."))
-        found = _broken_rules(comp, mine) if all(isinstance(v, Hashable) for _, v in mine) else \
-            COMPONENTS[comp].broken_rules(dict(mine))
+    for comp, pairs in mine.items():
+        try:
+            found = _broken_rules(comp, tuple(pairs))
+        except TypeError:  # a value that cannot be a cache key (a list): checked afresh
+            found = tuple(COMPONENTS[comp].broken_rules(dict(pairs)))
         broken += [f"{comp}: {why}" for why in found]
     if broken:
         raise ParameterRuleError("the parameters break a rule the FMUs enforce:\n  " + "\n  ".join(broken))
