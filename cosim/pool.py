@@ -44,14 +44,22 @@ def cores() -> int:
 
 
 def chunks(items: list, n: int, most: int | None = None, workers: int = 1) -> list[tuple[int, list]]:
-    """items in runs of consecutive ones: [(index of the first, run)]. Without `most`, at most n
-    runs of one size. With it, no run is longer than `most`, and the runs start small: one item
-    for each of the workers, then twice as many, and so on, so that the first results (and an
-    estimate from them) come after one item's time, whatever the size of the plan."""
-    size = max(1, -(-len(items) // n))
+    """items in runs of consecutive ones: [(index of the first, run)]. Without `most`, runs that
+    shrink as the items run out, each 1 / (2 workers) of those left (at least one): the workers,
+    taking the next run as they finish one, then finish within about one item of each other (a
+    tuning generation's 100 candidates in 8 runs of 13 left one of two workers idle for up to a
+    run, 4-13 candidates, at every generation's end). With `most`, no run is longer than `most` or
+    len / n, and the runs start small: one item for each of the workers, then twice as many, and
+    so on, so that the first results (and an estimate from them) come after one item's time,
+    whatever the size of the plan."""
+    out, i = [], 0
     if most is None:
-        return [(i, items[i:i + size]) for i in range(0, len(items), size)]
-    out, i, length = [], 0, 1
+        while i < len(items):
+            length = max(1, -(-(len(items) - i) // (2 * workers)))
+            out.append((i, items[i:i + length]))
+            i += length
+        return out
+    size, length = max(1, -(-len(items) // n)), 1
     while i < len(items):
         for _ in range(workers):
             if i < len(items):

@@ -100,7 +100,15 @@ def test_chunks_start_with_one_case_per_worker_and_never_exceed_the_most():
     runs = chunks(items, 8, most=16, workers=2)
     assert [len(r) for _, r in runs[:6]] == [1, 1, 2, 2, 4, 4] and max(len(r) for _, r in runs) == 16
     assert [x for _, r in runs for x in r] == items and all(r[0] == s for s, r in runs)
-    assert chunks(items, 8) == [(i, items[i:i + 125]) for i in range(0, 1000, 125)]  # tuning's: unchanged
+    for n_items, workers in ((1000, 2), (100, 2), (100, 1), (7, 4), (1, 2)):  # tuning's: shrinking runs
+        items = list(range(n_items))
+        runs = chunks(items, 8, workers=workers)
+        sizes = [len(r) for _, r in runs]
+        assert [x for _, r in runs for x in r] == items and all(r[0] == s for s, r in runs)
+        assert sizes[0] == -(-n_items // (2 * workers)) and sizes == sorted(sizes, reverse=True) and sizes[-1] == 1
+        # each run at most half of what the others have left: no worker waits for more than one run's end
+        assert all(size <= max(1, -(-sum(sizes[k:]) // (2 * workers))) for k, size in enumerate(sizes))
+        assert len(runs) <= 2 * workers * (1 + np.log(max(n_items, 1))) + 1
 
 
 def test_random_cases_are_reproducible_and_a_larger_count_extends_a_smaller(tmp_path, loop_ssp):
