@@ -9,8 +9,9 @@
    (the last N = memory / h samples, or every sample up to the stop time for memory = 0) in a
    mirrored ring, newest first, so that the window of the sum is always one contiguous run
    (gl_sum.h), and precomputed weights for each of the orders; both are allocated in
-   model_initialize, so a step allocates nothing. The sum takes its first GL_HEAD terms from the
-   history and the rest from a few dozen exponential states that advance every sample
+   model_initialize, so a step allocates nothing, and kept from run to run (WeightBlock). The sum
+   takes its first GL_HEAD terms from the history and the rest from a few dozen exponential states
+   that advance every sample
    (gl_tail.h): each weight past GL_HEAD within 1e-16 of the exact one. With fd_input = 1 the
    derivative takes -z instead of e (no set-point kick): a second ring of the same layout holds
    -z, and e's ring still serves the disturbance detector's e(t - tau). */
@@ -47,6 +48,24 @@ typedef struct {
     size_t n_mem;
 } TailKey;
 
+/* An order's weight block, kept across initialisations and fmi2Reset, as the histories are: a run
+   initialises at least twice (at a read in initialisation mode after a set, and at
+   exitInitializationMode), a tuning's candidates differ in alpha3 alone and a robust run's seas in
+   nothing the weights depend on, and allocating, zeroing and refilling every buffer each time was
+   most of an initialisation that sets up no new tail (exitInitializationMode in a tuning: 17 us,
+   5 us with the buffers kept). The block is replaced only when its length changes; the weights
+   (and n_live) are refilled only when the window or the order changed, h_pow taken again only when
+   the order or h did, each compared by its bits: the same operations on the same inputs, so the
+   same bits as a fresh instance's. */
+typedef struct {
+    double *block;  /* the allocation (NULL: none); the order's weights lie in it, on a cache line */
+    size_t n_sum;   /* its length in weights (past the alignment's slack) */
+    int filled;     /* the weights, n_live and h_pow are those of: */
+    size_t n_mem;   /* the window the weights were filled for (zeros past it, up to n_sum) */
+    double alpha;   /* the order */
+    double h;       /* the sample period of h_pow = h^-alpha */
+} WeightBlock;
+
 /* What changes from sample to sample besides the error history. */
 typedef struct {
     double ref_now, ref_before; /* current and previous reference */
@@ -58,11 +77,13 @@ typedef struct {
 
 struct ModelState {
     Host host;
-    int prepared;
+    int prepared;              /* initialised: a run's history and plan, which a saved state holds
+                                  (the buffers may outlive it: kept for the next run, WeightBlock) */
     double t0;                 /* start time: sample n falls at t0 + n h */
     Plan plan;
     double *weights[N_ORDERS]; /* w_j(alpha_i), j = 0..n_mem, then zeros up to n_sum; 64-byte aligned */
-    double *weight_blocks[N_ORDERS]; /* the allocations they lie in */
+    WeightBlock block[N_ORDERS]; /* the allocations they lie in, and what they hold; none past the
+                                    run's orders (SIFLC keeps one) */
     double k_seen, k_scale;    /* 1 / sqrt(1 + k^2) of the k last seen (k is tunable) */
     double d_range_seen, d_scale; /* 1 / d_range of the d_range last seen (tunable) */
     double pwm_seen[2], pwm_high; /* D_PWM / 100 * T_PWM of the D_PWM, T_PWM last seen (both tunable) */
@@ -73,6 +94,7 @@ struct ModelState {
     double order[N_ORDERS];    /* alpha_i; mode 1 uses order[0] = alpha_siflc only */
     double *hist;              /* 2 ring_len values: e(t_n) at slot(n) and slot(n) + ring_len */
     double *hist_fd;           /* the derivative's input: hist itself, or -z(t_n) in the same layout */
+    size_t hist_len;           /* the length of hist (and of hist_fd), kept as the blocks are; 0: none */
     size_t pos;                /* slot(n): kept as the samples advance (a 64-bit n % ring_len each of the
                                   five look-ups a sample makes was a tenth of its time) */
     GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
@@ -379,14 +401,17 @@ static ModelStatus plan_run(const ModelState *m, const ModelVariables *v, const 
     return MODEL_OK;
 }
 
+/* Every buffer freed (model_free): fmi2Reset keeps them for the next run (WeightBlock). */
 static void release_buffers(ModelState *m) {
     for (int i = 0; i < N_ORDERS; i++) {
-        m->host.dealloc(m->host.ctx, m->weight_blocks[i]);
-        m->weight_blocks[i] = m->weights[i] = NULL;
+        m->host.dealloc(m->host.ctx, m->block[i].block);
+        memset(&m->block[i], 0, sizeof m->block[i]);
+        m->weights[i] = NULL;
     }
     if (m->hist_fd != m->hist) m->host.dealloc(m->host.ctx, m->hist_fd);
     m->host.dealloc(m->host.ctx, m->hist);
     m->hist = m->hist_fd = NULL;
+    m->hist_len = 0;
     m->tail.n = 0;
     m->prepared = 0;
 }
@@ -440,46 +465,70 @@ static void set_up_tail(ModelState *m, const double order[N_ORDERS], int n_order
     m->made_for = key;
 }
 
-/* Allocate the buffers of plan p and fill the weights; on failure m is unchanged. */
+static int same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+/* Order i's weights for alpha and window p, and h^-alpha, into its block: each only if the block
+   holds another's (WeightBlock). */
+static void fill_order(ModelState *m, int i, double alpha, double h, const Plan *p) {
+    WeightBlock *b = &m->block[i];
+    const int same_order = b->filled && same_bits(b->alpha, alpha);
+    if (!same_order || b->n_mem != p->n_mem) m->n_live[i] = fill_weights(m->weights[i], alpha, p);
+    if (!same_order || !same_bits(b->h, h)) m->h_pow[i] = pow(h, -alpha);
+    b->filled = 1, b->n_mem = p->n_mem, b->alpha = alpha, b->h = h;
+}
+
+/* The buffers of plan p, the kept ones where their lengths (and the fd_input layout) are the same,
+   and the weights; the history zeroed, as at every initialisation. On failure m is unchanged. */
 static ModelStatus allocate_buffers(ModelState *m, const ModelVariables *v, const Plan *p) {
     double order[N_ORDERS];
     const int n_orders = run_orders(v, order);
-    double *w[N_ORDERS] = { NULL }, *block[N_ORDERS] = { NULL };
+    double *block[N_ORDERS] = { NULL };
     /* the window of a sum may reach GL_LANES - 1 values past the mirror: zeros, never written */
     const size_t hist_len = 2 * p->ring_len + GL_LANES;
-    double *hist = (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double));
-    double *hist_fd = v->fd_input == 1 ? (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double)) : hist;
+    const int keep_hist = m->hist != NULL && m->hist_len == hist_len;
+    double *hist = keep_hist ? m->hist : (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double));
+    double *hist_fd = hist; /* -z's ring, for fd_input = 1: the kept one if there is one of this length */
+    if (v->fd_input == 1 && keep_hist && m->hist_fd != m->hist) hist_fd = m->hist_fd;
+    else if (v->fd_input == 1) hist_fd = (double *)m->host.alloc(m->host.ctx, hist_len, sizeof(double));
     int ok = hist != NULL && hist_fd != NULL;
     /* the weights on a cache line's start: an AVX load of them then never straddles two lines
        (an importer's allocator gives 16 bytes; a straddling half of the loads made the sum 25 %
        slower) */
     for (int i = 0; ok && i < n_orders; i++) {
-        block[i] = (double *)m->host.alloc(m->host.ctx, p->n_sum + CACHE_LINE / sizeof(double), sizeof(double));
+        const size_t len = p->n_sum + CACHE_LINE / sizeof(double);
+        block[i] = m->block[i].block != NULL && m->block[i].n_sum == p->n_sum
+                       ? m->block[i].block
+                       : (double *)m->host.alloc(m->host.ctx, len, sizeof(double));
         ok = block[i] != NULL;
-        if (ok) w[i] = (double *)(((uintptr_t)block[i] + CACHE_LINE - 1) & ~(uintptr_t)(CACHE_LINE - 1));
     }
-    if (!ok) {
-        for (int i = 0; i < N_ORDERS; i++) m->host.dealloc(m->host.ctx, block[i]);
-        if (hist_fd != hist) m->host.dealloc(m->host.ctx, hist_fd);
-        m->host.dealloc(m->host.ctx, hist);
+    if (!ok) { /* only the new ones */
+        for (int i = 0; i < N_ORDERS; i++)
+            if (block[i] != m->block[i].block) m->host.dealloc(m->host.ctx, block[i]);
+        if (hist_fd != hist && hist_fd != m->hist_fd) m->host.dealloc(m->host.ctx, hist_fd);
+        if (hist != m->hist) m->host.dealloc(m->host.ctx, hist);
         MODEL_FAIL(&m->host, "out of memory for a history of %zu samples", p->ring_len);
     }
-    release_buffers(m);
-    memset(hist, 0, hist_len * sizeof(double));
-    if (hist_fd != hist) memset(hist_fd, 0, hist_len * sizeof(double));
-    for (int i = 0; i < n_orders; i++) {
-        m->n_live[i] = fill_weights(w[i], order[i], p);
-        m->h_pow[i] = pow(v->h, -order[i]);
-    }
-    m->lag = v->scale_tau > 0.0 ? 1.0 - exp(-v->h / v->scale_tau) : 0.0; /* h and scale_tau are fixed */
+    /* the new buffers in, and out the kept ones this run does not take over: never more than it needs */
     for (int i = 0; i < N_ORDERS; i++) {
-        m->weights[i] = w[i]; /* NULL past n_orders */
-        m->weight_blocks[i] = block[i];
-        m->order[i] = order[i];
+        if (block[i] == m->block[i].block) continue;
+        m->host.dealloc(m->host.ctx, m->block[i].block);
+        memset(&m->block[i], 0, sizeof m->block[i]);
+        m->block[i].block = block[i];
+        m->block[i].n_sum = block[i] ? p->n_sum : 0;
+        const uintptr_t start = ((uintptr_t)block[i] + CACHE_LINE - 1) & ~(uintptr_t)(CACHE_LINE - 1);
+        m->weights[i] = block[i] ? (double *)start : NULL; /* NULL past n_orders */
     }
-    set_up_tail(m, order, n_orders, p, w);
+    if (m->hist_fd != m->hist && m->hist_fd != hist_fd) m->host.dealloc(m->host.ctx, m->hist_fd);
+    if (m->hist != hist) m->host.dealloc(m->host.ctx, m->hist);
     m->hist = hist;
     m->hist_fd = hist_fd;
+    m->hist_len = hist_len;
+    memset(hist, 0, hist_len * sizeof(double));
+    if (hist_fd != hist) memset(hist_fd, 0, hist_len * sizeof(double));
+    for (int i = 0; i < n_orders; i++) fill_order(m, i, order[i], v->h, p);
+    m->lag = v->scale_tau > 0.0 ? 1.0 - exp(-v->h / v->scale_tau) : 0.0; /* h and scale_tau are fixed */
+    for (int i = 0; i < N_ORDERS; i++) m->order[i] = order[i];
+    set_up_tail(m, order, n_orders, p, m->weights);
     m->plan = *p;
     m->prepared = 1;
     return MODEL_OK;
@@ -512,8 +561,11 @@ void model_free(ModelState *m) {
     m->host.dealloc(m->host.ctx, m);
 }
 
+/* As after model_new, but for the buffers, kept for the next run: an initialisation zeroes the
+   history and refills what the new parameters change (allocate_buffers), as in a new instance. */
 void model_reset(ModelState *m) {
-    release_buffers(m);
+    m->prepared = 0;
+    m->tail.n = 0;
     m->n = 0;
     m->pos = 0;
     memset(&m->bk, 0, sizeof m->bk);
@@ -557,7 +609,7 @@ ModelStatus model_do_step(ModelState *m, ModelVariables *v, double t, double H) 
    f64 ring[ring_len], e_k at ring[k % ring_len] (the layout of the earlier ring buffer, kept
    so that a saved state stays readable); with fd_input = 1, then -z's ring in the same layout;
    then u64 the tail's state count and f64 its states (gl_tail.h). The weights and the tail's
-   coefficients are recomputed from the parameters on restore. */
+   coefficients are recomputed from the parameters on restore (or kept, if made for the same). */
 
 static void put_ring(BlobWriter *w, const double *ring, size_t len) {
     for (size_t i = 0; i < len; i++) blob_put_f64(w, ring[len - 1 - i]); /* slot(k) = L - 1 - k % L */
