@@ -38,9 +38,11 @@ class Component(ctypes.Structure):
 
 
 class Plan(ctypes.Structure):
+    # frame and times (double * in C) are given as addresses: a run's arrays' ctypes.data, which
+    # costs half of numpy's data_as pointer
     _fields_ = [("n_components", c_u64), ("components", ctypes.POINTER(Component)),
-                ("frame", P_DOUBLE), ("ncols", c_u64), ("scratch0", c_u64), ("scratch1", c_u64),
-                ("times", P_DOUBLE), ("h", c_double), ("every", c_u64), ("check_finite", c_i64)]
+                ("frame", c_void_p), ("ncols", c_u64), ("scratch0", c_u64), ("scratch1", c_u64),
+                ("times", c_void_p), ("h", c_double), ("every", c_u64), ("check_finite", c_i64)]
 
 
 class State(ctypes.Structure):

@@ -27,14 +27,17 @@ class Recorder:
         return n_steps // self.every + 1
 
     def frame(self, n_steps: int) -> tuple[np.ndarray, tuple[int, int]]:
-        """The frame of a run of n_steps and its two scratch rows (the last two)."""
+        """The frame of a run of n_steps and its two scratch rows (the last two), not zeroed (a
+        tuning run's took 10-17 us to clear): every cell a run reads or returns is written first,
+        row 0 by the initialisation, each later row by the step that ends there (its gets, then its
+        faults), and a result holds the complete rows only (result's points)."""
         n_rows = self.rows(n_steps)
-        return np.zeros((n_rows + 2, self.plan.ncols)), (n_rows, n_rows + 1)
+        return np.empty((n_rows + 2, self.plan.ncols)), (n_rows, n_rows + 1)
 
     def memory_needed(self, n_steps: int) -> int:
         """Bytes a run of n_steps allocates: its frame, its time grid and the result it returns."""
-        n_rows = self.rows(n_steps)
-        return 8 * ((n_rows + 2) * self.plan.ncols + (n_steps + 1) + n_rows * (1 + len(self.names)))
+        n_rows, n_names = self.rows(n_steps), len(self.record_inputs) + len(self.record) + len(self.plan.delivered)
+        return 8 * ((n_rows + 2) * self.plan.ncols + (n_steps + 1) + n_rows * (1 + n_names))
 
     def result(self, frame: np.ndarray, times: np.ndarray, inputs: dict[str, Timeline],
                points: int | None = None) -> np.ndarray:
@@ -57,8 +60,9 @@ class Recorder:
         """The result of a complete run as {column name: array}, the recorded variables as views
         into the frame (no copy: what a caller that reads a few columns once, such as a tuning
         evaluation, would otherwise pay for the structured array, 3 % of its run). The same names
-        and values as result()'s fields."""
-        rows, times = frame[:len(frame) - 2], times[::self.every][:len(frame) - 2]
+        and values as result()'s fields; the time column a copy (the times may be shared by runs,
+        cosim.simulation.Simulation._times_of: each run's arrays are its own)."""
+        rows, times = frame[:len(frame) - 2], times[::self.every][:len(frame) - 2].copy()
         out = {"time": times, **{name: inputs[name].sample(times) for name in self.record_inputs}}
         out.update({".".join(port): rows[:, self.plan.column[port]] for port in self.record})
         out.update({delivered_name(port): rows[:, col] for port, col in self.plan.delivered.items()})

@@ -13,6 +13,7 @@ t_i = start + i h (row 0: after initialisation), as FMI defines them.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import shutil
 import tempfile
@@ -25,7 +26,7 @@ from fmpy.fmi1 import FMICallException
 
 from cosim import kernel as native
 from cosim.algorithm import ALGORITHMS, GAUSS_SEIDEL, derive_order
-from cosim.base.budget import require_memory
+from cosim.base.budget import UNCHECKED, require_memory
 from cosim.base.number_text import format_number
 from cosim.base.refusal import Refusal
 from cosim.errors import CosimError
@@ -33,11 +34,27 @@ from cosim.manipulators import Fault
 from cosim.observers import Recorder
 from cosim.plan import Plan
 from cosim.slave import Slave
-from cosim.stepping import Loop
-from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port
+from cosim.stepping import Loop, kernel_components
+from cosim.system import INT32, System, SystemDescriptionError, checked_value, kind, parse_port
 from cosim.timeline import Timeline, time_tolerance
 
 NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the Python reference loop
+_KEPT_TIMES = 1_000_000  # Simulation._times_of keeps the times of runs up to this many steps (8 MB)
+
+
+def _vrs(vrs: list[int]):
+    """Value references as the ctypes array the FMI functions take (one element at least)."""
+    return (ctypes.c_uint * max(1, len(vrs)))(*vrs)
+
+
+def _start_check(comp: str, component, var: str, v) -> tuple:
+    """What Simulation._overrides needs to take a value for this variable without checked_value:
+    (comp, the component, var, its kind, lower and upper bound, -inf and inf where it has none)."""
+    lo, hi = (None if x is None or x == "" else float(x) for x in (v.min, v.max))
+    k = kind(v)
+    if k == "Integer":  # what checked_value also holds an Integer to
+        lo, hi = max(lo if lo is not None else -math.inf, INT32[0]), min(hi if hi is not None else math.inf, INT32[1])
+    return (comp, component, var, k, -math.inf if lo is None else lo, math.inf if hi is None else hi)
 
 
 def step_count(start_time: float, stop_time: float, step: float) -> int:
@@ -49,6 +66,83 @@ def step_count(start_time: float, stop_time: float, step: float) -> int:
         raise Refusal(f"the run from {format_number(start_time)} s to {format_number(stop_time)} s is not a whole "
                          f"number of steps of {format_number(step)} s ({n:.10g} steps)")
     return n_steps
+
+
+class _Layout:
+    """A layout (Simulation.layout: the frame's plan and the recorder of runs with one set of
+    faults) and what its runs reuse instead of making it again each run, made by the first run
+    that needs it: `initial`, the value references and arrays of initialisation's gets and sets
+    (Simulation._initial); and for the runs without faults, whose step loop is the same run after
+    run, the input buffers, the step specs and the compiled kernel's structs over them. What
+    belongs to one run (its frame, times, faults' draws, input events) is never kept here."""
+
+    def __init__(self, plan: Plan, recorder: Recorder):
+        self.plan, self.recorder = plan, recorder
+        self.initial: _Initial | None = None
+        self.bufs: dict | None = None
+        self.specs: list | None = None
+        self.components: tuple | None = None
+
+    def forget(self) -> None:
+        """Drop what points into the instances (Simulation.close)."""
+        self.initial = self.bufs = self.specs = self.components = None
+
+
+class _Group:
+    """Values one source gives in initialisation, got in one call: `get` (the C function and its
+    arguments) reads them into `values`; name: the function's, for its failure."""
+
+    __slots__ = ("source", "name", "get", "values")
+
+    def __init__(self, source: Slave, vrs: list[int]):
+        self.source, self.name, self.values = source, source.fn("get"), (ctypes.c_double * len(vrs))()
+        self.get = (source.c_function(self.name), *source.array_args(_vrs(vrs), len(vrs), self.values))
+
+
+class _Component:
+    """One component's initialisation calls after its start values: its connected inputs `feeds`
+    ((slot, group, place in the group, the faults on the way, the input's name); cosim.plan's
+    feeds), the set of its n_in inputs (the C function, value references in_vr), its exit, the
+    get of its first row's `reads` into `read` (frame columns `columns`) and its terminate: the
+    C functions with their arguments (Slave.c_function), each with its name for its failure."""
+
+    __slots__ = ("name", "slave", "feeds", "set_name", "set", "in_vr", "n_in", "exit_name", "exit", "get_name",
+                 "reads", "read", "columns", "terminate_name", "terminate")
+
+    def __init__(self, name: str, slave: Slave, plan: Plan, feeds: list):
+        inputs, reads = plan.inputs[name], plan.reads[name]
+        self.name, self.slave, self.feeds = name, slave, feeds
+        self.set_name, self.get_name = slave.fn("set"), slave.fn("get")
+        self.set, self.n_in = slave.c_function(self.set_name), len(inputs)
+        self.in_vr = _vrs([slave.variables[v].valueReference for _, v in inputs])
+        self.read, self.columns = (ctypes.c_double * max(1, len(reads)))(), [plan.column[(name, v)] for v in reads]
+        self.reads = (slave.c_function(self.get_name), *slave.array_args(
+            _vrs([slave.variables[v].valueReference for v in reads]), len(reads), self.read)) if reads else ()
+        (exit_, args), (terminate, _) = slave.instance_call("exit"), slave.instance_call("terminate")
+        self.exit_name, self.exit = slave.fn("exit"), (exit_, *args)
+        self.terminate_name, self.terminate = slave.fn("terminate"), (terminate, *args)
+
+
+class _Initial:
+    """What initialisation's gets and sets need, made once per layout (not per run): per
+    component in stepping order a _Component, and the values got in one call each (_Group):
+    one connected input's, as before. logged: which instances' fmpy call logger was on
+    (Slave.c_function)."""
+
+    def __init__(self, plan: Plan, order: list[str], slaves: dict[str, Slave], logged: tuple):
+        self.logged = logged
+        groups: dict[tuple[str, tuple[str, int]], list[int]] = {}  # (source, (component, input slot)): value references
+        self.components = []
+        for name in order:
+            feeds = []
+            for slot, (src, var) in plan.feeds[name]:
+                key = (src, (name, slot))
+                vrs = groups.setdefault(key, [])
+                feeds.append((slot, list(groups).index(key), len(vrs), tuple(plan.chains.get((name, slot), ())),
+                              ".".join(plan.inputs[name][slot])))
+                vrs.append(slaves[src].variables[var].valueReference)
+            self.components.append(_Component(name, slaves[name], plan, feeds))
+        self.groups = [_Group(slaves[src], vrs) for (src, _), vrs in groups.items()]
 
 
 class Simulation:
@@ -81,7 +175,10 @@ class Simulation:
         self._check_record(ports)
         self._ports, self._record_inputs, self._every = ports, record_inputs, record_every
         self.plan, self.recorder = self._layout(())
-        self._layouts = {(): (self.plan, self.recorder)}
+        self._layouts = {(): _Layout(self.plan, self.recorder)}
+        self._steps: dict[tuple, int] = {}  # step_count's answers, by the times and step asked about
+        self._times: dict[tuple, np.ndarray] = {}  # Simulation._times_of
+        self._starts: dict[str, tuple] = {}  # Simulation._overrides: a start value's variable, by its key
         self._slaves: dict[str, Slave] = {}
         self._tmp = Path(tempfile.mkdtemp(prefix="cosim-"))
         self._runs = 0
@@ -98,10 +195,14 @@ class Simulation:
 
     def layout(self, faults=()) -> tuple[Plan, Recorder]:
         """The frame's plan and the recorder of runs with these faults (made once per set)."""
-        key = tuple(faults)
-        if key not in self._layouts:
-            self._layouts[key] = self._layout(key)
-        return self._layouts[key]
+        layout = self._layout_of(tuple(faults))
+        return layout.plan, layout.recorder
+
+    def _layout_of(self, key: tuple) -> _Layout:
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = self._layouts[key] = _Layout(*self._layout(key))
+        return layout
 
     @property
     def order(self) -> list[str]:
@@ -164,46 +265,102 @@ class Simulation:
         'delivered:component.variable'. A CosimError carries `partial`, the result up to the last
         complete communication point. columns: return {column name: array} instead
         (Recorder.columns: views into the run's frame, no structured array made)."""
-        n_steps = step_count(start_time, stop_time, self.step)
+        key = (type(start_time), start_time, type(stop_time), stop_time, self.step)
+        n_steps = self._steps.get(key)
+        if n_steps is None:
+            n_steps = step_count(start_time, stop_time, self.step)  # refuses what is not a whole number
+            if len(self._steps) >= 16:
+                self._steps.clear()
+            self._steps[key] = n_steps
         signals = {k: v if isinstance(v, Timeline) else Timeline.constant(v) for k, v in (inputs or {}).items()}
-        missing = sorted(set(self.system.inputs) - set(signals))
-        unknown = sorted(set(signals) - set(self.system.inputs))
-        if missing or unknown:
+        if signals.keys() != self.system.inputs.keys():
+            missing = sorted(set(self.system.inputs) - set(signals))
+            unknown = sorted(set(signals) - set(self.system.inputs))
             raise SystemDescriptionError([f"system input {m} has no signal" for m in missing] +
                                          [f"{u} is not a system input" for u in unknown])
         overrides = self._overrides(start_values or {})
-        plan, recorder = self.layout(faults)
-        require_memory(recorder.memory_needed(n_steps), f"a run of {n_steps} steps of {self.step:g} s recording "
-                       f"{len(recorder.names)} variables")
-        times = start_time + self.step * np.arange(n_steps + 1)
+        layout = self._layout_of(tuple(faults))
+        plan, recorder = layout.plan, layout.recorder
+        need = recorder.memory_needed(n_steps)
+        if need > UNCHECKED:  # (what require_memory would not check: no message to make)
+            require_memory(need, f"a run of {n_steps} steps of {self.step:g} s recording {len(recorder.names)} "
+                           "variables")
+        times = self._times_of(start_time, n_steps)
         frame, scratch = recorder.frame(n_steps)
-        bufs = plan.buffers()
+        if plan.faults:  # the general path: everything of the step loop made for this run
+            bufs = plan.buffers()
+            armed, arrays = plan.arm(times)
+        else:  # the same buffers, specs and kernel structs as the last run without faults
+            if layout.bufs is None:
+                layout.bufs = plan.buffers()
+            bufs, armed, arrays = layout.bufs, [], {}
         events = plan.input_events(signals, times, bufs)
-        armed, arrays = plan.arm(times)
         complete = 0  # communication points done: none until initialisation is over
         try:
             self._runs += 1  # from now on the instances need a reset first (also after a failed start)
-            self._initialise(plan, start_time, stop_time, overrides, events, bufs, frame, armed)
+            self._initialise(layout, start_time, stop_time, overrides, events, bufs, frame, armed)
             complete = 1
-            loop = Loop(plan.step_specs(self._slaves, bufs, self.algorithm, armed, arrays), frame, scratch, times,
-                        self.step, recorder.every, self.check_finite, plan.inputs)
+            specs, components = self._step_specs(layout, bufs, armed, arrays)
+            loop = Loop(specs, frame, scratch, times, self.step, recorder.every, self.check_finite, plan.inputs,
+                        components)
             (loop.native if self.kernel == NATIVE else loop.python)(n_steps, events, progress)
             complete = n_steps + 1
-            for slave in self._slaves.values():  # the run is over (the next one resets)
-                self._call(slave, slave.fn("terminate"), float(times[-1]), slave.terminate)
+            end = float(times[-1])
+            for c in self._initial(layout).components:  # the run is over (the next one resets)
+                self._call(c.slave, c.terminate_name, end, *c.terminate)
         except CosimError as exc:  # the loops say how far they came (exc.points)
             exc.partial = recorder.result(frame, times, signals, getattr(exc, "points", complete))
             raise
         return recorder.columns(frame, times, signals) if columns else recorder.result(frame, times, signals)
 
+    def _times_of(self, start_time: float, n_steps: int) -> np.ndarray:
+        """The communication points start + i h, i = 0 .. n_steps, read-only: made once for the
+        runs that share them (a tuning run's 12,001 took 15 us to make). The results copy them."""
+        key = (type(start_time), start_time, self.step, n_steps)
+        times = self._times.get(key)
+        if times is None:
+            times = start_time + self.step * np.arange(n_steps + 1)
+            times.flags.writeable = False  # shared by runs: nothing may write them
+            if n_steps <= _KEPT_TIMES:
+                if len(self._times) >= 4:
+                    self._times.clear()
+                self._times[key] = times
+        return times
+
+    def _step_specs(self, layout: _Layout, bufs: dict, armed: list, arrays: dict) -> tuple[list, tuple | None]:
+        """The step loop's specs (cosim.plan.Plan.step_specs) and, for the compiled kernel, its
+        structs over them: made for each run with faults, once for the runs without (the same
+        buffers, slaves and columns each time: nothing in them is a run's own)."""
+        plan = layout.plan
+        if plan.faults:
+            return plan.step_specs(self._slaves, bufs, self.algorithm, armed, arrays), None
+        if layout.specs is None:
+            layout.specs = plan.step_specs(self._slaves, bufs, self.algorithm, armed, arrays)
+        if self.kernel == NATIVE and layout.components is None:
+            layout.components = kernel_components(layout.specs)
+        return layout.specs, layout.components
+
     def _overrides(self, start_values: dict) -> dict[str, dict]:
-        merged = {n: dict(c.start_values) for n, c in self.system.components.items()}
+        """The system's start values with the run's over them, each checked (checked_value). A
+        key's variable, kind and range are looked up once (_starts); a Real given a finite float
+        within its range, an Integer an int within its range and a Boolean a bool are taken as
+        checked_value takes them, anything else goes through checked_value itself."""
+        components = self.system.components
+        merged = {n: dict(c.start_values) for n, c in components.items()}
         problems = []
         for key, value in start_values.items():
+            known = self._starts.get(key)
+            if known is not None and components.get(known[0]) is known[1]:
+                comp, _, var, k, lo, hi = known
+                t = type(value)
+                if ((t is float and k == "Real" and lo <= value <= hi and value - value == 0.0) or
+                        (t is int and k == "Integer" and lo <= value <= hi) or (t is bool and k == "Boolean")):
+                    merged[comp][var] = value
+                    continue
             comp, var = parse_port(key)
             if comp not in merged:
                 problems.append(f"start value {key}: no component {comp!r}")
-            elif (found := self.system.components[comp].element(var)) is None:
+            elif (found := components[comp].element(var)) is None:
                 problems.append(f"start value {key}: {comp} has no variable {var!r}")
             else:
                 v = found[0]
@@ -211,21 +368,33 @@ class Simulation:
                     merged[comp][var] = checked_value(kind(v), v.min, v.max, value, f"start value {key}")
                 except SystemDescriptionError as exc:
                     problems.extend(exc.problems)
+                if known is None or known[1] is not components[comp]:
+                    try:
+                        self._starts[key] = _start_check(comp, components[comp], var, v)
+                    except (TypeError, ValueError):  # a range that is not a number: checked_value's to refuse
+                        pass
         if problems:
             raise SystemDescriptionError(problems)
         return merged
 
     def _call(self, slave: Slave, function: str, t: float, call: Callable, *args):
-        """A call through fmpy's checked wrappers, its failure reported as a CosimError."""
+        """A call of an FMI function, its failure reported as a CosimError: the C function itself
+        (Slave.c_function), whose status above Warning fails it as fmpy's checked call would (the
+        same FMICallException as the cause), or a Python call that raises FMICallException."""
         try:
-            return call(*args)
+            status = call(*args)
         except FMICallException as exc:
             raise slave.failure(function, t, exc.status) from exc
+        if type(status) is int and status > 1:
+            raise slave.failure(function, t, status) from FMICallException(function=call.__name__, status=status)
+        return status
 
-    def _initialise(self, plan: Plan, start_time, stop_time, start_values, events, bufs, frame, armed) -> None:
+    def _initialise(self, layout: _Layout, start_time, stop_time, start_values, events, bufs, frame,
+                    armed) -> None:
         """Reset (after the first run), start values, initialisation mode with the inputs at
         the start time and connections propagated in stepping order (through the faults), then
         the first row, with what the faults deliver at the start time."""
+        plan = layout.plan
         for buf, slot, value in events.get(0, []):
             buf[slot] = value
         t = start_time
@@ -235,55 +404,68 @@ class Simulation:
             for function, call, args in slave.initialization_calls(start_time, stop_time, start_values[name],
                                                                     reset=self._runs > 1):
                 self._call(slave, function, t, call, *args)
+        initial = self._initial(layout)
         # connections at the start time: each pass one more link of a chain, until a pass sets nothing new
         # (then every output is what its inputs give, and more passes would repeat the same calls)
         for n_pass in range(len(self.order)):
-            changed = [self._propagate(plan, name, t, bufs, armed, first=n_pass == 0) for name in self.order]
+            got = [False] * len(initial.groups)  # which groups this pass has got
+            changed = [self._propagate(initial, component, t, bufs, armed, got, first=n_pass == 0)
+                       for component in initial.components]
             if not any(changed):
                 break
         for fault in armed:  # the passes above were trials: the run's faults start from nothing
             fault.reset()
-        for name in self.order:
-            slave = self._slaves[name]
-            self._call(slave, slave.fn("exit"), t, slave.exit_initialization)
-            reads = plan.reads[name]
-            if reads:
-                values = self._call(slave, slave.fn("get"), t, slave.get_reals,
-                                    [slave.variables[v].valueReference for v in reads])
-                for var, value in zip(reads, values, strict=True):
-                    frame[0, plan.column[(name, var)]] = value
+        row = frame[0]
+        for c in initial.components:
+            self._call(c.slave, c.exit_name, t, *c.exit)
+            if c.reads:
+                self._call(c.slave, c.get_name, t, *c.reads)
+                for k, col in enumerate(c.columns):
+                    row[col] = c.read[k]
         for fault, spec in zip(armed, plan.faults, strict=True):  # in plan order: a chain's faults in turn
             clean = frame[0, fault.c.source_col]
             if self.check_finite and fault.check and not math.isfinite(clean):
                 raise Loop.nonfinite_output(self._slaves[spec.owner], fault, clean, t)
             frame[0, fault.c.col] = fault.deliver(0, clean)
 
-    def _propagate(self, plan: Plan, name: str, t: float, bufs, armed, first: bool) -> bool:
+    def _initial(self, layout: _Layout) -> _Initial:
+        """What initialisation's gets and sets need (_Initial), made once per layout, again if
+        fmpy's call logger is turned on or off (Slave.c_function)."""
+        logged = tuple(s.logged for s in self._slaves.values())
+        if layout.initial is None or layout.initial.logged != logged:
+            layout.initial = _Initial(layout.plan, self.order, self._slaves, logged)
+        return layout.initial
+
+    def _propagate(self, initial: _Initial, c: _Component, t: float, bufs, armed, got: list, first: bool) -> bool:
         """The component's connected inputs set from its sources' outputs at t (initialisation),
         through the faults on the way; after the first pass, only if a value changed (a set marks
         the outputs stale, and an FMU in initialisation mode computes them again at the next get).
-        Whether it set them."""
-        slave, inputs = self._slaves[name], plan.inputs[name]
-        before = list(bufs[name])
-        for slot, (src, var) in plan.feeds[name]:
-            source = self._slaves[src]
-            value = self._call(source, source.fn("get"), t, source.get_reals, [source.variables[var].valueReference])[0]
-            chain = plan.chains.get((name, slot), ())
+        Whether it set them. A group of a source's values (_Initial) is got at the first input
+        of the pass that reads one of them (got: which groups this pass has)."""
+        buf = bufs[c.name]
+        before = list(buf)
+        for slot, g, k, chain, port in c.feeds:
+            group = initial.groups[g]
+            if not got[g]:
+                self._call(group.source, group.name, t, *group.get)
+                got[g] = True
+            value = group.values[k]
             if self.check_finite and not math.isfinite(value):
-                raise (Loop.nonfinite_output(source, armed[chain[0]], value, t) if chain else
-                       slave.nonfinite(".".join(inputs[slot]), value, t))
+                raise (Loop.nonfinite_output(group.source, armed[chain[0]], value, t) if chain else
+                       c.slave.nonfinite(port, value, t))
             for index in chain:
                 value = armed[index].deliver(0, value)
-            bufs[name][slot] = value
-        if not inputs or (not first and list(bufs[name]) == before):
+            buf[slot] = value
+        if not c.n_in or (not first and list(buf) == before):
             return False
-        vrs = [slave.variables[v].valueReference for _, v in inputs]
-        self._call(slave, slave.fn("set"), t, slave.set_reals, vrs, list(bufs[name])[:len(vrs)])
+        self._call(c.slave, c.set_name, t, c.set, *c.slave.array_args(c.in_vr, c.n_in, buf))
         return True
 
     # ------------------------------------------------------------ clean-up
 
     def close(self) -> None:
+        for layout in self._layouts.values():
+            layout.forget()
         for slave in self._slaves.values():
             slave.free()
         self._slaves = {}

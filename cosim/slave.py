@@ -6,6 +6,7 @@ cosim asks which FMI version a component is."""
 from __future__ import annotations
 
 import ctypes
+import functools
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -28,24 +29,33 @@ from cosim.system import Component, SystemDescriptionError, kind
 STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
+class CallName(str):
+    """The name of a call whose full name is costly to make and needed only if it fails: as a str,
+    the short name (`short`); `full()` makes the one a failure reports. The start values' calls
+    name their values (formatting fifteen floats took 6 us a run)."""
+
+    full: Callable[[], str]
+
+    def __new__(cls, short: str, full: Callable[[], str]) -> CallName:
+        name = super().__new__(cls, short)
+        name.full = full
+        return name
+
+
 class Slave:
     """An instantiated component. Subclasses give the FMI version's function names (FUNCTIONS,
     by role) and its calls."""
 
     version: int
     FUNCTIONS: dict[str, str]
-
-    def get_reals(self, vrs: list[int]) -> list[float]:
-        raise NotImplementedError
-
-    def set_reals(self, vrs: list[int], values: list[float]) -> None:
-        raise NotImplementedError
+    SETTERS: dict[str, tuple]  # kind (cosim.system.kind): (the C function that sets it, its C type, conversion)
 
     def __init__(self, name: str, component: Component):
         self.name, self.component = name, component
         self.log: deque = deque(maxlen=40)
         self.fmu = None
         self._addresses: dict[str, int] | None = None  # of the set, step and get functions (kernel_entry)
+        self._start_plans: dict[tuple, list] = {}  # start_value_calls' grouping, by the names it is given
 
     @staticmethod
     def of(name: str, component: Component, tmp: Path) -> Slave:
@@ -88,6 +98,8 @@ class Slave:
 
     def failure(self, function: str, t: float, status: int | None = None) -> CosimError:
         """`function` returned `status` (or failed) at t: a CosimError with the FMU's own words."""
+        if isinstance(function, CallName):
+            function = function.full()
         what = f"returned {STATUS.get(status, status)}" if status is not None else "failed"
         cause = self.last_error()
         return CosimError(f"{self.name}: {function} {what} at t = {t:.17g}" + (f": {cause}" if cause else ""),
@@ -113,59 +125,105 @@ class Slave:
     def initialization_calls(self, start_time: float, stop_time: float, start_values: dict,
                              reset: bool) -> list[tuple[str, Callable, tuple]]:
         """(FMI function or label, call, arguments) from a fresh or reset instance to initialisation
-        mode with start_values set."""
-        calls = [(self.fn("reset"), self.fmu.reset, ())] if reset else []
+        mode with start_values set. A call is a C function (c_function: it returns its status,
+        which the caller checks) or a Python one that raises fmpy's FMICallException."""
+        c = self.fmu.component
+        calls = [(self.fn("reset"), self.c_function(self.fn("reset")), (c,))] if reset else []
         calls += self._setup_calls(start_time, stop_time)
         calls += self.start_value_calls(start_values)
-        calls.append((self.fn("enter"), self._enter, (start_time, stop_time)))
+        calls.append(self._enter_call(start_time, stop_time))
         return calls
+
+    def c_function(self, name: str) -> Callable:
+        """The FMI function `name` as fmpy loaded it (its argument types set), called with the
+        instance and the function's arguments: it returns the FMI status, for the caller to check
+        as fmpy does (above Warning: FMICallException(name, status); cosim.simulation.Simulation._call).
+        Without fmpy's wrappers (their list-to-array copies and checks cost 4-7 us a call, and a
+        tuning run makes 34). With fmpy's call logger on: fmpy's own checked call, which logs it."""
+        fmu = self.fmu
+        return fmu._functions[name] if fmu.fmiCallLogger is None else functools.partial(fmu._call, name)
+
+    @property
+    def logged(self) -> bool:
+        """Whether fmpy's call logger is on (then c_function gives fmpy's own checked calls)."""
+        return self.fmu.fmiCallLogger is not None
+
+    def instance_call(self, role: str) -> tuple[Callable, tuple]:
+        """The C function of a role that takes the instance alone (reset, exit, terminate) and its
+        arguments."""
+        return self.c_function(self.fn(role)), (self.fmu.component,)
+
+    def array_args(self, vr, n: int, values, n_values: int | None = None) -> tuple:
+        """The arguments of a get or set at the first n value references vr of the values (ctypes
+        arrays): n_values of them (FMI 3.0; default n, one each)."""
+        raise NotImplementedError
 
     def start_value_calls(self, values: dict) -> list[tuple[str, Callable, tuple]]:
         """One call per type for the scalars (their value references and values in one array: a
-        call through fmpy costs about 7 us, and a tuning run sets fifteen), one per FMI 3.0 array
-        (its declared start values with the named elements A[i,j] replaced)."""
-        calls, arrays, scalars = [], {}, {}
-        for name, value in values.items():
+        tuning run sets fifteen), one per FMI 3.0 array (its declared start values with the named
+        elements A[i,j] replaced). The grouping is made once per set of names (a run's values
+        change, their names repeat); a call names its values only if it fails (CallName)."""
+        plan = self._start_plans.get(tuple(values))
+        if plan is None:
+            plan = self._start_plan(tuple(values))  # refuses a whole array before anything is set
+            if len(self._start_plans) >= 64:  # runs with ever new names: keep the memory bounded
+                self._start_plans.clear()
+            self._start_plans[tuple(values)] = plan
+        calls: list[tuple[str, Callable, tuple]] = []
+        for step in plan:
+            if isinstance(step, _Scalars):
+                step.values = values  # what the call's name shows if it fails
+                if step.function is None:  # a type without a setter: refused when its turn comes
+                    calls.append((step.label, self._set_scalars, (step.kind, step.pairs, step.vr, values)))
+                    continue
+                array = step.array(*map(step.convert, map(values.__getitem__, step.names)))
+                calls.append((step.label, self.c_function(step.function), self.array_args(step.vr, step.n, array)))
+            else:
+                v, start, positions = step
+                elements = list(start)
+                for n, position in positions:
+                    elements[position] = values[n]
+                calls.append((f"setting start values ({v.name}[...])", self._set_typed, (v, elements)))
+        return calls
+
+    def _start_plan(self, names: tuple) -> list:
+        """start_value_calls' steps for values of these names, in its order: a _Scalars per kind,
+        then (variable, declared starts, [(name, position)]) per array."""
+        arrays: dict[str, tuple] = {}
+        scalars: dict[str, list] = {}
+        for name in names:
             v, position = self.component.element(name)
             if position is None and not v.dimensions:
-                scalars.setdefault(kind(v), []).append((v, value))
+                scalars.setdefault(kind(v), []).append((v, name))
                 continue
             if position is None:
                 raise SystemDescriptionError([f"{self.name}.{name} is an array: give its elements, {name}[1, ...]"])
-            _, elements = arrays.setdefault(v.name, (v, str(v.start).split()))
-            elements[position] = value
-        for k, pairs in scalars.items():
-            names = ", ".join(f"{v.name} = {value}" for v, value in pairs)
-            calls.append((f"setting start values ({names})", self._set_scalars, (k, pairs)))
-        for name, (v, elements) in arrays.items():
-            calls.append((f"setting start values ({name}[...])", self._set_typed, (v, elements)))
-        return calls
+            arrays.setdefault(v.name, (v, tuple(str(v.start).split()), []))[2].append((name, position))
+        plan: list = [_Scalars(k, pairs, self.SETTERS.get(k)) for k, pairs in scalars.items()]
+        return plan + list(arrays.values())
 
-    def _set_scalars(self, k: str, pairs: list) -> None:
-        """Scalars of one type (cosim.system.kind) in one call."""
-        self._set_values(k, pairs[0][0], [v.valueReference for v, _ in pairs], [x for _, x in pairs])
+    def _set_scalars(self, k: str, pairs: list, vr, values: dict) -> None:
+        """Scalars of one type (cosim.system.kind) in one call: pairs (variable, name) at the value
+        references vr, their values from `values` by name."""
+        self._set_values(k, pairs[0][0], vr, [values[name] for _, name in pairs])
 
     def _set_typed(self, v, values: list) -> None:
         # an array's declared starts are text, as its model description writes them
         values = [parse_value(kind(v), x) if isinstance(x, str) else x for x in values]
-        self._set_values(kind(v), v, [v.valueReference], values)
+        self._set_values(kind(v), v, (ctypes.c_uint * 1)(v.valueReference), values)
 
-    def _set_values(self, k: str, v, vrs: list[int], values: list) -> None:
-        """values at vrs, all of kind k, in one call; v names the type in the refusal of another."""
-        if k == "Real":
-            self.set_reals(vrs, [float(x) for x in values])
-        elif k == "Integer":
-            self._set_integers(vrs, [int(x) for x in values])
-        elif k == "Boolean":
-            self.fmu.setBoolean(vrs, [bool(x) for x in values])
-        else:
+    def _set_values(self, k: str, v, vr, values: list) -> None:
+        """values at the value references vr (a ctypes array), all of kind k, in one call through
+        fmpy's checked call (as its setReal, setInteger and setBoolean make it, without their
+        copies); v names the type in the refusal of another."""
+        setter = self.SETTERS.get(k)
+        if setter is None:
             raise SystemDescriptionError([f"{self.name}.{v.name}: type {v.type} is not supported"])
+        function, ctype, convert = setter
+        self._set_array(function, vr, (ctype * len(values))(*[convert(x) for x in values]))
 
-    def exit_initialization(self) -> None:
-        self.fmu.exitInitializationMode()
-
-    def terminate(self) -> None:
-        self.fmu.terminate()
+    def _set_array(self, function: str, vr, values) -> None:
+        self.fmu._call(function, *self.array_args(vr, len(vr), values, len(values)))
 
     def free(self) -> None:
         if self.fmu is None:
@@ -187,6 +245,25 @@ class Slave:
             setattr(c, f"{role}{self.version}", address)
 
 
+class _Scalars:
+    """The start values of one kind (cosim.system.kind) that one call sets: pairs (variable, name)
+    at the value references vr, given by the C function `function` (fmpy's setReal, setInteger
+    or setBoolean's: setter (function, C type, conversion); None for a kind without one) from an
+    `array` of n. Made once per set of names (Slave.start_value_calls); `values` are the run's,
+    which `label`, the call's name, shows if the call fails."""
+
+    def __init__(self, k: str, pairs: list, setter: tuple | None):
+        self.kind, self.pairs, self.names, self.n = k, pairs, tuple(name for _, name in pairs), len(pairs)
+        self.vr = (ctypes.c_uint * len(pairs))(*[v.valueReference for v, _ in pairs])
+        self.function, ctype, self.convert = setter or (None, ctypes.c_double, float)
+        self.array = ctype * len(pairs)
+        self.values: dict = {}
+        self.label = CallName("setting start values", self._name)
+
+    def _name(self) -> str:
+        return f"setting start values ({', '.join(f'{v.name} = {self.values[name]}' for v, name in self.pairs)})"
+
+
 class Fmi2Slave(Slave):
     version = 2
     FUNCTIONS = {"instantiate": "fmi2Instantiate", "reset": "fmi2Reset", "enter": "fmi2EnterInitializationMode",
@@ -203,20 +280,20 @@ class Fmi2Slave(Slave):
         fmu.instantiate(callbacks=callbacks)
         return fmu
 
+    SETTERS = {"Real": ("fmi2SetReal", ctypes.c_double, float), "Integer": ("fmi2SetInteger", ctypes.c_int, int),
+               "Boolean": ("fmi2SetBoolean", ctypes.c_int, bool)}  # what fmpy's setReal, setInteger, setBoolean call
+
     def _setup_calls(self, start_time: float, stop_time: float) -> list:
-        return [("fmi2SetupExperiment", self.fmu.setupExperiment, (None, start_time, stop_time))]
+        # fmpy's setupExperiment(None, start_time, stop_time): no tolerance, the stop time if given
+        return [("fmi2SetupExperiment", self.c_function("fmi2SetupExperiment"),
+                 (self.fmu.component, 0, 0.0, start_time, int(stop_time is not None),
+                  0.0 if stop_time is None else stop_time))]
 
-    def _enter(self, start_time: float, stop_time: float) -> None:
-        self.fmu.enterInitializationMode()  # the times went to fmi2SetupExperiment
+    def _enter_call(self, start_time: float, stop_time: float) -> tuple:
+        return (self.fn("enter"), *self.instance_call("enter"))  # the times went to fmi2SetupExperiment
 
-    def get_reals(self, vrs: list[int]) -> list[float]:
-        return self.fmu.getReal(vrs)
-
-    def set_reals(self, vrs: list[int], values: list[float]) -> None:
-        self.fmu.setReal(vrs, values)
-
-    def _set_integers(self, vrs: list[int], values: list[int]) -> None:
-        self.fmu.setInteger(vrs, values)
+    def array_args(self, vr, n: int, values, n_values: int | None = None) -> tuple:
+        return self.fmu.component, vr, n, values
 
     def python_calls(self, spec, t_c, h_c, out_ptr):
         """The arguments of the Python loop's set, step and get calls, built once (only t_c and
@@ -237,20 +314,20 @@ class Fmi3Slave(Slave):
         fmu.instantiate(logMessage=lambda env, st, cat, msg: self._record(st, cat, msg))  # fmpy keeps it
         return fmu
 
+    SETTERS = {"Real": ("fmi3SetFloat64", ctypes.c_double, float), "Integer": ("fmi3SetInt32", ctypes.c_int32, int),
+               "Boolean": ("fmi3SetBoolean", ctypes.c_bool, bool)}
+
     def _setup_calls(self, start_time: float, stop_time: float) -> list:
         return []  # FMI 3.0 takes the times in fmi3EnterInitializationMode
 
-    def _enter(self, start_time: float, stop_time: float) -> None:
-        self.fmu.enterInitializationMode(startTime=start_time, stopTime=stop_time)
+    def _enter_call(self, start_time: float, stop_time: float) -> tuple:
+        # fmpy's enterInitializationMode(startTime=start_time, stopTime=stop_time)
+        return (self.fn("enter"), self.c_function(self.fn("enter")),
+                (self.fmu.component, ctypes.c_bool(False), 0.0, start_time, ctypes.c_bool(stop_time is not None),
+                 0.0 if stop_time is None else stop_time))
 
-    def get_reals(self, vrs: list[int]) -> list[float]:
-        return self.fmu.getFloat64(vrs)
-
-    def set_reals(self, vrs: list[int], values: list[float]) -> None:
-        self.fmu.setFloat64(vrs, values)
-
-    def _set_integers(self, vrs: list[int], values: list[int]) -> None:
-        self.fmu.setInt32(vrs, values)
+    def array_args(self, vr, n: int, values, n_values: int | None = None) -> tuple:
+        return self.fmu.component, vr, n, values, n if n_values is None else n_values
 
     def python_calls(self, spec, t_c, h_c, out_ptr):
         """As Fmi2Slave's: nValues after the values; fmi3DoStep's four out-arguments, one of

@@ -43,15 +43,44 @@ def stretches(n_steps: int, events: dict, progress):
         i = end
 
 
+def kernel_components(specs: list) -> tuple[ctypes.Array, list]:
+    """The compiled kernel's view of the specs (a cosim.kernel.Component per component, in
+    stepping order) and the arrays it points into, which must live as long as it. Nothing in it
+    belongs to one run (the frame and the times are the Plan's): specs reused run after run
+    (Simulation's runs without faults) reuse it too."""
+    keep = []
+
+    def array(ctype, values):
+        a = (ctype * max(1, len(values)))(*values)
+        keep.append(a)
+        return a
+
+    comps = (native.Component * len(specs))()
+    for c, sp in zip(comps, specs, strict=True):
+        sp.slave.kernel_entry(c)
+        c.n_in, c.in_vr, c.in_buf = sp.n_in, ctypes.cast(sp.in_vr, native.P_U32), sp.buf
+        c.n_feeds = len(sp.feeds)
+        c.feed_slot = array(ctypes.c_int64, [f[0] for f in sp.feeds])
+        c.feed_col = array(ctypes.c_int64, [f[1] for f in sp.feeds])
+        c.feed_fresh = array(ctypes.c_int64, [int(f[2]) for f in sp.feeds])
+        c.feed_check = array(ctypes.c_int64, [int(f[3]) for f in sp.feeds])
+        c.n_out, c.out_vr, c.col0 = sp.n_out, ctypes.cast(sp.out_vr, native.P_U32), sp.col0
+        c.n_faults = len(sp.faults)
+        if sp.faults:
+            c.faults = ctypes.cast(sp.fault_array, ctypes.POINTER(native.Fault))
+    return comps, keep
+
+
 class Loop:
     """One run's stepping: the specs in stepping order, the frame and its scratch rows, the
     communication points `times`, the step h, the recording interval, the finite check; `inputs`
     names each component's input slots (cosim.plan.Plan.inputs) for the errors."""
 
     def __init__(self, specs: list, frame: np.ndarray, scratch: tuple[int, int], times: np.ndarray, h: float,
-                 every: int, check_finite: bool, inputs: dict):
+                 every: int, check_finite: bool, inputs: dict, components: tuple | None = None):
         self.specs, self.frame, self.scratch, self.times, self.h = specs, frame, scratch, times, h
         self.every, self.check_finite, self.inputs = every, check_finite, inputs
+        self.components = components  # kernel_components(specs), made once for specs that runs reuse
 
     def nonfinite(self, slave, slot: int, value: float, t: float):
         port = ".".join(self.inputs[slave.name][slot])
@@ -125,29 +154,10 @@ class Loop:
         """The same loop in the compiled kernel, called once per stretch; its failures raised as
         the Python loop raises them."""
         run = native.load()
-        keep = []  # the arrays the structs point into, alive for the run
-
-        def array(ctype, values):
-            a = (ctype * max(1, len(values)))(*values)
-            keep.append(a)
-            return a
-
-        comps = (native.Component * len(self.specs))()
-        for c, sp in zip(comps, self.specs, strict=True):
-            sp.slave.kernel_entry(c)
-            c.n_in, c.in_vr, c.in_buf = sp.n_in, ctypes.cast(sp.in_vr, native.P_U32), sp.buf
-            c.n_feeds = len(sp.feeds)
-            c.feed_slot = array(ctypes.c_int64, [f[0] for f in sp.feeds])
-            c.feed_col = array(ctypes.c_int64, [f[1] for f in sp.feeds])
-            c.feed_fresh = array(ctypes.c_int64, [int(f[2]) for f in sp.feeds])
-            c.feed_check = array(ctypes.c_int64, [int(f[3]) for f in sp.feeds])
-            c.n_out, c.out_vr, c.col0 = sp.n_out, ctypes.cast(sp.out_vr, native.P_U32), sp.col0
-            c.n_faults = len(sp.faults)
-            if sp.faults:
-                c.faults = ctypes.cast(sp.fault_array, ctypes.POINTER(native.Fault))
-        plan = native.Plan(len(self.specs), comps, self.frame.ctypes.data_as(native.P_DOUBLE), self.frame.shape[1],
-                           self.scratch[0], self.scratch[1], self.times.ctypes.data_as(native.P_DOUBLE), self.h,
-                           self.every, int(self.check_finite))
+        comps, keep = self.components or kernel_components(self.specs)  # keep: alive for the run
+        # the frame and the times are alive for the run (self's): the plan holds their addresses
+        plan = native.Plan(len(self.specs), comps, self.frame.ctypes.data, self.frame.shape[1], self.scratch[0],
+                           self.scratch[1], self.times.ctypes.data, self.h, self.every, int(self.check_finite))
         state = native.State(0, 0)
         for i, end in stretches(n_steps, events, progress):
             state.i = i
