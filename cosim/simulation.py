@@ -125,18 +125,24 @@ class _Component:
 
 class _Initial:
     """What initialisation's gets and sets need, made once per layout (not per run): per
-    component in stepping order a _Component, and the values got in one call each (_Group):
-    one connected input's, as before. logged: which instances' fmpy call logger was on
-    (Slave.c_function)."""
+    component in stepping order a _Component, and the groups of values got in one call each
+    (_Group). A source's values go to the components stepped up to it (itself included) in one
+    group and to those stepped after it in another: the first group is read before the source
+    is set in a pass, the second after, and nothing else changes them in a pass (a component's
+    set changes its own outputs only). So each group is got once a pass, at the first input that
+    reads it, instead of one get per input: the same values in fewer calls (the tuning loop's
+    mission gives the controller z_ref and the plant strong in one). logged: which instances'
+    fmpy call logger was on (Slave.c_function)."""
 
     def __init__(self, plan: Plan, order: list[str], slaves: dict[str, Slave], logged: tuple):
         self.logged = logged
-        groups: dict[tuple[str, tuple[str, int]], list[int]] = {}  # (source, (component, input slot)): value references
+        position = {name: i for i, name in enumerate(order)}
+        groups: dict[tuple[str, bool], list[int]] = {}  # (source, read after its set): value references
         self.components = []
         for name in order:
             feeds = []
             for slot, (src, var) in plan.feeds[name]:
-                key = (src, (name, slot))
+                key = (src, position[name] > position[src])
                 vrs = groups.setdefault(key, [])
                 feeds.append((slot, list(groups).index(key), len(vrs), tuple(plan.chains.get((name, slot), ())),
                               ".".join(plan.inputs[name][slot])))
