@@ -108,10 +108,13 @@ class DaskRunner:
             # the cluster's scratch space in the run's temporary folder (removed however the run ends);
             # and glibc's own malloc trimming: Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_
             # = 65536, which hands every freed result frame back to the OS, so that each run faults
-            # its memory in again (a tuning evaluation took 10.2 ms instead of 7.7)
+            # its memory in again (a tuning evaluation took 10.2 ms instead of 7.7); and no statistical
+            # profiler in the workers (a thread taking the GIL every 10 ms to sample the stack: a robust
+            # tuning ran at 468 runs/s with it, 503 without, against the pool's 559)
             environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
                        if k != "MALLOC_TRIM_THRESHOLD_"}
-            with dask.config.set({"temporary-directory": tmp_root, "distributed.nanny.pre-spawn-environ": environ}):
+            with dask.config.set({"temporary-directory": tmp_root, "distributed.nanny.pre-spawn-environ": environ,
+                                  "distributed.worker.profile.enabled": False}):
                 self.cluster = LocalCluster(n_workers=workers or cores(), threads_per_worker=1, processes=True,
                                             dashboard_address=None, local_directory=tmp_root)
             self.client = Client(self.cluster)
