@@ -13,7 +13,6 @@ t_i = start + i h (row 0: after initialisation), as FMI defines them.
 
 from __future__ import annotations
 
-import ctypes
 import math
 import shutil
 import tempfile
@@ -30,31 +29,17 @@ from cosim.base.budget import UNCHECKED, require_memory
 from cosim.base.number_text import format_number
 from cosim.base.refusal import Refusal
 from cosim.errors import CosimError
+from cosim.layout import ComponentCalls, Initial, Layout, start_check
 from cosim.manipulators import Fault
 from cosim.observers import Recorder
 from cosim.plan import Plan
 from cosim.slave import Slave
 from cosim.stepping import Loop, kernel_components
-from cosim.system import INT32, System, SystemDescriptionError, checked_value, kind, parse_port
+from cosim.system import System, SystemDescriptionError, checked_value, kind, parse_port
 from cosim.timeline import Timeline, time_tolerance
 
 NATIVE, PYTHON = "native", "python"  # the compiled kernel, or the Python reference loop
 _KEPT_TIMES = 1_000_000  # Simulation._times_of keeps the times of runs up to this many steps (8 MB)
-
-
-def _vrs(vrs: list[int]):
-    """Value references as the ctypes array the FMI functions take (one element at least)."""
-    return (ctypes.c_uint * max(1, len(vrs)))(*vrs)
-
-
-def _start_check(comp: str, component, var: str, v) -> tuple:
-    """What Simulation._overrides needs to take a value for this variable without checked_value:
-    (comp, the component, var, its kind, lower and upper bound, -inf and inf where it has none)."""
-    lo, hi = (None if x is None or x == "" else float(x) for x in (v.min, v.max))
-    k = kind(v)
-    if k == "Integer":  # what checked_value also holds an Integer to
-        lo, hi = max(lo if lo is not None else -math.inf, INT32[0]), min(hi if hi is not None else math.inf, INT32[1])
-    return (comp, component, var, k, -math.inf if lo is None else lo, math.inf if hi is None else hi)
 
 
 def step_count(start_time: float, stop_time: float, step: float) -> int:
@@ -66,89 +51,6 @@ def step_count(start_time: float, stop_time: float, step: float) -> int:
         raise Refusal(f"the run from {format_number(start_time)} s to {format_number(stop_time)} s is not a whole "
                          f"number of steps of {format_number(step)} s ({n:.10g} steps)")
     return n_steps
-
-
-class _Layout:
-    """A layout (Simulation.layout: the frame's plan and the recorder of runs with one set of
-    faults) and what its runs reuse instead of making it again each run, made by the first run
-    that needs it: `initial`, the value references and arrays of initialisation's gets and sets
-    (Simulation._initial); and for the runs without faults, whose step loop is the same run after
-    run, the input buffers, the step specs and the compiled kernel's structs over them. What
-    belongs to one run (its frame, times, faults' draws, input events) is never kept here."""
-
-    def __init__(self, plan: Plan, recorder: Recorder):
-        self.plan, self.recorder = plan, recorder
-        self.initial: _Initial | None = None
-        self.bufs: dict | None = None
-        self.specs: list | None = None
-        self.components: tuple | None = None
-
-    def forget(self) -> None:
-        """Drop what points into the instances (Simulation.close)."""
-        self.initial = self.bufs = self.specs = self.components = None
-
-
-class _Group:
-    """Values one source gives in initialisation, got in one call: `get` (the C function and its
-    arguments) reads them into `values`; name: the function's, for its failure."""
-
-    __slots__ = ("source", "name", "get", "values")
-
-    def __init__(self, source: Slave, vrs: list[int]):
-        self.source, self.name, self.values = source, source.fn("get"), (ctypes.c_double * len(vrs))()
-        self.get = (source.c_function(self.name), *source.array_args(_vrs(vrs), len(vrs), self.values))
-
-
-class _Component:
-    """One component's initialisation calls after its start values: its connected inputs `feeds`
-    ((slot, group, place in the group, the faults on the way, the input's name); cosim.plan's
-    feeds), the set of its n_in inputs (the C function, value references in_vr), its exit, the
-    get of its first row's `reads` into `read` (frame columns `columns`) and its terminate: the
-    C functions with their arguments (Slave.c_function), each with its name for its failure."""
-
-    __slots__ = ("name", "slave", "feeds", "set_name", "set", "in_vr", "n_in", "exit_name", "exit", "get_name",
-                 "reads", "read", "columns", "terminate_name", "terminate")
-
-    def __init__(self, name: str, slave: Slave, plan: Plan, feeds: list):
-        inputs, reads = plan.inputs[name], plan.reads[name]
-        self.name, self.slave, self.feeds = name, slave, feeds
-        self.set_name, self.get_name = slave.fn("set"), slave.fn("get")
-        self.set, self.n_in = slave.c_function(self.set_name), len(inputs)
-        self.in_vr = _vrs([slave.variables[v].valueReference for _, v in inputs])
-        self.read, self.columns = (ctypes.c_double * max(1, len(reads)))(), [plan.column[(name, v)] for v in reads]
-        self.reads = (slave.c_function(self.get_name), *slave.array_args(
-            _vrs([slave.variables[v].valueReference for v in reads]), len(reads), self.read)) if reads else ()
-        (exit_, args), (terminate, _) = slave.instance_call("exit"), slave.instance_call("terminate")
-        self.exit_name, self.exit = slave.fn("exit"), (exit_, *args)
-        self.terminate_name, self.terminate = slave.fn("terminate"), (terminate, *args)
-
-
-class _Initial:
-    """What initialisation's gets and sets need, made once per layout (not per run): per
-    component in stepping order a _Component, and the groups of values got in one call each
-    (_Group). A source's values go to the components stepped up to it (itself included) in one
-    group and to those stepped after it in another: the first group is read before the source
-    is set in a pass, the second after, and nothing else changes them in a pass (a component's
-    set changes its own outputs only). So each group is got once a pass, at the first input that
-    reads it, instead of one get per input: the same values in fewer calls (the tuning loop's
-    mission gives the controller z_ref and the plant strong in one). logged: which instances'
-    fmpy call logger was on (Slave.c_function)."""
-
-    def __init__(self, plan: Plan, order: list[str], slaves: dict[str, Slave], logged: tuple):
-        self.logged = logged
-        position = {name: i for i, name in enumerate(order)}
-        groups: dict[tuple[str, bool], list[int]] = {}  # (source, read after its set): value references
-        self.components = []
-        for name in order:
-            feeds = []
-            for slot, (src, var) in plan.feeds[name]:
-                key = (src, position[name] > position[src])
-                vrs = groups.setdefault(key, [])
-                feeds.append((slot, list(groups).index(key), len(vrs), tuple(plan.chains.get((name, slot), ())),
-                              ".".join(plan.inputs[name][slot])))
-                vrs.append(slaves[src].variables[var].valueReference)
-            self.components.append(_Component(name, slaves[name], plan, feeds))
-        self.groups = [_Group(slaves[src], vrs) for (src, _), vrs in groups.items()]
 
 
 class Simulation:
@@ -181,7 +83,7 @@ class Simulation:
         self._check_record(ports)
         self._ports, self._record_inputs, self._every = ports, record_inputs, record_every
         self.plan, self.recorder = self._layout(())
-        self._layouts = {(): _Layout(self.plan, self.recorder)}
+        self._layouts = {(): Layout(self.plan, self.recorder)}
         self._steps: dict[tuple, int] = {}  # step_count's answers, by the times and step asked about
         self._times: dict[tuple, np.ndarray] = {}  # Simulation._times_of
         self._starts: dict[str, tuple] = {}  # Simulation._overrides: a start value's variable, by its key
@@ -204,10 +106,10 @@ class Simulation:
         layout = self._layout_of(tuple(faults))
         return layout.plan, layout.recorder
 
-    def _layout_of(self, key: tuple) -> _Layout:
+    def _layout_of(self, key: tuple) -> Layout:
         layout = self._layouts.get(key)
         if layout is None:
-            layout = self._layouts[key] = _Layout(*self._layout(key))
+            layout = self._layouts[key] = Layout(*self._layout(key))
         return layout
 
     @property
@@ -333,7 +235,7 @@ class Simulation:
                 self._times[key] = times
         return times
 
-    def _step_specs(self, layout: _Layout, bufs: dict, armed: list, arrays: dict) -> tuple[list, tuple | None]:
+    def _step_specs(self, layout: Layout, bufs: dict, armed: list, arrays: dict) -> tuple[list, tuple | None]:
         """The step loop's specs (cosim.plan.Plan.step_specs) and, for the compiled kernel, its
         structs over them: made for each run with faults, once for the runs without (the same
         buffers, slaves and columns each time: nothing in them is a run's own)."""
@@ -376,7 +278,7 @@ class Simulation:
                     problems.extend(exc.problems)
                 if known is None or known[1] is not components[comp]:
                     try:
-                        self._starts[key] = _start_check(comp, components[comp], var, v)
+                        self._starts[key] = start_check(comp, components[comp], var, v)
                     except (TypeError, ValueError):  # a range that is not a number: checked_value's to refuse
                         pass
         if problems:
@@ -395,7 +297,7 @@ class Simulation:
             raise slave.failure(function, t, status) from FMICallException(function=call.__name__, status=status)
         return status
 
-    def _initialise(self, layout: _Layout, start_time, stop_time, start_values, events, bufs, frame,
+    def _initialise(self, layout: Layout, start_time, stop_time, start_values, events, bufs, frame,
                     armed) -> None:
         """Reset (after the first run), start values, initialisation mode with the inputs at
         the start time and connections propagated in stepping order (through the faults), then
@@ -434,19 +336,19 @@ class Simulation:
                 raise Loop.nonfinite_output(self._slaves[spec.owner], fault, clean, t)
             frame[0, fault.c.col] = fault.deliver(0, clean)
 
-    def _initial(self, layout: _Layout) -> _Initial:
-        """What initialisation's gets and sets need (_Initial), made once per layout, again if
+    def _initial(self, layout: Layout) -> Initial:
+        """What initialisation's gets and sets need (Initial), made once per layout, again if
         fmpy's call logger is turned on or off (Slave.c_function)."""
         logged = tuple(s.logged for s in self._slaves.values())
         if layout.initial is None or layout.initial.logged != logged:
-            layout.initial = _Initial(layout.plan, self.order, self._slaves, logged)
+            layout.initial = Initial(layout.plan, self.order, self._slaves, logged)
         return layout.initial
 
-    def _propagate(self, initial: _Initial, c: _Component, t: float, bufs, armed, got: list, first: bool) -> bool:
+    def _propagate(self, initial: Initial, c: ComponentCalls, t: float, bufs, armed, got: list, first: bool) -> bool:
         """The component's connected inputs set from its sources' outputs at t (initialisation),
         through the faults on the way; after the first pass, only if a value changed (a set marks
         the outputs stale, and an FMU in initialisation mode computes them again at the next get).
-        Whether it set them. A group of a source's values (_Initial) is got at the first input
+        Whether it set them. A group of a source's values (Initial) is got at the first input
         of the pass that reads one of them (got: which groups this pass has)."""
         buf = bufs[c.name]
         before = list(buf)

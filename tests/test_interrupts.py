@@ -74,4 +74,6 @@ def test_an_interrupted_tune_stops_its_workers_keeps_its_checkpoint_and_leaves_n
     from vdsiflc.tuning.nsga2 import load_checkpoint
 
     state = load_checkpoint(out)  # intact, and where the message says
-    assert f"holds {len(state.history)} of 400 generations" in rest and len(state.history) >= 3
+    # at least the first generation: the saves after it may be spaced (nsga2.Checkpoints), as they
+    # are whenever a save (its fsync) takes over 50 ms on a loaded machine, against 25 ms generations
+    assert f"holds {len(state.history)} of 400 generations" in rest and len(state.history) >= 1
