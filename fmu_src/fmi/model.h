@@ -47,7 +47,8 @@ typedef struct ModelState ModelState;
 ModelState *model_new(const Host *host);
 void model_free(ModelState *m);
 
-/* Back to the state after model_new: buffers freed, history gone. */
+/* Back to the state after model_new as a run sees it: history gone. A model may keep its
+   buffers for the next initialisation (the controller does), which then runs as a fresh one. */
 void model_reset(ModelState *m);
 
 /* The one way a model reports an error: the message to the importer's logger (category
