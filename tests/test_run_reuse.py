@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
+from test_master import depth_loop  # the controller and plant fed by system inputs
 
 from cosim.errors import CosimError
 from cosim.manipulators import Fault
@@ -272,16 +273,7 @@ def test_two_inputs_from_one_source_are_got_in_one_call_into_their_own_slots(fmu
 
 
 def test_input_events_on_a_reused_plan_are_the_fresh_runs(fmus):
-    def system() -> System:
-        s = System("fed")
-        s.add_component("controller", fmus["vdsiflc_controller"])
-        s.add_component("plant", fmus["vdsiflc_plant"], seed=3)
-        s.connect("controller.u", "plant.u")
-        s.connect("plant.z", "controller.z")
-        s.add_input("z_ref", "controller.z_ref")
-        s.add_input("strong", "plant.strong")
-        return s
-
+    system = lambda: depth_loop(fmus)
     signals = [{"z_ref": Timeline.of([(0.0, 20.0), (12.34, 30.0)]), "strong": Timeline.of([(0.0, 0.0), (20.0, 1.0)])},
                {"z_ref": 25.0, "strong": 0.0}, {"z_ref": Timeline.of([(0.0, 10.0), (5.0, 15.0)]), "strong": 1.0}]
     with Simulation(system(), 0.05, record_every=3) as sim:
