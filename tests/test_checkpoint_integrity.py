@@ -140,15 +140,15 @@ def test_spaced_checkpoints_keep_the_first_and_last_generation_and_resume_to_the
     from vdsiflc.tuning.config import load_config
 
     saved: list[int] = []
-    save = nsga2.save_checkpoint
+    write = nsga2.Checkpoints._write  # each save, on the thread or in the run
 
-    def recording(state, out):
-        save(state, out)
-        saved.append(len(state.history))
-        if len(state.history) == 1:
-            shutil.copy(out / nsga2.CHECKPOINT, tmp_path / "first.json")
+    def recording(self, pieces, generations, started):
+        write(self, pieces, generations, started)
+        saved.append(generations)
+        if generations == 1:
+            shutil.copy(self.out / nsga2.CHECKPOINT, tmp_path / "first.json")
 
-    monkeypatch.setattr(nsga2, "save_checkpoint", recording)
+    monkeypatch.setattr(nsga2.Checkpoints, "_write", recording)
     monkeypatch.setattr(nsga2.Checkpoints, "CHEAP", 0.0)
     monkeypatch.setattr(nsga2.Checkpoints, "SPACING", 1e9)
     config = load_config("paper")
@@ -164,3 +164,106 @@ def test_spaced_checkpoints_keep_the_first_and_last_generation_and_resume_to_the
     for a, b in zip(nsga2.front(whole), nsga2.front(resumed), strict=True):
         np.testing.assert_array_equal(a, b)
     assert resumed.evaluated == whole.evaluated
+
+
+def test_a_checkpoint_written_in_pieces_is_the_whole_json_text_with_its_checksum(tmp_path):
+    """write's file, pieces and a checksum filled in last, is byte for byte what the format says
+    (json.dumps of the content, its SHA-256 before it), with RowsText's evaluations in pieces of
+    any size, and load gives the content back."""
+    import hashlib
+
+    from vdsiflc.tuning import checkpoint
+
+    rng = random.Random(7)
+    rows = [{"generation": k // 10, "t_s": rng.uniform(10, 60), "itae": 10 ** rng.uniform(2, 4), "name": "s\u00e9a"}
+            for k in range(237)]
+    content = {"config": {"name": "x"}, "history": [{"generation": 1, "hv": 3.5}], "n": 3}
+    body = json.dumps({"libraries": checkpoint.library_versions(), **content, "evaluated": rows}, separators=(",", ":"))
+    head = json.dumps({"format": checkpoint.FORMAT, "format_version": checkpoint.FORMAT_VERSION,
+                       "sha256": hashlib.sha256(body.encode()).hexdigest()})
+    expected = (head[:-1] + ', "content": ' + body + "}\n").encode()
+    for per in (1, 5, 236, 237, 10_000):
+        text = checkpoint.RowsText()
+        text.PER_PIECE = per
+        text.pieces(rows[:100])  # made in two appends, as a run makes it
+        checkpoint.write(checkpoint.prepare(content, texts={"evaluated": text.pieces(rows)}), tmp_path)
+        assert (tmp_path / checkpoint.FILE).read_bytes() == expected
+        assert checkpoint.load(tmp_path)["evaluated"] == rows
+    assert not (tmp_path / (checkpoint.FILE + ".partial")).exists()
+
+
+def test_a_save_on_the_thread_holds_the_generation_it_was_made_for(tmp_path, monkeypatch):
+    """The run goes on while the thread writes: what the thread writes is the state at the
+    generation, not what the run has appended since (the write is held until the run has)."""
+    import threading
+
+    from vdsiflc.tuning import checkpoint, nsga2
+    from vdsiflc.tuning.config import load_config
+
+    state = nsga2.new_run(load_config("paper"), 8, 3, 1)
+    state.algorithm.ask()
+    state.history.append({"generation": 1})
+    state.evaluated.append({"generation": 1, "t_s": 20.0})
+    go_on, write = threading.Event(), checkpoint.write
+    monkeypatch.setattr(checkpoint, "write", lambda pieces, out: (go_on.wait(10), write(pieces, out)))
+    saves = nsga2.Checkpoints(tmp_path)
+    saves.cost = saves.CHEAP  # as after a save that cost enough to go to the thread
+    saves(state)
+    state.history.append({"generation": 2})
+    state.evaluated.append({"generation": 2, "t_s": 21.0})
+    go_on.set()
+    saves.finish()
+    content = checkpoint.load(tmp_path)
+    assert content["history"] == [{"generation": 1}] and content["evaluated"] == [{"generation": 1, "t_s": 20.0}]
+    assert saves.saved == 1
+
+
+def test_a_save_that_fails_on_the_thread_is_raised_in_the_run_and_logged_when_it_ends(tmp_path, caplog):
+    """A failed background save is not lost: the run raises it at its next generation, and a run
+    already ending on another error logs it."""
+    from vdsiflc.tuning import nsga2
+    from vdsiflc.tuning.config import load_config
+
+    state = nsga2.new_run(load_config("paper"), 8, 3, 1)
+    state.algorithm.ask()
+    state.history.append({"generation": 1})
+    for raise_failure in (True, False):
+        saves = nsga2.Checkpoints(tmp_path / "gone")  # no such folder: the write fails
+        saves.cost = saves.CHEAP  # on the thread
+        saves(state)
+        saves._writer.join()
+        if raise_failure:
+            with pytest.raises(FileNotFoundError, match="gone"):
+                saves(state)
+        else:
+            saves.finish(raise_failure=False)
+            assert "the checkpoint after generation 1 was not saved" in caplog.text
+        assert saves.saved == 0 and saves._writer is None
+
+
+def test_a_cheap_save_is_made_before_the_run_goes_on_and_an_expensive_one_beside_it(tmp_path, monkeypatch):
+    """Until a save costs CHEAP seconds, each is written before the call returns (the progress
+    line after it means the generation is saved); after one that did, the next goes to the
+    thread and the call returns while it is written."""
+    import threading
+
+    from vdsiflc.tuning import checkpoint, nsga2
+    from vdsiflc.tuning.config import load_config
+
+    state = nsga2.new_run(load_config("paper"), 8, 5, 1)
+    state.algorithm.ask()
+    writers: list[str] = []
+    write = checkpoint.write
+    monkeypatch.setattr(checkpoint, "write",
+                        lambda pieces, out: (writers.append(threading.current_thread().name), write(pieces, out)))
+    saves = nsga2.Checkpoints(tmp_path)
+    for generation in (1, 2):
+        state.history.append({"generation": generation})
+        saves(state)
+        assert saves.saved == generation and saves._writer is None
+    saves.cost = saves.CHEAP
+    state.history.append({"generation": 3})
+    saves(state)
+    saves.finish()
+    assert saves.saved == 3
+    assert writers == ["MainThread", "MainThread", "vdsiflc checkpoint"]

@@ -86,9 +86,12 @@ def test_killed_run_resumes_to_the_same_result(tmp_path):
     proc.wait(timeout=60)
     assert proc.returncode == -signal.SIGKILL
     assert not (cut / "pareto.csv").exists()
+    stale = cut / ".checkpoint.json.partial-k1lledXX.json"  # what a kill during a save leaves
+    stale.write_text('{"format": "vdsiflc tuning checkpoint", "sha256": "00')
     resumed = subprocess.run([*TUNE, "--resume", str(cut), "--workers", "1"], capture_output=True, text=True,
                              timeout=600)
     assert resumed.returncode == 0, resumed.stderr
+    assert not stale.exists()
     assert "resuming" in resumed.stderr
     assert (cut / "pareto.csv").read_text() == (whole / "pareto.csv").read_text()
 

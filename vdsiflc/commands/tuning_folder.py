@@ -25,6 +25,7 @@ from cosim.ssp import write_ssv
 from vdsiflc.depth_loop import default_parameters
 from vdsiflc.plots import front_figure, hypervolume_figure
 from vdsiflc.product_fmus import DEFAULT_OUT, build_all
+from vdsiflc.tuning import checkpoint
 from vdsiflc.tuning.backends import make_backend
 from vdsiflc.tuning.config import load_config
 from vdsiflc.tuning.nsga2 import CHECKPOINT, Checkpoints, RunState, load_checkpoint, new_run, run
@@ -56,8 +57,9 @@ def run_in_folder(config: str, pop: int, gens: int, seed: int, workers: int | No
     SIGTERM stop the workers at once and raise Interrupted; the checkpoint of the last whole
     generation stays."""
     fmu_dir = DEFAULT_OUT
+    out = Path(resume) if resume else out
+    checkpoint.sweep_partial(out)  # a run killed while saving left its partial file
     if resume:
-        out = Path(resume)
         if not check_replaceable(out, WRITER, "--resume"):
             raise Refusal(f"--resume {out}: no tuning run there")
         state = load_checkpoint(out)  # refused here, before any worker starts, if it is not whole
@@ -106,6 +108,7 @@ def _run(state, backend, out: Path, progress) -> None:
             run(state, backend, after_generation=checkpoints, progress=progress)
     except KeyboardInterrupt as exc:
         backend.terminate()  # the workers stop now, whatever they were doing
+        checkpoints.finish(raise_failure=False)  # a save under way ends (in well under a second)
         signum = interrupt_signal(exc)
         done = checkpoints.saved
         where = (f"the checkpoint {out / CHECKPOINT} holds {done} of {state.generations} generations"
@@ -113,6 +116,8 @@ def _run(state, backend, out: Path, progress) -> None:
         raise Interrupted(f"{interrupt_text(exc)}; {where}. "
                           + (f"Go on with: vdsiflc tune --resume {out}" if done else "Start the run again."),
                           signum) from None
+    finally:
+        checkpoints.finish(raise_failure=False)  # no thread writes into the folder after the run
 
 
 def write_outputs(state: RunState, out: Path) -> list[dict]:

@@ -16,11 +16,13 @@ state of the same configuration rules, which is then refused or run as what it s
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import os
 import time
 import uuid
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +30,7 @@ from pymoo.core.individual import Individual
 from pymoo.core.population import Population
 
 from cosim.base.refusal import Refusal
+from cosim.base.scratch import partial_file, sweep
 
 FILE = "checkpoint.json"
 OLD_PICKLE = "checkpoint.pkl"  # vdsiflc 0.1.0 before this format: never read (it could run code)
@@ -173,44 +176,93 @@ _CONTENT = '"content": '  # the last key of the file: the content's text follows
 
 class RowsText:
     """The JSON text of an append-only list of rows, each row's made once: a run's checkpoint
-    holds every evaluation (10,000 at the paper's size), and writing them all again after every
-    generation took 0.1-0.4 s of a robust run's 3 s generations while the workers waited. The
+    holds every evaluation (125,000 in a million robust runs), and writing them all again after
+    every generation took 0.1-0.4 s of a robust run's 3 s generations while the workers waited.
+    pieces() is the text as a snapshot of the rows made so far, joined only as it is written
+    (by write, in pieces: a thread writing it holds Python's lock for a piece at a time); the
     text is exactly json.dumps(rows) with the checkpoint's separators."""
+
+    PER_PIECE = 2048  # rows joined into one piece: about 1 MB of a robust run's
 
     def __init__(self) -> None:
         self.parts: list[str] = []
 
-    def text(self, rows: list) -> str:
+    def pieces(self, rows: list) -> Iterator[str]:
         if len(rows) < len(self.parts):  # not the list it was made from: start again
             self.parts = []
         self.parts += [json.dumps(_plain(r), separators=SEPARATORS, allow_nan=False) for r in rows[len(self.parts):]]
-        return "[" + ",".join(self.parts) + "]"
+        return _joined(tuple(self.parts), self.PER_PIECE)  # a tuple: later rows are not this snapshot's
+
+    def text(self, rows: list) -> str:
+        return "".join(self.pieces(rows))
+
+
+def _joined(parts: tuple[str, ...], per: int) -> Iterator[str]:
+    yield "["
+    for i in range(0, len(parts), per):
+        yield ("," if i else "") + ",".join(parts[i:i + per])
+    yield "]"
 
 
 SEPARATORS = (",", ":")  # compact: an indented text of 10,000 evaluations took twice as long to write
 
 
-def save(content: dict, folder: Path, texts: dict[str, str] | None = None) -> Path:
-    """content (plain data, see _plain) and the SHA-256 of its text exactly as written, in one
-    JSON object whose last member is the content; written whole (a kill leaves the old
-    checkpoint or the new one) and synced to disk. `texts`: members of content given as their
-    JSON text already (RowsText), set in place in the text."""
+def prepare(content: dict, texts: dict[str, str | Iterable[str]] | None = None) -> list[Iterable[str]]:
+    """The text of content (plain data, see _plain) in pieces, for write: made now from what
+    content holds now (a run goes on changing its state while a thread writes this). `texts`:
+    members of content given as their JSON text already, whole or in pieces (RowsText.pieces),
+    set in place in the text."""
     token = uuid.uuid4().hex  # a placeholder no content holds
     texts = texts or {}
     plain = _plain({"libraries": library_versions(), **content, **{k: token + k for k in texts}})
     body = json.dumps(plain, separators=SEPARATORS, allow_nan=False)
-    for key, text in texts.items():
-        body = body.replace(json.dumps(token + key), text, 1)
-    head = json.dumps({"format": FORMAT, "format_version": FORMAT_VERSION,
-                       "sha256": hashlib.sha256(body.encode()).hexdigest()})
+    cuts = sorted((body.index(json.dumps(token + key)), key) for key in texts)
+    pieces: list[Iterable[str]] = []
+    at = 0
+    for index, key in cuts:
+        text = texts[key]
+        pieces += [(body[at:index],), (text,) if isinstance(text, str) else text]
+        at = index + len(json.dumps(token + key))
+    return [*pieces, (body[at:],)]
+
+
+def _head(sha256: str) -> bytes:
+    """The file's start, up to its content: the same length for every checksum."""
+    head = json.dumps({"format": FORMAT, "format_version": FORMAT_VERSION, "sha256": sha256})
+    return (head[:-1] + ", " + _CONTENT).encode()
+
+
+def write(pieces: list[Iterable[str]], folder: Path) -> Path:
+    """prepare's text and the SHA-256 of it exactly as written, in one JSON object whose last
+    member is the content; written whole (a kill leaves the old checkpoint or the new one) and
+    synced to disk. The checksum comes first in the file but is known only at the end: its
+    place is written with zeros and filled last. The file being written is a held partial file
+    (cosim.base.scratch): one a killed run leaves is swept by the next (sweep_partial)."""
     path = folder / FILE
-    tmp = folder / (FILE + ".partial")
-    with open(tmp, "w") as f:
-        f.write(head[:-1] + ", " + _CONTENT + body + "}\n")
+    digest = hashlib.sha256()
+    with partial_file(path, sweep_stale=True) as tmp, open(tmp, "wb") as f:
+        f.write(_head("0" * 64))
+        for piece in itertools.chain.from_iterable(pieces):
+            data = piece.encode()  # ASCII: json.dumps escapes the rest
+            digest.update(data)
+            f.write(data)
+        f.write(b"}\n")
+        f.seek(0)
+        f.write(_head(digest.hexdigest()))
         f.flush()
         os.fsync(f.fileno())
-    os.replace(tmp, path)
     return path
+
+
+def sweep_partial(folder: Path) -> None:
+    """Remove the partial checkpoint a run killed while writing one left in folder (before the
+    folder is checked for files its writer did not write); one a live run holds stays."""
+    sweep(folder, (f".{FILE}.partial-",))
+
+
+def save(content: dict, folder: Path, texts: dict[str, str | Iterable[str]] | None = None) -> Path:
+    """prepare and write, now."""
+    return write(prepare(content, texts), folder)
 
 
 def load(folder: Path) -> dict:

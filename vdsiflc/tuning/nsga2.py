@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,39 +61,81 @@ def new_run(config: TuningConfig, pop_size: int, generations: int, seed: int) ->
     return RunState(config, pop_size, generations, seed, algorithm)
 
 
+def checkpoint_pieces(state: RunState) -> list:
+    """The run's state as data (vdsiflc.tuning.checkpoint), after a whole generation: the text
+    to write, made from the state as it is now."""
+    return checkpoint.prepare({"config": state.config.to_data(), "pop_size": state.pop_size,
+                               "generations": state.generations, "seed": state.seed, "history": state.history,
+                               "failures": state.failures, "elapsed": state.elapsed,
+                               "algorithm": checkpoint.algorithm_data(state.algorithm)},
+                              texts={"evaluated": state.evaluated_text.pieces(state.evaluated)})
+
+
 def save_checkpoint(state: RunState, out: Path) -> None:
-    """The run's state as data (vdsiflc.tuning.checkpoint), after a whole generation."""
-    checkpoint.save({"config": state.config.to_data(), "pop_size": state.pop_size, "generations": state.generations,
-                     "seed": state.seed, "history": state.history, "failures": state.failures,
-                     "elapsed": state.elapsed, "algorithm": checkpoint.algorithm_data(state.algorithm)}, out,
-                    texts={"evaluated": state.evaluated_text.text(state.evaluated)})
+    checkpoint.write(checkpoint_pieces(state), out)
 
 
 class Checkpoints:
     """The run's checkpoint saved after a generation, unless the last save is too recent for what
     a save costs. A save writes the whole state, every evaluation included: 5 ms at the paper's
-    10,000 candidates, 0.3-0.45 s at the 125,000 of a million robust runs, where saving after each
-    1.6 s generation would have cost a fifth of the run while the workers waited. After a save
-    that took s seconds, the next waits until SPACING * s seconds have passed (so saving costs at
-    most 1 / (1 + SPACING) of the run); a save under CHEAP seconds, every generation's below a
-    few tens of thousands of evaluations, never waits, and the last generation is always saved.
-    A run killed between saves resumes from the last one and, evaluations being deterministic,
-    ends with the same front to the bit."""
+    10,000 candidates, 0.2 s at the 125,000 of a million robust runs (0.6 s before its text was
+    written in pieces). A save that costs little is made at once, before the run goes on (and
+    before the generation's progress line: a run killed after it resumes from it). Once a save
+    costs CHEAP seconds or more, the next ones are made on a thread while the next generation
+    runs (here only the state is made into text pieces, 20-30 ms); after a save that took s
+    seconds, the next waits until SPACING * s seconds have passed, and none starts while one is
+    being written (so saving takes at most 1 / (1 + SPACING) of the run, and mostly beside it).
+    The last generation is saved before the run returns; finish() waits for a save under way
+    (the interrupted run's message counts it). A run killed between saves resumes from the last
+    one and, evaluations being deterministic, ends with the same front to the bit."""
 
-    SPACING = 20.0
+    SPACING = 50.0
     CHEAP = 0.05
 
     def __init__(self, out: Path):
-        self.out, self.saved, self.not_before = out, 0, 0.0
+        self.out, self.saved, self.not_before, self.cost = out, 0, 0.0, 0.0
+        self._writer: threading.Thread | None = None
+        self._failure: tuple[int, BaseException] | None = None
 
     def __call__(self, state: RunState) -> None:
-        if time.perf_counter() < self.not_before and state.algorithm.has_next():
+        last = not state.algorithm.has_next()
+        if self._writer and not self._writer.is_alive():
+            self.finish()  # the save before has ended: raise its failure here, in the run
+        if not last and (self._writer or time.perf_counter() < self.not_before):
             return
         started = time.perf_counter()
-        save_checkpoint(state, self.out)
-        self.saved = len(state.history)
-        cost = time.perf_counter() - started
-        self.not_before = 0.0 if cost < self.CHEAP else time.perf_counter() + self.SPACING * cost
+        pieces, generations = checkpoint_pieces(state), len(state.history)
+        if last or self.cost < self.CHEAP:  # cheap, or the first (cost unknown): now, as the run waits
+            self.finish()
+            self._write(pieces, generations, started)
+        else:
+            self._writer = threading.Thread(target=self._write_beside, args=(pieces, generations, started),
+                                            name="vdsiflc checkpoint", daemon=True)
+            self._writer.start()
+
+    def _write(self, pieces: list, generations: int, started: float) -> None:
+        checkpoint.write(pieces, self.out)
+        self.saved = generations
+        self.cost = time.perf_counter() - started
+        self.not_before = 0.0 if self.cost < self.CHEAP else time.perf_counter() + self.SPACING * self.cost
+
+    def _write_beside(self, pieces: list, generations: int, started: float) -> None:
+        try:
+            self._write(pieces, generations, started)
+        except BaseException as exc:  # the run raises it (finish), not this thread
+            self._failure = (generations, exc)
+
+    def finish(self, raise_failure: bool = True) -> None:
+        """Wait for the save under way; raise the error a save on the thread met, unless the run
+        is already ending on another (raise_failure False: it is logged instead)."""
+        if self._writer:
+            self._writer.join()
+            self._writer = None
+        failure, self._failure = self._failure, None
+        if failure and raise_failure:
+            raise failure[1]
+        if failure:
+            log.error("the checkpoint after generation %d was not saved: %s", *failure)
 
 
 def load_checkpoint(out: Path) -> RunState:
