@@ -184,15 +184,18 @@ static const VariableInfo *lookup(Instance *s, const char *fn, fmi2ValueReferenc
     return info;
 }
 
-/* Whether vr is a Real variable that may be written now with x: lookup's and check_write's
-   checks, without their messages, inline in fmi2SetReal's loop (the call of each was a fifth of
-   the setter's cost); a refusal takes lookup and check_write for its reason. */
-static int real_write_allowed(const Instance *s, fmi2ValueReference vr, double x) {
-    if (vr >= MODEL_N_VARIABLES) return 0;
-    const VariableInfo *info = &model_variables[vr];
-    if (info->type != VT_REAL || (s->core.state == ST_CONTINUOUS && info->causality != CAUS_INPUT)) return 0;
-    return core_write_allowed(info, x, (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0);
-}
+/* The states in which a Real of each write class (model_fast, variable_info.h) may be written
+   without further checks: fmi2SetReal's fast path, a table lookup and a mask test per value in
+   place of lookup's and check_write's checks of the VariableInfo row (check_write's rules:
+   fixed parameters until initialisation ends, in continuous-time mode only inputs). A value that
+   fails it takes lookup and check_write, for the refusal and its reason. */
+static const uint64_t fast_write_states[FAST_N_CLASSES] = {
+    [FAST_OTHER] = 0,
+    [FAST_READ] = 0,
+    [FAST_FIXED] = ST_INSTANTIATED | ST_INIT,
+    [FAST_TUNABLE] = MASK_Set & ~ST_CONTINUOUS,
+    [FAST_INPUT] = MASK_Set,
+};
 
 /* May the importer write this variable now, and is the value valid? */
 static fmi2Status check_write(Instance *s, const char *fn, const VariableInfo *info, double x) {
@@ -338,21 +341,53 @@ static fmi2Status refresh(Instance *s, const char *fn) {
     return (fmi2Status)core_refresh_initial_outputs(&s->core, fn);
 }
 
+/* Where the Real of value reference vr (checked) lives in s's variables. */
+static inline double *real_field(Instance *s, fmi2ValueReference vr) {
+    return (double *)((unsigned char *)&s->core.v + model_fast[vr].offset);
+}
+
 #define CHECK_ARRAYS(fn)                                                  \
     if (nvr > 0 && !vr) return fail(s, fn, "vr is NULL with nvr = %zu", nvr); \
     if (nvr > 0 && !value) return fail(s, fn, "value is NULL with nvr = %zu", nvr)
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    ENTER(__func__, MASK_Get);
-    CHECK_ARRAYS(__func__);
+/* fmi2GetReal's and fmi2SetReal's fast path. The co-simulation step's calls are decided
+   without a call or a saved register: a live instance, logCalls off, a state that allows the
+   call, the arrays there, every value reference a Real (model_fast) and, for a setter, every
+   value accepted by fast_write_states and its finite bounds; for a getter no outputs to refresh.
+   Anything else goes to the general function from its start (get_real, set_real: ENTER, every
+   check in its order, each refusal with its message), which the fast path only ever agrees
+   with. The general functions stay out of line (CORE_NOINLINE): inlined, their calls would
+   make the fast path save and restore registers again. */
+static inline int fast_entry(const Instance *s, uint64_t mask, size_t nvr, const void *vr, const void *value) {
+    return s && s->magic == INSTANCE_MAGIC && !s->core.category_on[LOG_CATEGORY_logCalls] &&
+           (mask & s->core.state) && (nvr == 0 || (vr && value));
+}
+
+static CORE_NOINLINE fmi2Status get_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                         fmi2Real value[]) {
+    const char *fn = "fmi2GetReal";
+    ENTER(fn, MASK_Get);
+    CHECK_ARRAYS(fn);
     for (size_t i = 0; i < nvr; i++)
-        if ((vr[i] >= MODEL_N_VARIABLES || model_variables[vr[i]].type != VT_REAL) && !lookup(s, __func__, vr[i], VT_REAL))
+        if ((vr[i] >= MODEL_N_VARIABLES || model_fast[vr[i]].cls == FAST_OTHER) && !lookup(s, fn, vr[i], VT_REAL))
             return fmi2Error; /* lookup only for the message */
-    fmi2Status st = refresh(s, __func__);
+    fmi2Status st = refresh(s, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *(const double *)core_field(&s->core, vr[i]);
+        value[i] = *real_field(s, vr[i]);
     return st;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    Instance *s = (Instance *)c;
+    if (!fast_entry(s, MASK_Get, nvr, vr, value) ||
+        (s->core.outputs_stale && (s->core.state & (ST_INIT | ME_MODES)))) /* refresh would act */
+        return get_real(c, vr, nvr, value);
+    for (size_t i = 0; i < nvr; i++)
+        if (vr[i] >= MODEL_N_VARIABLES || model_fast[vr[i]].cls == FAST_OTHER) return get_real(c, vr, nvr, value);
+    for (size_t i = 0; i < nvr; i++)
+        value[i] = *real_field(s, vr[i]);
+    return fmi2OK;
 }
 
 static fmi2Status get_int32(Instance *s, const char *fn, VarType t, const fmi2ValueReference vr[],
@@ -387,16 +422,33 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 /* Check every value first, then write them all: a refused call changes nothing. */
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    ENTER(__func__, MASK_Set);
-    CHECK_ARRAYS(__func__);
+static CORE_NOINLINE fmi2Status set_real(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                         const fmi2Real value[]) {
+    const char *fn = "fmi2SetReal";
+    ENTER(fn, MASK_Set);
+    CHECK_ARRAYS(fn);
     for (size_t i = 0; i < nvr; i++) {
-        if (real_write_allowed(s, vr[i], value[i])) continue;
-        const VariableInfo *info = lookup(s, __func__, vr[i], VT_REAL); /* the refusal and its reason */
-        if (!info || check_write(s, __func__, info, value[i]) != fmi2OK) return fmi2Error;
+        const VariableInfo *info = lookup(s, fn, vr[i], VT_REAL);
+        if (!info || check_write(s, fn, info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *(double *)core_field(&s->core, vr[i]) = value[i];
+        *real_field(s, vr[i]) = value[i];
+    if (nvr) s->core.outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    Instance *s = (Instance *)c;
+    if (!fast_entry(s, MASK_Set, nvr, vr, value)) return set_real(c, vr, nvr, value);
+    const uint64_t state = s->core.state;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= MODEL_N_VARIABLES) return set_real(c, vr, nvr, value);
+        const FastRow *f = &model_fast[vr[i]];
+        if (!(fast_write_states[f->cls] & state) || !(value[i] >= f->lo && value[i] <= f->hi))
+            return set_real(c, vr, nvr, value);
+    }
+    for (size_t i = 0; i < nvr; i++)
+        *real_field(s, vr[i]) = value[i];
     if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }

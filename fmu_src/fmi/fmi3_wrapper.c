@@ -177,17 +177,47 @@ static int check_write(Instance *s, const char *fn, size_t row, double x) {
     return 0;
 }
 
-/* Whether every value reference is a scalar Float64 of the model (not 'time', not an array's
-   first element): the co-simulation step's case, copied in one pass with lookup's and
-   count_values' checks inline (their calls were a third of a getter's cost); any other call,
-   and every refusal with its reason, takes the general path. */
+/* Whether every value reference is a scalar Float64 of the model (not 'time', whose value
+   reference is MODEL_N_VARIABLES, not an array, which model_fast calls FAST_OTHER): the
+   co-simulation step's case, copied in one pass with lookup's and count_values' checks inline
+   (their calls were a third of a getter's cost); any other call, and every refusal with its
+   reason, takes the general path. */
 static int scalar_reals(const fmi3ValueReference vr[], size_t nvr, size_t nValues) {
     if (nvr != nValues) return 0;
     for (size_t i = 0; i < nvr; i++)
-        if (vr[i] == MODEL_FMI3_TIME_VR || vr[i] >= MODEL_N_VARIABLES || model_fmi3_size[vr[i]] != 1 ||
-            model_variables[vr[i]].type != VT_REAL)
-            return 0;
+        if (vr[i] >= MODEL_N_VARIABLES || model_fast[vr[i]].cls == FAST_OTHER) return 0;
     return 1;
+}
+
+/* The states in which a Float64 of each write class (model_fast, variable_info.h) may be written
+   without further checks: fmi3SetFloat64's fast path, a table lookup and a mask test per value
+   in place of check_write's checks of the VariableInfo row (fixed parameters until
+   initialisation ends). A value that fails it takes the general path, for the refusal and its
+   reason. */
+static const uint64_t fast_write_states[FAST_N_CLASSES] = {
+    [FAST_OTHER] = 0,
+    [FAST_READ] = 0,
+    [FAST_FIXED] = ST_INSTANTIATED | ST_INIT,
+    [FAST_TUNABLE] = MASK_Set,
+    [FAST_INPUT] = MASK_Set,
+};
+
+/* Whether every value may be written now by the fast path's test (nValues = nvr: scalars only). */
+static int fast_writes(const Instance *s, const fmi3ValueReference vr[], size_t nvr, const double values[],
+                       size_t nValues) {
+    if (nvr != nValues) return 0;
+    const uint64_t state = s->core.state;
+    for (size_t i = 0; i < nvr; i++) {
+        if (vr[i] >= MODEL_N_VARIABLES) return 0; /* 'time' or unknown */
+        const FastRow *f = &model_fast[vr[i]];
+        if (!(fast_write_states[f->cls] & state) || !(values[i] >= f->lo && values[i] <= f->hi)) return 0;
+    }
+    return 1;
+}
+
+/* Where the scalar Float64 of value reference vr (checked) lives in s's variables. */
+static inline double *real_field(Instance *s, fmi3ValueReference vr) {
+    return (double *)((unsigned char *)&s->core.v + model_fast[vr].offset);
 }
 
 /* ---------------------------------------------------------------- model glue */
@@ -342,20 +372,28 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 /* ---------------------------------------------------------------- get and set */
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                          fmi3Float64 values[], size_t nValues) {
-    ENTER(__func__, MASK_Get);
-    CHECK_ARRAYS(__func__);
-    if (scalar_reals(valueReferences, nValueReferences, nValues)) {
-        fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, __func__);
-        if (st > fmi3Warning) return st;
-        for (size_t i = 0; i < nValueReferences; i++)
-            values[i] = *(const double *)core_field(&s->core, valueReferences[i]);
-        return st;
-    }
-    if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 0))
+/* fmi3GetFloat64's and fmi3SetFloat64's fast path. The co-simulation step's calls are decided
+   without a call or a saved register: a live instance, logCalls off, a state that allows the
+   call, the arrays there, every value reference a scalar Float64 (scalar_reals, fast_writes)
+   and, for a setter, every value accepted by fast_write_states and its finite bounds; for a
+   getter no outputs to refresh. Anything else goes to the general function from its start
+   (get_float64, set_float64: ENTER, every check in its order, each refusal with its message),
+   which the fast path only ever agrees with. The general functions stay out of line
+   (CORE_NOINLINE): inlined, their calls would make the fast path save registers again. */
+static inline int fast_entry(const Instance *s, uint64_t mask, size_t nvr, const void *vr, size_t nValues,
+                             const void *values) {
+    return s && s->magic == INSTANCE_MAGIC && !s->core.category_on[LOG_CATEGORY_logCalls] &&
+           (mask & s->core.state) && (nvr == 0 || vr) && (nValues == 0 || values);
+}
+
+static CORE_NOINLINE fmi3Status get_float64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                            size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+    const char *fn = "fmi3GetFloat64";
+    ENTER(fn, MASK_Get);
+    CHECK_ARRAYS(fn);
+    if (!count_values(s, fn, valueReferences, nValueReferences, nValues, VT_REAL, 0))
         return fmi3Error;
-    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, __func__);
+    fmi3Status st = (fmi3Status)core_refresh_initial_outputs(&s->core, fn);
     if (st > fmi3Warning) return st;
     size_t k = 0;
     for (size_t i = 0; i < nValueReferences; i++) {
@@ -367,6 +405,18 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
             values[k++] = *(const double *)core_field(&s->core, valueReferences[i] + j);
     }
     return st;
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Float64 values[], size_t nValues) {
+    Instance *s = (Instance *)instance;
+    if (!fast_entry(s, MASK_Get, nValueReferences, valueReferences, nValues, values) ||
+        (s->core.outputs_stale && s->core.state == ST_INIT) || /* core_refresh_initial_outputs would act */
+        !scalar_reals(valueReferences, nValueReferences, nValues))
+        return get_float64(instance, valueReferences, nValueReferences, values, nValues);
+    for (size_t i = 0; i < nValueReferences; i++)
+        values[i] = *real_field(s, valueReferences[i]);
+    return fmi3OK;
 }
 
 /* Int32 and Boolean share the int32_t storage of the variable table. */
@@ -400,32 +450,32 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
 }
 
 /* Check every value first, then write them all: a refused call changes nothing. */
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                          const fmi3Float64 values[], size_t nValues) {
-    ENTER(__func__, MASK_Set);
-    CHECK_ARRAYS(__func__);
-    if (scalar_reals(valueReferences, nValueReferences, nValues)) { /* check every value, then write them all */
-        const int fixed_settable = (s->core.state & (ST_INSTANTIATED | ST_INIT)) != 0;
-        size_t i = 0;
-        while (i < nValueReferences && core_write_allowed(&model_variables[valueReferences[i]], values[i],
-                                                          fixed_settable))
-            i++;
-        if (i == nValueReferences) {
-            for (i = 0; i < nValueReferences; i++) *(double *)core_field(&s->core, valueReferences[i]) = values[i];
-            if (nValueReferences) s->core.outputs_stale = 1;
-            return fmi3OK;
-        }
-    } /* a refusal, or another case: the general path, which says why */
-    if (!count_values(s, __func__, valueReferences, nValueReferences, nValues, VT_REAL, 1))
+static CORE_NOINLINE fmi3Status set_float64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                            size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
+    const char *fn = "fmi3SetFloat64";
+    ENTER(fn, MASK_Set);
+    CHECK_ARRAYS(fn);
+    if (!count_values(s, fn, valueReferences, nValueReferences, nValues, VT_REAL, 1))
         return fmi3Error;
     size_t k = 0;
     for (size_t i = 0; i < nValueReferences; i++)
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
-            if (!check_write(s, __func__, valueReferences[i] + j, values[k++])) return fmi3Error;
+            if (!check_write(s, fn, valueReferences[i] + j, values[k++])) return fmi3Error;
     k = 0;
     for (size_t i = 0; i < nValueReferences; i++)
         for (uint32_t j = 0; j < model_fmi3_size[valueReferences[i]]; j++)
             *(double *)core_field(&s->core, valueReferences[i] + j) = values[k++];
+    if (nValueReferences) s->core.outputs_stale = 1;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Float64 values[], size_t nValues) {
+    Instance *s = (Instance *)instance;
+    if (!fast_entry(s, MASK_Set, nValueReferences, valueReferences, nValues, values) ||
+        !fast_writes(s, valueReferences, nValueReferences, values, nValues))
+        return set_float64(instance, valueReferences, nValueReferences, values, nValues);
+    for (size_t i = 0; i < nValueReferences; i++) *real_field(s, valueReferences[i]) = values[i];
     if (nValueReferences) s->core.outputs_stale = 1;
     return fmi3OK;
 }

@@ -55,5 +55,6 @@
 #define model_state_write FMU_NAME(model_state_write)
 #define model_variables FMU_NAME(model_variables)
 #define model_fmi3_size FMU_NAME(model_fmi3_size)
+#define model_fast FMU_NAME(model_fast)
 
 #endif /* FMU_NAMES_H */

@@ -59,6 +59,14 @@ int core_fail(Core *c, const char *fn, const char *fmt, ...) MODEL_PRINTF(3, 4);
 /* The model's Host.log: ctx is the Core. */
 void core_host_log(void *ctx, ModelStatus status, int category, const char *fmt, ...) MODEL_PRINTF(4, 5);
 
+/* A function kept out of line: the wrappers' general get and set paths, so that the fast paths
+   that fall back to them need no saved registers (fmi2_wrapper.c, fmi3_wrapper.c). */
+#if defined(__GNUC__)
+#define CORE_NOINLINE __attribute__((noinline))
+#else
+#define CORE_NOINLINE
+#endif
+
 /* A model status as the wrapper's: an error (which the model has logged) through core_fail.
    Inline, as the per-step helpers below are: they run on every fmi2DoStep and fmi2SetReal (and
    their FMI 3.0 counterparts), where a call each was a measurable part of the controller's step. */

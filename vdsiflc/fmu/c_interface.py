@@ -127,6 +127,7 @@ def header(decl: ModelDeclaration, fmi: FmiVersion) -> str:
                   "extern const uint32_t model_state_vr[MODEL_N_STATES];",
                   "extern const uint32_t model_derivative_vr[MODEL_N_STATES];", ""]
     lines += ["extern const VariableInfo model_variables[MODEL_N_VARIABLES];",
+              "extern const FastRow model_fast[MODEL_N_VARIABLES]; /* the Real getters' and setters' fast path */",
               "extern const char *const model_log_categories[MODEL_N_LOG_CATEGORIES];", ""]
     if fmi.array_variables:
         lines += ["/* FMI 3.0: how many scalars (consecutive rows of model_variables) value reference i",
@@ -151,12 +152,38 @@ def _row(v: Variable) -> str:
     ]) + " },")
 
 
+def _fast_class(v: Variable, fmi3_size: int) -> str:
+    """v's FastClass (variable_info.h): who may write it, by core_write_allowed's rules (a constant
+    never, whatever its causality; a parameter that is not fixed as a tunable one)."""
+    if v.type != "Real" or fmi3_size != 1:
+        return "FAST_OTHER"
+    if v.causality in ("output", "local") or v.variability == "constant":
+        return "FAST_READ"
+    if v.causality == "input":
+        return "FAST_INPUT"
+    return "FAST_FIXED" if v.variability == "fixed" else "FAST_TUNABLE"
+
+
+def _fast_bound(value: float) -> str:
+    """A bound for the fast path: an infinity as the largest finite double of its sign, so that
+    lo <= x <= hi holds for every finite x inside and for no NaN or infinity."""
+    return _c_double(value, "") if math.isfinite(value) else ("DBL_MAX" if value > 0 else "-DBL_MAX")
+
+
+def _fast_rows(decl: ModelDeclaration, fmi: FmiVersion) -> list[str]:
+    sizes = decl.fmi3_sizes() if fmi.array_variables else [1] * len(decl.variables)
+    rows = [f"    {{ {_fast_bound(v.lower)}, {_fast_bound(v.upper)}, offsetof(ModelVariables, {_member(v)}), "
+            f"{_fast_class(v, n)} }}, /* {v.name} */" for v, n in zip(decl.variables, sizes, strict=True)]
+    return ["const FastRow model_fast[MODEL_N_VARIABLES] = {", "    /* lo, hi, offset, class */", *rows, "};", ""]
+
+
 def source(decl: ModelDeclaration, fmi: FmiVersion) -> str:
-    lines = [_banner(decl), "#include <math.h>", "#include <stddef.h>", '#include "model_interface.h"', "",
+    lines = [_banner(decl), "#include <float.h>", "#include <math.h>", "#include <stddef.h>",
+             '#include "model_interface.h"', "",
              "const VariableInfo model_variables[MODEL_N_VARIABLES] = {",
              "    /* name, type, causality, variability, offset, start, min, max */"]
     lines += [_row(v) for v in decl.variables]
-    lines += ["};", "", "const char *const model_log_categories[MODEL_N_LOG_CATEGORIES] = {"]
+    lines += ["};", "", *_fast_rows(decl, fmi), "const char *const model_log_categories[MODEL_N_LOG_CATEGORIES] = {"]
     lines += [f"    {_c_string(name)}," for name, _ in decl.log_categories]
     lines += ["};", ""]
     if _n_states(decl, fmi):
