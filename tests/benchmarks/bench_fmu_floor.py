@@ -104,11 +104,12 @@ def _rev_sources(rev: str) -> dict[str, bytes]:
 
 def _before(fmu: Path, old: dict[str, bytes], tmp: Path) -> Path:
     """fmu with every source that fmu_src/ holds at the revision (old) replaced by that revision's
-    (the generated model interface stays), compiled as the builder compiles (linux64)."""
+    (the generated model interface stays, and so does variable_info.h, which declares the types of
+    its tables: an older one lacks model_fast's), compiled as the builder compiles (linux64)."""
     ident = fmu.stem
     root = Path(extract(str(fmu), str(tmp / "before" / f"{ident}.fmu")))
     for path in (root / "sources").iterdir():
-        if path.name in old:
+        if path.name in old and path.name != "variable_info.h":
             path.write_bytes(old[path.name])
     c_files = sorted(p.name for p in (root / "sources").glob("*.c"))
     compile_binary(ident, "cc", CFLAGS, root / "sources", c_files, root / "binaries" / "linux64" / f"{ident}.so")
