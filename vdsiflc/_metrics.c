@@ -3,8 +3,10 @@
 
    A tuning evaluation reads four numbers from a 12,000-step run: the slowest block's settling
    time, the ITAE, |q|_max and |theta|_max. numpy needs some twenty passes over the recorded
-   columns for them (0.3 ms, a tenth of the run's FMU time); this reads the columns in three
-   loops, one of them over z_ref, z, the gate and t together. It computes
+   columns for them (0.3 ms, a tenth of the run's FMU time); this reads every column in one
+   loop: the columns are the rows of one frame (12,000 rows of 48 bytes, more than the L2
+   cache holds), so each further pass over it read the whole frame from memory again (four
+   passes took 95 us, one 69 us). It computes
    what the reference computes with the same operations in the same order:
    - e = z_ref - z; the blocks start at 0 and where z_ref[i] - z_ref[i - 1] != 0 (np.diff);
    - a block's settling: the last sample of [start, response end) with |e| > 0.02 |height|,
@@ -65,32 +67,13 @@ static int64_t settle_code(int64_t last_out, int64_t response_end) {
 
 #define AT(p, stride, i) (*(const double *)((p) + (i) * (stride)))
 
-/* max |x[i]| over n samples; NaN if one is NaN. (Each column in its own loop: one loop over all
-   six held too many pointers for the registers.) */
-static double abs_max(const char *p, int64_t stride, int64_t n) {
-    double m = 0.0;
-    int nan_seen = 0;
-    for (int64_t i = 0; i < n; i++, p += stride) {
-        const double x = fabs(*(const double *)p);
-        if (!(x <= m)) { /* larger, or NaN */
-            if (isnan(x)) nan_seen = 1;
-            else m = x;
-        }
+/* A running max |x|: x larger, or NaN (which makes the max NaN for good: nan_seen). */
+static void note_abs(double x, double *m, int *nan_seen) {
+    const double a = fabs(x);
+    if (!(a <= *m)) {
+        if (isnan(a)) *nan_seen = 1;
+        else *m = a;
     }
-    return nan_seen ? NAN : m;
-}
-
-/* The shortest of the n - 1 time steps; NaN if one is NaN (no check passes it). */
-static double min_step(const char *p, int64_t stride, int64_t n) {
-    double m = INFINITY;
-    for (int64_t i = 0; i + 1 < n; i++, p += stride) {
-        const double dt = AT(p, stride, 1) - AT(p, stride, 0);
-        if (!(dt >= m)) { /* shorter, or NaN */
-            if (isnan(dt)) return NAN;
-            m = dt;
-        }
-    }
-    return m;
 }
 
 /* n samples of the columns t, z_ref, strong, z, q, theta (col[k] + i * stride[k], float64); the
@@ -115,20 +98,29 @@ METRICS_EXPORT int64_t vdsiflc_step_metrics(int64_t n, const char *const col[N_C
     int64_t first = 0; /* the ITAE's first sample */
     while (first < n && !(AT(pt, st, first) >= itae_from)) first++;
 
+    const char *const pq = col[COL_Q], *const pth = col[COL_THETA];
+    const int64_t sq = stride[COL_Q], sth = stride[COL_THETA];
     double max_e = 0.0, threshold = 0.0, z_ref_before = 0.0, t_before = 0.0, y_before = 0.0;
-    int e_nan = 0, gate_before = 0;
+    double q_max = 0.0, theta_max = 0.0, dt_min = INFINITY;
+    int e_nan = 0, q_nan = 0, theta_nan = 0, dt_nan = 0, gate_before = 0;
     int64_t blocks = 0, start = 0, response_end = -1, last_out = -1;
     for (int64_t i = 0; i < n; i++) {
         const double z_ref = AT(pzr, szr, i), t = AT(pt, st, i);
         const double ae = fabs(z_ref - AT(pz, sz, i));
         const double y = (t - t0) * ae; /* the ITAE's integrand */
         if (i > first) terms[i - 1] = (t - t_before) * (y + y_before) / 2.0; /* np.trapezoid's term */
+        if (i > 0 && !(t - t_before >= dt_min)) { /* shorter, or NaN (which no check passes) */
+            if (isnan(t - t_before)) dt_nan = 1;
+            else dt_min = t - t_before;
+        }
         t_before = t, y_before = y;
         if (!(ae <= max_e)) { /* larger, or NaN */
             if (isnan(ae)) e_nan = 1;
             else max_e = ae;
         }
         if (i == n - 1) break; /* the last sample ends the last block: in no block's band */
+        note_abs(AT(pq, sq, i), &q_max, &q_nan);
+        note_abs(AT(pth, sth, i), &theta_max, &theta_nan);
         const int gate = AT(pg, sg, i) > 0.0;
         const double step = z_ref - z_ref_before;
         if (i == 0) { /* the first block steps from the recorded start depth */
@@ -155,10 +147,9 @@ METRICS_EXPORT int64_t vdsiflc_step_metrics(int64_t n, const char *const col[N_C
     out[1] = n - first >= 2 ? pairwise(terms + first, n - first - 1) : 0.0;
     free(terms);
     out[0] = e_nan ? NAN : max_e;
-    const double theta_max = abs_max(col[COL_THETA], stride[COL_THETA], n - 1);
-    out[2] = abs_max(col[COL_Q], stride[COL_Q], n - 1);
-    out[3] = theta_max * (180.0 / 3.14159265358979323846); /* NaN stays NaN */
-    out[4] = min_step(pt, st, n);
+    out[2] = q_nan ? NAN : q_max;
+    out[3] = theta_nan ? NAN : theta_max * (180.0 / 3.14159265358979323846);
+    out[4] = dt_nan ? NAN : dt_min;
     return blocks;
 }
 
