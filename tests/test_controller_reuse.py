@@ -4,7 +4,8 @@ its length or the fd_input layout changes, each order's weights refilled only wh
 order does. One instance taken through runs that change each thing the buffers depend on gives, run
 by run, the bits of a fresh instance's run with the same parameters, and holds the memory the fresh
 one holds; an allocation that fails leaves it as it was; an FMU state restores across a change of
-sizes; and the depth loop, which resets its instances between runs, gives a fresh loop's bits."""
+sizes; and the depth loop, which resets its instances between runs, gives a fresh loop's bits. The
+same holds for the tail's exponentials, kept order slot by order slot (controller.c, TailOrder)."""
 
 from __future__ import annotations
 
@@ -143,12 +144,33 @@ def fresh_run(controller_dir, controller_md, monkeypatch, params, which):
         s.free()
 
 
+# runs through the tail's kept parts (controller.c, TailNodes and TailOrder: each order slot's
+# coefficients kept for its order and window, the nodes for the window): the first VD-SIFLC order
+# fractional, so that every slot has a tail to keep
+ORDERS = {"memory": 3.0, "alpha1": 0.9, "alpha2": 1.6, "alpha3": 0.37}
+TAIL_RUNS = [
+    ("three tails", ORDERS, 0),
+    ("alpha3 only (a tuning's next candidate: the other two kept)", {**ORDERS, "alpha3": 0.52}, 0),
+    ("alpha2 only, alpha3 the last one's", {**ORDERS, "alpha3": 0.52, "alpha2": 1.3}, 1),
+    ("alpha3 back to its first order, kept no more", {**ORDERS, "alpha2": 1.3}, 0),
+    ("alpha3 an integer order: its direct sum, the others' tails", {**ORDERS, "alpha2": 1.3, "alpha3": 1.0}, 1),
+    ("every order an integer: every direct sum", {**ORDERS, "alpha1": 1.0, "alpha2": 2.0, "alpha3": 0.0}, 0),
+    ("the orders two runs before again", {**ORDERS, "alpha2": 1.3, "alpha3": 1.0}, 0),
+    ("another window, the same orders (the nodes and every order anew)", {**ORDERS, "memory": 4.0}, 1),
+    ("a window under the tail's: direct sums", {**ORDERS, "memory": 1.5}, 0),
+    ("the window before it again", {**ORDERS, "memory": 4.0}, 0),
+    ("SIFLC: alpha2's order in alpha1's slot", {**ORDERS, "memory": 4.0, "mode": 1, "alpha_siflc": 1.6}, 1),
+    ("VD-SIFLC again: alpha1's slot held SIFLC's order", {**ORDERS, "memory": 4.0}, 0),
+]
+
+
+@pytest.mark.parametrize("runs", [RUNS, TAIL_RUNS], ids=["buffers", "tail"])
 def test_one_instance_through_every_change_gives_a_fresh_instances_bits(controller_dir, controller_md,
-                                                                         monkeypatch, defaults):
+                                                                         monkeypatch, defaults, runs):
     s, heap = instance(controller_dir, controller_md, monkeypatch)  # the fresh one's name: the same bytes held
     previous = dict(defaults)
     try:
-        for k, (what, change, which) in enumerate(RUNS):
+        for k, (what, change, which) in enumerate(runs):
             params = {**defaults, **change}
             # every other run first refreshes its outputs with the last run's parameters, then its own
             got = run(s, params, which, before=(previous,) if k % 2 else ())

@@ -41,12 +41,26 @@ typedef struct {
     size_t n_tau;    /* tau in samples */
 } Plan;
 
-/* What a tail's set-up depends on: the orders, which of them have a tail, and the window. */
+/* The tail's set-up, kept from run to run in two parts (set_up_tail), since a tuning's candidates
+   differ in alpha3 alone and a robust run's seas in nothing the tail depends on, and an order's
+   coefficients and their check were most of an initialisation (~35 us an order). The nodes, r_k,
+   r_k^J and r_k^(N+1) depend on the window alone: */
 typedef struct {
-    int valid, n_orders, tailed[N_ORDERS];
-    double order[N_ORDERS];
-    size_t n_mem;
-} TailKey;
+    int valid;
+    size_t n_mem;            /* the window they were made for */
+    size_t kept, n_states;   /* gl_tail_begin's: nodes kept directly, and all (0: the direct sum) */
+    GlTail t;                /* gl_tail_begin's for n_mem with `any`: the nodes, the rest 0 */
+} TailNodes;
+
+/* and order slot i's coefficients, and the check's verdict on them, on the order and the window
+   alone (gl_tail_order: the nodes are the window's, the exact weights the order's and the window's),
+   each compared by its bits: the same operations on the same inputs, so a fresh instance's bits. */
+typedef struct {
+    int valid, passed;       /* made; its exponentials met the tolerance */
+    double alpha;            /* the order they were made for */
+    size_t n_mem;            /* and the window */
+    double c[GL_TAIL_MAX];   /* gl_tail_order's c_k */
+} TailOrder;
 
 /* An order's weight block, kept across initialisations and fmi2Reset, as the histories are: a run
    initialises at least twice (at a read in initialisation mode after a set, and at
@@ -99,8 +113,8 @@ struct ModelState {
                                   five look-ups a sample makes was a tenth of its time) */
     GlSum gl_sum;              /* the sum's implementation for this CPU (the same bits on every one) */
     GlTail tail;               /* the sum past GL_HEAD by exponentials (gl_tail.h), if tail.n > 0 */
-    TailKey made_for;          /* what `made` was set up for (an initialisation costs ~80 us: a */
-    GlTail made;               /* robust tuning initialises the same candidate for each sea) */
+    TailNodes tail_nodes;      /* the tail's nodes for the last window (TailNodes) */
+    TailOrder tail_order[N_ORDERS]; /* and each order slot's coefficients, kept from run to run */
     uint64_t n;                /* samples taken */
     Bookkeeping bk;
 };
@@ -448,24 +462,53 @@ static size_t fill_weights(double *w, double alpha, const Plan *p) {
     return live;
 }
 
-/* The tail's set-up for these orders and window: the kept one if it was made for the same
-   (the same bits, and an initialisation's ~80 us saved), else a new one, then kept. */
-static void set_up_tail(ModelState *m, const double order[N_ORDERS], int n_orders, const Plan *p,
-                        double *const w[N_ORDERS]) {
-    TailKey key; /* the orders, and which of them have a tail (order_has_tail, as a saved state's check) */
-    memset(&key, 0, sizeof key);
-    key.valid = 1, key.n_orders = n_orders, key.n_mem = p->n_mem;
-    for (int i = 0; i < n_orders; i++) key.order[i] = order[i], key.tailed[i] = order_has_tail(order[i]);
-    if (memcmp(&key, &m->made_for, sizeof key) == 0) {
-        m->tail = m->made; /* copied as set up: its states are still 0 */
-        return;
+static int same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+/* Whether order slot i's exponentials for alpha (w: its exact weights) pass the check, their c_k
+   in m->tail_order[i].c: the kept ones if made for the same order and window, else new ones, then
+   kept, whatever the verdict (a failing order fails again: the same bits). */
+static int order_tail(ModelState *m, int i, double alpha, size_t n_mem, const double *w) {
+    TailOrder *o = &m->tail_order[i];
+    const TailNodes *nd = &m->tail_nodes;
+    if (!o->valid || !same_bits(o->alpha, alpha) || o->n_mem != n_mem) {
+        o->passed = gl_tail_order(&nd->t, alpha, nd->kept, nd->n_states, n_mem, w, o->c);
+        o->valid = 1, o->alpha = alpha, o->n_mem = n_mem;
     }
-    gl_tail_setup(&m->tail, order, key.tailed, n_orders, p->n_mem, (const double *const *)w);
-    m->made = m->tail;
-    m->made_for = key;
+    return o->passed;
 }
 
-static int same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+/* The tail for these orders and window, as gl_tail_setup makes it, from the kept parts (TailNodes,
+   TailOrder): only a changed window's nodes and a changed order's coefficients are computed. The
+   rule stays gl_tail_setup's: if any tailed order misses the tolerance, every order keeps its direct
+   sum (t all 0). Nothing here fails: a failed allocation never gets this far. */
+static void set_up_tail(ModelState *m, const double order[N_ORDERS], int n_orders, const Plan *p,
+                        double *const w[N_ORDERS]) {
+    (void)gl_tail_setup; /* the one-call set-up (tests/c/gl_tail_check.c's): the t this makes */
+    int tailed[N_ORDERS] = { 0 }, any = 0; /* order_has_tail: as a saved state's check */
+    for (int i = 0; i < n_orders; i++) tailed[i] = order_has_tail(order[i]), any |= tailed[i];
+    TailNodes *nd = &m->tail_nodes;
+    if (!nd->valid || nd->n_mem != p->n_mem) {
+        nd->kept = gl_tail_begin(&nd->t, p->n_mem, 1, &nd->n_states);
+        nd->valid = 1, nd->n_mem = p->n_mem;
+    }
+    GlTail *t = &m->tail;
+    *t = nd->t; /* the nodes; c, used, the states, n and the steps 0 */
+    if (!any) { /* gl_tail_begin's without `any`: the nodes u_k alone (unread with t->n = 0) */
+        memset(t->r, 0, sizeof t->r), memset(t->r_head, 0, sizeof t->r_head), memset(t->r_out, 0, sizeof t->r_out);
+        return;
+    }
+    if (nd->n_states == 0) return; /* a short window: the direct sum */
+    for (int i = 0; i < n_orders; i++) {
+        if (!tailed[i]) continue;
+        if (!order_tail(m, i, order[i], p->n_mem, w[i])) {
+            memset(t, 0, sizeof *t);
+            return;
+        }
+        memcpy(t->c[i], m->tail_order[i].c, sizeof t->c[i]);
+        t->used[i] = 1;
+    }
+    gl_tail_finish(t, nd->n_states);
+}
 
 /* Order i's weights for alpha and window p, and h^-alpha, into its block: each only if the block
    holds another's (WeightBlock). */

@@ -218,7 +218,7 @@ static double gl_tail_node(double alpha, double u) {
 }
 
 /* c_k for one order: the kept nodes directly, the merged ones by their moments. */
-static void gl_tail_coefficients(GlTail *t, double alpha, size_t kept, double u_c, double *c) {
+static void gl_tail_coefficients(const GlTail *t, double alpha, size_t kept, double u_c, double *c) {
     const double pre = -sin(MODEL_PI * alpha) / MODEL_PI;
     double moments[GL_TAIL_MERGED] = { 0 }, v[GL_TAIL_MERGED][GL_TAIL_MERGED];
     for (double x = GL_TAIL_X_LOW; exp(x) < u_c; x += GL_TAIL_DX) {
@@ -279,33 +279,57 @@ static size_t gl_tail_size(size_t n_mem) {
     return gl_blocks(n_states);
 }
 
-/* The nodes and the coefficients of the orders marked `tailed` (w[i]: order i's exact weights,
-   j = 0..n_mem); t->n = 0 if the direct sum stays. The states start at 0. */
-static void gl_tail_setup(GlTail *t, const double *orders, const int *tailed, int n_orders, size_t n_mem,
-                          const double *const *w) {
+/* The set-up in its three parts, which the controller calls one by one to keep each order's
+   coefficients from run to run (set_up_tail: they depend on the order and the window alone).
+   First t zeroed, the nodes u_k for a window of n_mem terms and, if `any` order has a tail and the
+   window is long enough, r_k, r_k^J and r_k^(N+1); returns how many nodes are kept directly and
+   sets *n_states (0: the direct sum stays, for every order). */
+static size_t gl_tail_begin(GlTail *t, size_t n_mem, int any, size_t *n_states) {
     memset(t, 0, sizeof *t);
-    int any = 0;
-    for (int i = 0; i < n_orders; i++) any |= tailed[i];
-    size_t n_states;
-    const size_t kept = gl_tail_nodes(n_mem, t->u, &n_states);
-    if (!any || n_states == 0) return;
-    for (size_t k = 0; k < n_states; k++) {
+    const size_t kept = gl_tail_nodes(n_mem, t->u, n_states);
+    if (!any) *n_states = 0;
+    for (size_t k = 0; k < *n_states; k++) {
         t->r[k] = exp(-t->u[k]);
         t->r_head[k] = exp(-t->u[k] * GL_HEAD);
         t->r_out[k] = exp(-t->u[k] * (double)(n_mem + 1));
     }
+    return kept;
+}
+
+/* Then c_k for order alpha (w: its exact weights, j = 0..n_mem) into c, from t's nodes: whether
+   they pass the check. They depend on alpha, n_mem and the nodes (n_mem's) alone. */
+static int gl_tail_order(const GlTail *t, double alpha, size_t kept, size_t n_states, size_t n_mem,
+                         const double *w, double *c) {
+    gl_tail_coefficients(t, alpha, kept, GL_TAIL_LOW / (double)n_mem, c);
+    return gl_tail_miss(t, c, n_states, n_mem, w) <= GL_TAIL_TOLERANCE; /* a NaN miss fails */
+}
+
+/* Last, once every tailed order has passed: the states in use and the step for this CPU. */
+static void gl_tail_finish(GlTail *t, size_t n_states) {
+    t->n = gl_blocks(n_states);
+    t->step = gl_tail_step_choose();
+    t->advance = gl_tail_advance_choose();
+}
+
+/* The nodes and the coefficients of the orders marked `tailed` (w[i]: order i's exact weights,
+   j = 0..n_mem); t->n = 0 if the direct sum stays (t all 0 if an order misses the tolerance).
+   The states start at 0. */
+static void gl_tail_setup(GlTail *t, const double *orders, const int *tailed, int n_orders, size_t n_mem,
+                          const double *const *w) {
+    int any = 0;
+    for (int i = 0; i < n_orders; i++) any |= tailed[i];
+    size_t n_states;
+    const size_t kept = gl_tail_begin(t, n_mem, any, &n_states);
+    if (n_states == 0) return;
     for (int i = 0; i < n_orders; i++) {
         if (!tailed[i]) continue;
-        gl_tail_coefficients(t, orders[i], kept, GL_TAIL_LOW / (double)n_mem, t->c[i]);
-        if (!(gl_tail_miss(t, t->c[i], n_states, n_mem, w[i]) <= GL_TAIL_TOLERANCE)) {
+        if (!gl_tail_order(t, orders[i], kept, n_states, n_mem, w[i], t->c[i])) {
             memset(t, 0, sizeof *t);
             return;
         }
         t->used[i] = 1;
     }
-    t->n = gl_blocks(n_states);
-    t->step = gl_tail_step_choose();
-    t->advance = gl_tail_advance_choose();
+    gl_tail_finish(t, n_states);
 }
 
 #endif /* GL_TAIL_H */
