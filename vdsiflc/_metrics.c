@@ -114,10 +114,7 @@ METRICS_EXPORT int64_t vdsiflc_step_metrics(int64_t n, const char *const col[N_C
             else dt_min = t - t_before;
         }
         t_before = t, y_before = y;
-        if (!(ae <= max_e)) { /* larger, or NaN */
-            if (isnan(ae)) e_nan = 1;
-            else max_e = ae;
-        }
+        note_abs(ae, &max_e, &e_nan);
         if (i == n - 1) break; /* the last sample ends the last block: in no block's band */
         note_abs(AT(pq, sq, i), &q_max, &q_nan);
         note_abs(AT(pth, sth, i), &theta_max, &theta_nan);

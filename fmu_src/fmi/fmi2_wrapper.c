@@ -341,11 +341,6 @@ static fmi2Status refresh(Instance *s, const char *fn) {
     return (fmi2Status)core_refresh_initial_outputs(&s->core, fn);
 }
 
-/* Where the Real of value reference vr (checked) lives in s's variables. */
-static inline double *real_field(Instance *s, fmi2ValueReference vr) {
-    return (double *)((unsigned char *)&s->core.v + model_fast[vr].offset);
-}
-
 #define CHECK_ARRAYS(fn)                                                  \
     if (nvr > 0 && !vr) return fail(s, fn, "vr is NULL with nvr = %zu", nvr); \
     if (nvr > 0 && !value) return fail(s, fn, "value is NULL with nvr = %zu", nvr)
@@ -374,7 +369,7 @@ static CORE_NOINLINE fmi2Status get_real(fmi2Component c, const fmi2ValueReferen
     fmi2Status st = refresh(s, fn);
     if (st > fmi2Warning) return st;
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *real_field(s, vr[i]);
+        value[i] = *core_real_field(&s->core, vr[i]);
     return st;
 }
 
@@ -386,7 +381,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     for (size_t i = 0; i < nvr; i++)
         if (vr[i] >= MODEL_N_VARIABLES || model_fast[vr[i]].cls == FAST_OTHER) return get_real(c, vr, nvr, value);
     for (size_t i = 0; i < nvr; i++)
-        value[i] = *real_field(s, vr[i]);
+        value[i] = *core_real_field(&s->core, vr[i]);
     return fmi2OK;
 }
 
@@ -432,7 +427,7 @@ static CORE_NOINLINE fmi2Status set_real(fmi2Component c, const fmi2ValueReferen
         if (!info || check_write(s, fn, info, value[i]) != fmi2OK) return fmi2Error;
     }
     for (size_t i = 0; i < nvr; i++)
-        *real_field(s, vr[i]) = value[i];
+        *core_real_field(&s->core, vr[i]) = value[i];
     if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }
@@ -448,7 +443,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             return set_real(c, vr, nvr, value);
     }
     for (size_t i = 0; i < nvr; i++)
-        *real_field(s, vr[i]) = value[i];
+        *core_real_field(&s->core, vr[i]) = value[i];
     if (nvr) s->core.outputs_stale = 1;
     return fmi2OK;
 }

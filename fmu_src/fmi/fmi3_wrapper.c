@@ -215,11 +215,6 @@ static int fast_writes(const Instance *s, const fmi3ValueReference vr[], size_t 
     return 1;
 }
 
-/* Where the scalar Float64 of value reference vr (checked) lives in s's variables. */
-static inline double *real_field(Instance *s, fmi3ValueReference vr) {
-    return (double *)((unsigned char *)&s->core.v + model_fast[vr].offset);
-}
-
 /* ---------------------------------------------------------------- model glue */
 
 
@@ -415,7 +410,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
         !scalar_reals(valueReferences, nValueReferences, nValues))
         return get_float64(instance, valueReferences, nValueReferences, values, nValues);
     for (size_t i = 0; i < nValueReferences; i++)
-        values[i] = *real_field(s, valueReferences[i]);
+        values[i] = *core_real_field(&s->core, valueReferences[i]);
     return fmi3OK;
 }
 
@@ -475,7 +470,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     if (!fast_entry(s, MASK_Set, nValueReferences, valueReferences, nValues, values) ||
         !fast_writes(s, valueReferences, nValueReferences, values, nValues))
         return set_float64(instance, valueReferences, nValueReferences, values, nValues);
-    for (size_t i = 0; i < nValueReferences; i++) *real_field(s, valueReferences[i]) = values[i];
+    for (size_t i = 0; i < nValueReferences; i++) *core_real_field(&s->core, valueReferences[i]) = values[i];
     if (nValueReferences) s->core.outputs_stale = 1;
     return fmi3OK;
 }

@@ -26,6 +26,7 @@
 #define core_do_step FMU_NAME(core_do_step)
 #define core_fail FMU_NAME(core_fail)
 #define core_field FMU_NAME(core_field)
+#define core_real_field FMU_NAME(core_real_field)
 #define core_free_state FMU_NAME(core_free_state)
 #define core_get_state FMU_NAME(core_get_state)
 #define core_host_log FMU_NAME(core_host_log)

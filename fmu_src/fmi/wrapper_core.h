@@ -91,6 +91,13 @@ static inline unsigned char *core_field(Core *c, size_t i) {
     return (unsigned char *)&c->v + model_variables[i].offset;
 }
 
+/* Where the scalar Real of row i (its FastRow says so) lives in c's variables: core_field from
+   the getters' and setters' fast-path table (model_fast), which their step-time calls read
+   instead of the wider variable table. */
+static inline double *core_real_field(Core *c, size_t i) {
+    return (double *)((unsigned char *)&c->v + model_fast[i].offset);
+}
+
 void core_apply_start_values(ModelVariables *v);
 
 /* Start values, no experiment, time 0, no history: the state right after instantiation. */
