@@ -75,8 +75,9 @@ def test_resuming_from_the_checkpoint_continues_exactly(tmp_path):
     saved from, kept in memory (the reference), to its end."""
     from pymoo.problems.static import StaticProblem
 
+    from vdsiflc.tuning import checkpoint
     from vdsiflc.tuning.config import load_config
-    from vdsiflc.tuning.nsga2 import load_checkpoint, new_run, save_checkpoint
+    from vdsiflc.tuning.nsga2 import checkpoint_pieces, load_checkpoint, new_run
 
     def generation(state) -> np.ndarray:  # a cheap stand-in for the FMU runs: three smooth objectives
         pop = state.algorithm.ask()
@@ -90,7 +91,7 @@ def test_resuming_from_the_checkpoint_continues_exactly(tmp_path):
     original = new_run(load_config("paper"), 12, 8, 3)
     for _ in range(3):
         generation(original)
-    save_checkpoint(original, tmp_path)
+    checkpoint.write(checkpoint_pieces(original), tmp_path)
     resumed = load_checkpoint(tmp_path)
     while original.algorithm.has_next():
         np.testing.assert_array_equal(generation(original), generation(resumed))
@@ -110,11 +111,11 @@ def test_the_incremental_evaluations_text_writes_what_json_dumps_writes(tmp_path
     for extra in ([], [{"generation": 2, "t_s": float("inf"), "itae": 1e300}], [{"generation": 3, "t_s": -0.0}]):
         rows += extra
         checkpoint.save({**content, "evaluated": rows}, whole)
-        checkpoint.save(content, spliced, texts={"evaluated": text.text(rows)})
+        checkpoint.save(content, spliced, texts={"evaluated": text.pieces(rows)})
         assert checkpoint.load(whole) == checkpoint.load(spliced)
         assert checkpoint.load(spliced)["evaluated"][1:2] == [{"generation": 2, "t_s": float("inf"), "itae": 1e300}][
             :len(rows) - 1]
-    assert text.text(rows[:1]) == json.dumps([checkpoint._plain(rows[0])], separators=checkpoint.SEPARATORS)
+    assert "".join(text.pieces(rows[:1])) == json.dumps([checkpoint._plain(rows[0])], separators=checkpoint.SEPARATORS)
 
 
 def test_a_checkpoint_of_other_library_versions_is_refused(tuning_run, tmp_path, monkeypatch):

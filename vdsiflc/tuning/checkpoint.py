@@ -193,9 +193,6 @@ class RowsText:
         self.parts += [json.dumps(_plain(r), separators=SEPARATORS, allow_nan=False) for r in rows[len(self.parts):]]
         return _joined(tuple(self.parts), self.PER_PIECE)  # a tuple: later rows are not this snapshot's
 
-    def text(self, rows: list) -> str:
-        return "".join(self.pieces(rows))
-
 
 def _joined(parts: tuple[str, ...], per: int) -> Iterator[str]:
     yield "["

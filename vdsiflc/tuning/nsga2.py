@@ -71,10 +71,6 @@ def checkpoint_pieces(state: RunState) -> list:
                               texts={"evaluated": state.evaluated_text.pieces(state.evaluated)})
 
 
-def save_checkpoint(state: RunState, out: Path) -> None:
-    checkpoint.write(checkpoint_pieces(state), out)
-
-
 class Checkpoints:
     """The run's checkpoint saved after a generation, unless the last save is too recent for what
     a save costs. A save writes the whole state, every evaluation included: 5 ms at the paper's
